@@ -1,0 +1,3 @@
+# DDPG (Lillicrap et al., 2016).
+defaults: [_ddpg, _self_]
+name: ddpg

@@ -1,0 +1,2 @@
+kind: uniform
+size: 200_000

@@ -1,0 +1,69 @@
+# tracking-rl: one training loop for every task and algorithm; every experiment is a config.
+# python -m tracking_rl.train [group=option ...] [key=value ...]     (-m for sweeps)
+defaults:
+  - task: ibvs
+  - scene: moving
+  - camera: default
+  - perception: oracle
+  - algo: td3
+  - buffer: uniform
+  - logger: csv
+  - experiment: null
+  - _self_
+
+seed: 0
+device: cpu
+threads: 2            # torch intra-op threads (same count -> same numbers)
+resume: false         # continue from <run dir>/checkpoints/last.pt (set hydra.run.dir to the killed run's dir)
+progress: true        # tqdm bar
+objective: mean_return  # the eval.json key a sweeper optimises
+
+env:                  # the simulator (envs/); env.targets comes from scene=, env.camera from camera=
+  num_envs: 8
+  dt: 0.1
+  max_steps: 150      # 15 s episodes
+  uav:
+    v_max_xy: 3.0
+    v_max_z: 1.5
+    a_max_xy: 8.0
+    a_max_z: 4.0
+    tau: 0.0          # first-order lag of the inner-loop controller (s); 0 = follows the command
+    z_min: 3.0
+    z_max: 30.0
+    init_altitude: [8.0, 12.0]
+    init_offset: 0.6  # initial target position: up to this fraction of the half-image from the centre
+
+collector:
+  total_frames: 40_000
+  frames_per_batch: 200       # env.num_envs x steps per batch
+  init_random_frames: 2_000   # uniform random actions first
+  learning_starts: 2_000
+
+optim:
+  batch_size: 256
+  updates_per_batch: 50       # gradient steps per collected batch
+
+eval:
+  episodes: 20
+  seed: 100_000               # held-out: training envs use `seed`
+  every_frames: 10_000        # periodic evaluation during training
+  train_episodes: 8           # episodes per periodic evaluation
+  converge_threshold: 0.05
+  converge_hold_s: 1.0
+
+checkpoint:
+  every_frames: 10_000        # also resets the collector, so a resumed run matches an uninterrupted one
+
+log:
+  every_batches: 5
+
+hydra:
+  run:
+    dir: outputs/runs/${now:%Y-%m-%d_%H-%M-%S}_${task.name}_${algo.name}
+  sweep:
+    dir: outputs/sweeps/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}_${hydra.job.override_dirname}
+  job:
+    config:
+      override_dirname:
+        exclude_keys: [resume]

@@ -1,0 +1,2 @@
+backend: mlflow
+project: tracking-rl

@@ -1,0 +1,2 @@
+backend: none
+project: tracking-rl

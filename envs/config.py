@@ -1,0 +1,123 @@
+"""Typed simulator configuration, built from a Hydra/OmegaConf node or a plain dict.
+
+Unknown keys and out-of-range values raise ``ConfigError`` naming the full key (``env.uav.v_max_xy``) and
+what was expected; nothing is silently clamped.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+from envs.camera import Camera
+from envs.dynamics import MOTION_MODELS
+
+
+class ConfigError(ValueError):
+    """A configuration value is unknown, missing or out of range."""
+
+
+@dataclass
+class UAVConfig:
+    v_max_xy: float = 3.0
+    v_max_z: float = 1.5
+    a_max_xy: float = 8.0
+    a_max_z: float = 4.0
+    tau: float = 0.0
+    z_min: float = 3.0
+    z_max: float = 30.0
+    init_altitude: tuple[float, float] = (8.0, 12.0)
+    init_offset: float = 0.6
+
+
+@dataclass
+class TargetConfig:
+    num: int = 1
+    motion: str = "constant_velocity"
+    speed: tuple[float, float] = (0.0, 1.0)
+    speed_max: float = 3.0
+    acc_max: float = 0.3
+    turn_rate_max: float = 0.5
+    turn_prob: float = 0.05
+    length: tuple[float, float] = (3.5, 4.5)
+    width: tuple[float, float] = (1.6, 2.0)
+    num_classes: int = 1
+    arena_half: float = 200.0
+
+
+@dataclass
+class SimConfig:
+    num_envs: int = 1
+    dt: float = 0.1
+    max_steps: int = 150
+    device: str = "cpu"
+    uav: UAVConfig = field(default_factory=UAVConfig)
+    camera: Camera = field(default_factory=Camera)
+    targets: TargetConfig = field(default_factory=TargetConfig)
+
+    def validate(self, prefix: str = "env") -> "SimConfig":
+        def need(cond: bool, key: str, expected: str, value: Any):
+            if not cond:
+                raise ConfigError(f"{prefix}.{key}: expected {expected}, got {value!r}")
+
+        need(isinstance(self.num_envs, int) and self.num_envs >= 1, "num_envs", "an integer >= 1", self.num_envs)
+        need(self.dt > 0, "dt", "a positive time step in seconds", self.dt)
+        need(isinstance(self.max_steps, int) and self.max_steps >= 1, "max_steps", "an integer >= 1", self.max_steps)
+        u = self.uav
+        for k in ("v_max_xy", "v_max_z"):
+            need(getattr(u, k) > 0, f"uav.{k}", "a positive speed (m/s)", getattr(u, k))
+        need(u.tau >= 0, "uav.tau", "a lag time constant >= 0 (s)", u.tau)
+        need(0 < u.z_min < u.z_max, "uav.z_min/z_max", "0 < z_min < z_max", (u.z_min, u.z_max))
+        lo, hi = u.init_altitude
+        need(u.z_min <= lo <= hi <= u.z_max, "uav.init_altitude", f"a range inside [z_min, z_max] = [{u.z_min}, {u.z_max}]", u.init_altitude)
+        need(0 <= u.init_offset < 1, "uav.init_offset", "a fraction of the half-image in [0, 1)", u.init_offset)
+        t = self.targets
+        need(isinstance(t.num, int) and t.num >= 1, "targets.num", "an integer >= 1", t.num)
+        need(t.motion in MOTION_MODELS + ("mixed",), "targets.motion", f"one of {MOTION_MODELS + ('mixed',)}", t.motion)
+        need(0 <= t.speed[0] <= t.speed[1] <= t.speed_max, "targets.speed", f"a range 0 <= lo <= hi <= speed_max={t.speed_max}", t.speed)
+        need(0 <= t.turn_prob <= 1, "targets.turn_prob", "a probability in [0, 1]", t.turn_prob)
+        need(0 < t.length[0] <= t.length[1], "targets.length", "a positive range (m)", t.length)
+        need(0 < t.width[0] <= t.width[1], "targets.width", "a positive range (m)", t.width)
+        need(t.num_classes >= 1, "targets.num_classes", "an integer >= 1", t.num_classes)
+        need(t.arena_half > 0, "targets.arena_half", "a positive half-size (m)", t.arena_half)
+        return self
+
+
+def _build(cls, node: Mapping[str, Any] | None, prefix: str):
+    if node is None:
+        return cls()
+    if dataclasses.is_dataclass(node):
+        return node
+    if not isinstance(node, Mapping):
+        raise ConfigError(f"{prefix}: expected a mapping of {cls.__name__} fields, got {type(node).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    kwargs = {}
+    for key, value in node.items():
+        if key not in fields:
+            raise ConfigError(f"{prefix}.{key}: unknown key; expected one of {sorted(fields)}")
+        sub = {"uav": UAVConfig, "targets": TargetConfig, "camera": Camera}.get(key) if cls is SimConfig else None
+        if sub is not None:
+            value = _build(sub, value, f"{prefix}.{key}")
+        elif isinstance(fields[key].default, tuple) or "tuple" in str(fields[key].type):
+            try:
+                value = tuple(float(x) for x in value)
+            except TypeError as err:
+                raise ConfigError(f"{prefix}.{key}: expected a [low, high] pair, got {value!r}") from err
+            if len(value) != 2:
+                raise ConfigError(f"{prefix}.{key}: expected a [low, high] pair, got {value!r}")
+        kwargs[key] = value
+    try:
+        return cls(**kwargs)
+    except ValueError as err:
+        raise ConfigError(f"{prefix}: {err}") from err
+
+
+def sim_config(node: Mapping[str, Any] | SimConfig | None = None, prefix: str = "env") -> SimConfig:
+    """Build and validate a ``SimConfig`` from a (possibly nested) mapping."""
+    if isinstance(node, SimConfig):
+        return node.validate(prefix)
+    if node is not None and hasattr(node, "items") and not isinstance(node, dict):
+        from omegaconf import OmegaConf
+
+        node = OmegaConf.to_container(node, resolve=True)
+    return _build(SimConfig, node, prefix).validate(prefix)

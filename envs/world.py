@@ -1,0 +1,154 @@
+"""The batched world: UAV, ground targets and the camera, all in tensors, no per-environment loop.
+
+``World`` is the raw simulator (``reset(mask)``, ``step(v_cmd)``); ``envs.uav_env.UAVTrackingEnv`` wraps it
+as a TorchRL ``EnvBase``. Randomness comes from the world's own ``torch.Generator`` (never the global RNG),
+seeded by ``seed()``, so a world's trajectory depends only on its seed and the actions it receives.
+"""
+from __future__ import annotations
+
+import torch
+
+from envs.camera import backproject_to_ground, footprint_corners, project, project_boxes
+from envs.config import SimConfig
+from envs.dynamics import MOTION_MODELS, point_mass_step, target_step, uav_velocity_update
+
+
+class World:
+    def __init__(self, cfg: SimConfig):
+        self.cfg = cfg
+        self.n = cfg.num_envs
+        self.device = torch.device(cfg.device)
+        self.generator = torch.Generator(device=self.device)
+        self.generator.manual_seed(0)
+        cam = cfg.camera
+        self.K = cam.intrinsics().to(self.device)
+        self.R = cam.rotation().to(self.device)
+        b, t = self.n, cfg.targets.num
+        z = lambda *s: torch.zeros(*s, device=self.device)  # noqa: E731
+        self.uav_pos, self.uav_vel = z(b, 3), z(b, 3)
+        self.tgt_pos, self.tgt_vel, self.tgt_acc = z(b, t, 2), z(b, t, 2), z(b, t, 2)
+        self.tgt_heading, self.tgt_yaw_rate = z(b, t), z(b, t)
+        self.tgt_size = z(b, t, 2)
+        self.tgt_model = torch.zeros(b, t, dtype=torch.long, device=self.device)
+        self.tgt_class = torch.zeros(b, t, dtype=torch.long, device=self.device)
+        self.tgt_id = torch.zeros(b, t, dtype=torch.long, device=self.device)
+        self.appearance = z(b, t, 4)  # colour hue, saturation, value, texture phase in [0, 1)
+        self.scene_seed = torch.zeros(b, dtype=torch.long, device=self.device)
+        self.step_count = torch.zeros(b, dtype=torch.long, device=self.device)
+        self._next_id = 0
+
+    # ------------------------------------------------------------------ randomness
+    def seed(self, seed: int) -> None:
+        self.generator.manual_seed(int(seed))
+
+    def _u(self, *shape, lo=0.0, hi=1.0) -> torch.Tensor:
+        return lo + (hi - lo) * torch.rand(*shape, generator=self.generator, device=self.device)
+
+    # ------------------------------------------------------------------ reset
+    def reset(self, mask: torch.Tensor | None = None) -> None:
+        """Re-draw the scenes of the environments where ``mask`` (``[B]`` bool) is true (all if ``None``)."""
+        if mask is None:
+            mask = torch.ones(self.n, dtype=torch.bool, device=self.device)
+        m = mask.nonzero().squeeze(-1)
+        k = int(m.numel())
+        if k == 0:
+            return
+        cfg, tc, uc = self.cfg, self.cfg.targets, self.cfg.uav
+        t = tc.num
+        # targets: the tracked target (index 0) near the origin, the others spread over the view
+        spread = 0.5 * uc.init_altitude[1]
+        pos = self._u(k, t, 2, lo=-spread, hi=spread)
+        pos[:, 0] = 0.0
+        heading = self._u(k, t, lo=-torch.pi, hi=torch.pi)
+        direction = torch.stack([torch.cos(heading), torch.sin(heading)], -1)
+        speed = self._u(k, t, 1, lo=tc.speed[0], hi=tc.speed[1])
+        acc_dir = self._u(k, t, lo=-torch.pi, hi=torch.pi)
+        acc = torch.stack([torch.cos(acc_dir), torch.sin(acc_dir)], -1) * self._u(k, t, 1, hi=tc.acc_max)
+        if tc.motion == "mixed":
+            model = (self._u(k, t) * len(MOTION_MODELS)).long().clamp(max=len(MOTION_MODELS) - 1)
+        else:
+            model = torch.full((k, t), MOTION_MODELS.index(tc.motion), dtype=torch.long, device=self.device)
+        vel = torch.where((model == 0).unsqueeze(-1), torch.zeros_like(direction), direction * speed)
+        self.tgt_pos[m], self.tgt_vel[m], self.tgt_acc[m] = pos, vel, acc
+        self.tgt_heading[m] = heading
+        self.tgt_yaw_rate[m] = self._u(k, t, lo=-tc.turn_rate_max, hi=tc.turn_rate_max) * (model == 3)
+        self.tgt_model[m] = model
+        self.tgt_size[m] = torch.stack(
+            [self._u(k, t, lo=tc.length[0], hi=tc.length[1]), self._u(k, t, lo=tc.width[0], hi=tc.width[1])], -1
+        )
+        cls = (self._u(k, t) * tc.num_classes).long().clamp(max=tc.num_classes - 1)
+        cls[:, 0] = 0
+        self.tgt_class[m] = cls
+        self.tgt_id[m] = torch.arange(t, device=self.device).expand(k, t) + self._next_id
+        self._next_id += t
+        self.appearance[m] = self._u(k, t, 4)
+        self.scene_seed[m] = (self._u(k) * 2**31).long()
+        # UAV: at a random altitude, placed so the tracked target appears at a random image offset
+        z = self._u(k, lo=uc.init_altitude[0], hi=uc.init_altitude[1])
+        cam = cfg.camera
+        cx, cy = cam.centre
+        off = self._u(k, 2, lo=-uc.init_offset, hi=uc.init_offset)
+        uv = torch.stack([cx + off[:, 0] * cam.width / 2, cy + off[:, 1] * cam.height / 2], -1)
+        probe = torch.stack([torch.zeros_like(z), torch.zeros_like(z), z], -1)
+        ground = backproject_to_ground(uv, probe, self.R, self.K)  # where that pixel meets the ground from (0, 0, z)
+        self.uav_pos[m] = torch.stack([pos[:, 0, 0] - ground[:, 0], pos[:, 0, 1] - ground[:, 1], z], -1)
+        self.uav_vel[m] = 0.0
+        self.step_count[m] = 0
+
+    # ------------------------------------------------------------------ step
+    def step(self, v_cmd: torch.Tensor) -> None:
+        """Advance every environment by ``dt`` under the velocity command ``v_cmd`` ``[B, 3]`` (m/s)."""
+        cfg, uc, tc = self.cfg, self.cfg.uav, self.cfg.targets
+        self.uav_vel = uav_velocity_update(self.uav_vel, v_cmd, cfg.dt, uc.tau, uc.a_max_xy, uc.a_max_z)
+        pos = point_mass_step(self.uav_pos, self.uav_vel, cfg.dt)
+        # the altitude range is a hard floor and ceiling: the UAV stops there
+        hit = (pos[:, 2] < uc.z_min) | (pos[:, 2] > uc.z_max)
+        pos[:, 2] = pos[:, 2].clamp(uc.z_min, uc.z_max)
+        self.uav_vel[:, 2] = torch.where(hit, torch.zeros_like(self.uav_vel[:, 2]), self.uav_vel[:, 2])
+        self.uav_pos = pos
+        if tc.turn_prob > 0:
+            redraw = (self._u(*self.tgt_yaw_rate.shape) < tc.turn_prob) & (self.tgt_model == 3)
+            rate = self._u(*self.tgt_yaw_rate.shape, lo=-tc.turn_rate_max, hi=tc.turn_rate_max)
+            self.tgt_yaw_rate = torch.where(redraw, rate, self.tgt_yaw_rate)
+        self.tgt_pos, self.tgt_vel, self.tgt_acc = target_step(
+            self.tgt_pos, self.tgt_vel, self.tgt_acc, self.tgt_yaw_rate, self.tgt_model, cfg.dt, tc.speed_max, tc.arena_half
+        )
+        speed = self.tgt_vel.norm(dim=-1)
+        heading = torch.atan2(self.tgt_vel[..., 1], self.tgt_vel[..., 0])
+        self.tgt_heading = torch.where(speed > 1e-3, heading, self.tgt_heading)
+        self.step_count += 1
+
+    # ------------------------------------------------------------------ observation
+    def project_targets(self):
+        """Ground-truth image boxes of all targets.
+
+        Returns ``boxes`` (clipped to the image, ``[B, T, 4]`` xyxy pixels), ``centre`` (unclipped box centre,
+        ``[B, T, 2]``), ``inside`` (fraction of the box inside the image, ``[B, T]``), ``corners``
+        (``[B, T, 4, 2]`` projected footprint corners) and ``depth`` (``[B, T]`` camera depth of the centre).
+        """
+        cam = self.cfg.camera
+        corners_w = footprint_corners(self.tgt_pos, self.tgt_size, self.tgt_heading)  # [B, T, 4, 3]
+        b, t = corners_w.shape[:2]
+        uv, depth = project(corners_w.reshape(b, t * 4, 3), self.uav_pos, self.R, self.K)
+        uv, depth = uv.reshape(b, t, 4, 2), depth.reshape(b, t, 4)
+        boxes, clipped, inside = project_boxes(uv, depth > 0, cam.width, cam.height)
+        centre = 0.5 * (boxes[..., :2] + boxes[..., 2:])
+        return clipped, centre, inside, uv, depth.mean(-1)
+
+    # ------------------------------------------------------------------ checkpoints
+    _STATE = (
+        "uav_pos", "uav_vel", "tgt_pos", "tgt_vel", "tgt_acc", "tgt_heading", "tgt_yaw_rate", "tgt_size",
+        "tgt_model", "tgt_class", "tgt_id", "appearance", "scene_seed", "step_count",
+    )
+
+    def state_dict(self) -> dict:
+        state = {k: getattr(self, k).clone() for k in self._STATE}
+        state["generator"] = self.generator.get_state()
+        state["next_id"] = self._next_id
+        return state
+
+    def load_state_dict(self, state: dict) -> None:
+        for k in self._STATE:
+            getattr(self, k).copy_(state[k])
+        self.generator.set_state(state["generator"])
+        self._next_id = int(state["next_id"])

@@ -1,0 +1,18 @@
+"""Replay buffers chosen by ``buffer=uniform|prioritized``."""
+from __future__ import annotations
+
+from torchrl.data import LazyTensorStorage, TensorDictPrioritizedReplayBuffer, TensorDictReplayBuffer
+
+#: the keys a transition needs; the rest of the chain's outputs (world state, detections) stay out of the buffer
+TRANSITION_KEYS = ("observation", "action", ("next", "observation"), ("next", "reward"), ("next", "done"),
+                   ("next", "terminated"))
+
+
+def make_buffer(cfg, batch_size: int):
+    storage = LazyTensorStorage(int(cfg.size))
+    if cfg.kind == "uniform":
+        return TensorDictReplayBuffer(storage=storage, batch_size=batch_size)
+    if cfg.kind == "prioritized":
+        return TensorDictPrioritizedReplayBuffer(alpha=float(cfg.alpha), beta=float(cfg.beta), eps=float(cfg.eps),
+                                                 storage=storage, batch_size=batch_size, priority_key="td_error")
+    raise ValueError(f"buffer.kind: expected 'uniform' or 'prioritized', got {cfg.kind!r}")

@@ -1,0 +1,59 @@
+"""``metrics.csv`` (always) plus, by ``logger.backend``, a TorchRL logger (tensorboard, wandb, mlflow).
+
+``metrics.csv`` has one row per log step; columns are the union of every row's keys, so evaluation and
+loss columns appear once they exist. On resume the rows past the checkpoint's frame count are dropped,
+so the file matches an uninterrupted run's.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+BACKENDS = ("csv", "none", "tensorboard", "wandb", "mlflow")
+
+
+class MetricsLog:
+    def __init__(self, out: Path, cfg, start_frames: int = 0):
+        self.path = Path(out) / "metrics.csv"
+        self.rows: list[dict] = []
+        if start_frames > 0 and self.path.is_file():
+            with self.path.open(newline="") as f:
+                self.rows = [r for r in csv.DictReader(f) if float(r["frames"]) <= start_frames]
+        backend = cfg.logger.backend
+        if backend not in BACKENDS:
+            raise ValueError(f"logger.backend: expected one of {BACKENDS}, got {backend!r}")
+        self.logger = None
+        if backend not in ("csv", "none"):
+            from torchrl.record.loggers import get_logger
+
+            self.logger = get_logger(backend, logger_name=str(out), experiment_name=cfg.logger.project)
+        self._flush()
+
+    def write(self, row: dict) -> None:
+        self.rows.append(dict(row))
+        if self.logger is not None:
+            step = int(row["frames"])
+            for k, v in row.items():
+                if k != "frames" and isinstance(v, (int, float)) and not math.isnan(v):
+                    self.logger.log_scalar(k, float(v), step=step)
+        self._flush()
+
+    def _flush(self) -> None:
+        columns: list[str] = []
+        for r in self.rows:
+            columns += [k for k in r if k not in columns]
+        tmp = self.path.with_suffix(".csv.tmp")
+        with tmp.open("w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=columns or ["frames"])
+            w.writeheader()
+            for r in self.rows:
+                w.writerow({k: _fmt(r.get(k, "")) for k in columns})
+        tmp.replace(self.path)
+
+    def close(self) -> None:
+        self._flush()
+
+
+def _fmt(v):
+    return repr(v) if isinstance(v, float) else v

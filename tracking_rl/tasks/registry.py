@@ -1,0 +1,75 @@
+"""``make_env``: the environment and transform chain for ``task=ibvs`` or ``task=gym``."""
+from __future__ import annotations
+
+from omegaconf import DictConfig, OmegaConf
+from torchrl.envs import Compose, EnvBase, RewardSum, TransformedEnv
+
+from envs.config import ConfigError
+
+TASKS = ("ibvs", "gym")
+
+
+def _sim_node(cfg: DictConfig, num_envs: int) -> dict:
+    node = OmegaConf.to_container(cfg.env, resolve=True)
+    node["num_envs"] = num_envs
+    node["targets"] = OmegaConf.to_container(cfg.scene.targets, resolve=True)
+    node["device"] = cfg.device
+    return node
+
+
+def make_ibvs_env(cfg: DictConfig, num_envs: int, seed: int) -> TransformedEnv:
+    from envs.uav_env import UAVTrackingEnv
+    from tracking_rl.tasks.perception import perception_transforms
+    from tracking_rl.transforms.discrete_action import DiscreteVelocityTransform
+    from tracking_rl.transforms.ibvs_reward import IBVSRewardTransform
+    from tracking_rl.transforms.ibvs_state import IBVSStateTransform
+
+    base = UAVTrackingEnv(_sim_node(cfg, num_envs), seed=seed)
+    cam, task = base.camera, cfg.task
+    stages = perception_transforms(cfg.perception, base)
+    stages.append(IBVSStateTransform(cam.width, cam.height, base.cfg.dt, desired_area_frac=task.desired_area_frac))
+    stages.append(IBVSRewardTransform(cam.width, cam.height, base.cfg.uav.v_max_xy, lost_reward=task.lost_reward,
+                                      **task.reward))
+    if cfg.algo.family == "dqn":
+        stages.append(DiscreteVelocityTransform(task.action_levels))
+    stages.append(RewardSum())
+    return TransformedEnv(base, Compose(*stages))
+
+
+def make_gym_env(cfg: DictConfig, num_envs: int, seed: int) -> TransformedEnv:
+    from torchrl.data import Bounded
+    from torchrl.envs import DoubleToFloat, GymEnv
+
+    from tracking_rl.transforms.discrete_action import DiscreteVelocityTransform
+
+    kwargs = dict(categorical_action_encoding=True, device=cfg.device)
+    if num_envs > 1:
+        kwargs["num_envs"] = num_envs
+    try:
+        base = GymEnv(cfg.task.env_id, **kwargs)
+    except Exception as err:  # gymnasium raises several error types for an unknown id
+        raise ConfigError(f"task.env_id: gymnasium could not make {cfg.task.env_id!r}: {err}") from err
+    stages = [DoubleToFloat()]
+    action = base.full_action_spec_unbatched["action"]
+    if cfg.algo.family == "dqn" and isinstance(action, Bounded):
+        levels = cfg.task.action_levels
+        levels = [int(levels)] * action.shape[-1] if isinstance(levels, int) else list(levels)
+        stages.append(DiscreteVelocityTransform(levels))
+    stages.append(RewardSum())
+    env = TransformedEnv(base, Compose(*stages))
+    env.set_seed(seed)
+    return env
+
+
+def make_env(cfg: DictConfig, num_envs: int | None = None, seed: int | None = None) -> EnvBase:
+    """Build the environment ``cfg.task`` names with ``num_envs`` copies (default ``env.num_envs``)."""
+    n = int(cfg.env.num_envs if num_envs is None else num_envs)
+    if n < 1:
+        raise ConfigError(f"env.num_envs: expected an integer >= 1, got {n}")
+    seed = int(cfg.seed if seed is None else seed)
+    name = cfg.task.name
+    if name == "ibvs":
+        return make_ibvs_env(cfg, n, seed)
+    if name == "gym":
+        return make_gym_env(cfg, n, seed)
+    raise ConfigError(f"task.name: expected one of {TASKS}, got {name!r}")
