@@ -5,8 +5,8 @@ defaults:
   - scene: moving
   - camera: default
   - perception: oracle
-  - algo: td3
   - buffer: uniform
+  - algo: td3
   - logger: csv
   - experiment: null
   - _self_
@@ -17,6 +17,7 @@ threads: 2            # torch intra-op threads (same count -> same numbers)
 resume: false         # continue from <run dir>/checkpoints/last.pt (set hydra.run.dir to the killed run's dir)
 progress: true        # tqdm bar
 objective: mean_return  # the eval.json key a sweeper optimises
+checkpoint: null      # tracking_rl.evaluate: the checkpoint to evaluate
 
 env:                  # the simulator (envs/); env.targets comes from scene=, env.camera from camera=
   num_envs: 8
@@ -51,7 +52,7 @@ eval:
   converge_threshold: 0.05
   converge_hold_s: 1.0
 
-checkpoint:
+checkpointing:
   every_frames: 10_000        # also resets the collector, so a resumed run matches an uninterrupted one
 
 log:
@@ -59,7 +60,7 @@ log:
 
 hydra:
   run:
-    dir: outputs/runs/${now:%Y-%m-%d_%H-%M-%S}_${task.name}_${algo.name}
+    dir: outputs/${hydra:job.name}/${now:%Y-%m-%d_%H-%M-%S}_${task.name}_${algo.name}
   sweep:
     dir: outputs/sweeps/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}_${hydra.job.override_dirname}

@@ -28,7 +28,7 @@ def _positive_int(cfg: DictConfig, key: str) -> None:
 def validate(cfg: DictConfig) -> None:
     """Check the keys the training loop reads before anything is built."""
     for key in ("env.num_envs", "collector.total_frames", "collector.frames_per_batch", "optim.batch_size",
-                "optim.updates_per_batch", "eval.episodes", "eval.every_frames", "checkpoint.every_frames",
+                "optim.updates_per_batch", "eval.episodes", "eval.every_frames", "checkpointing.every_frames",
                 "log.every_batches", "threads"):
         _positive_int(cfg, key)
     if not 0.0 <= float(cfg.algo.gamma) <= 1.0:

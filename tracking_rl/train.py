@@ -41,8 +41,8 @@ def train(cfg: DictConfig, out: Path) -> dict:
     if fpb % env.batch_size.numel():
         raise ValueError(f"collector.frames_per_batch: expected a multiple of env.num_envs={env.batch_size.numel()}, got {fpb}")
 
-    state = {"frames": 0, "batches": 0, "next_eval": int(cfg.eval.every_frames), "next_ckpt": int(cfg.checkpoint.every_frames),
-             "episode_frames": [], "episode_returns": []}
+    state = {"frames": 0, "batches": 0, "next_eval": int(cfg.eval.every_frames), "next_ckpt": int(cfg.checkpointing.every_frames),
+             "episode_frames": [], "episode_returns": [], "losses": {}}
     last = out / "checkpoints" / "last.pt"
     resumed = None
     if cfg.resume and last.is_file():
@@ -73,7 +73,7 @@ def train(cfg: DictConfig, out: Path) -> dict:
         from tqdm import tqdm
 
         bar = tqdm(total=total, initial=state["frames"], unit="frames", dynamic_ncols=True, desc=f"{cfg.task.name}/{cfg.algo.name}")
-    losses: dict[str, list[float]] = {}
+    losses: dict[str, list[float]] = state["losses"]  # since the last log row (kept in checkpoints)
     for batch in collector or ():
         n = batch.numel()
         state["frames"] += n
@@ -103,7 +103,7 @@ def train(cfg: DictConfig, out: Path) -> dict:
             eps = getattr(agent.exploration, "eps", getattr(agent.exploration, "sigma", None))
             if eps is not None:
                 row["exploration"] = float(eps)
-            losses = {}
+            losses.clear()
         if state["frames"] >= state["next_eval"]:
             ev, _ = evaluate_policy(cfg, agent.actor, episodes=int(cfg.eval.train_episodes), seed=int(cfg.eval.seed) + 1)
             row = row or {"frames": state["frames"], "updates": agent.num_updates}
@@ -114,7 +114,7 @@ def train(cfg: DictConfig, out: Path) -> dict:
         if row is not None:
             metrics.write(row)
         if state["frames"] >= state["next_ckpt"] and state["frames"] < total:
-            state["next_ckpt"] += int(cfg.checkpoint.every_frames)
+            state["next_ckpt"] += int(cfg.checkpointing.every_frames)
             save_checkpoint(last, cfg, agent, buffer, env, state)
             collector.reset()  # start fresh episodes, exactly as a resumed run does
     if bar is not None:

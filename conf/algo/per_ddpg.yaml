@@ -1,6 +1,9 @@
+# @package _global_
 # PER-DDPG: DDPG with prioritized replay (priorities from |TD error|, importance weights in the loss).
+# (global package so that it can pick buffer=prioritized; buffer=uniform on the command line still wins)
 defaults:
-  - _ddpg
+  - /algo/_ddpg@algo
   - override /buffer: prioritized
   - _self_
-name: per_ddpg
+algo:
+  name: per_ddpg

@@ -34,6 +34,7 @@ Constructor: ``RenderTransform(camera, world_R=None, world_K=None, *, ...)`` wit
 """
 from __future__ import annotations
 
+import functools
 import time
 
 import cv2
@@ -69,6 +70,24 @@ def polygon_area(uv: torch.Tensor) -> torch.Tensor:
     return 0.5 * (x * y.roll(-1, -1) - x.roll(-1, -1) * y).sum(-1).abs()
 
 
+def inset_polygon(uv: torch.Tensor, area: torch.Tensor) -> torch.Tensor:
+    """Move each edge of convex polygons ``uv`` ``[..., N, 2]`` inwards by ``min(0.5, area / (2 perimeter))`` px.
+
+    OpenCV's polygon fill includes the pixels whose centres lie on the boundary, which adds about half a pixel
+    around the polygon (a 128 x 64 px rectangle fills 129 x 65 pixels); the half-pixel inset removes that bias,
+    so the pixel count of a drawn footprint matches its analytic area. The cap keeps thin slivers from inverting.
+    """
+    e = uv.roll(-1, -2) - uv  # edge i: vertex i -> i + 1
+    length = e.norm(dim=-1, keepdim=True).clamp(min=1e-9)
+    x, y = uv[..., 0], uv[..., 1]
+    orient = torch.sign((x * y.roll(-1, -1) - x.roll(-1, -1) * y).sum(-1, keepdim=True)).unsqueeze(-1)
+    n = orient * torch.stack([-e[..., 1], e[..., 0]], -1) / length  # inward unit normals
+    n_prev = n.roll(1, -2)
+    d = (0.5 * area / length.squeeze(-1).sum(-1).clamp(min=1e-9)).clamp(max=0.5)[..., None, None]
+    denom = (1.0 + (n * n_prev).sum(-1, keepdim=True)).clamp(min=0.1)
+    return uv + d * (n + n_prev) / denom
+
+
 def make_textures(width: int, height: int, num: int, kind: str = "texture", seed: int = 1234) -> np.ndarray:
     """``num`` ground textures ``uint8 [num, height + _PAD, width + _PAD, 3]`` (RGB) of smooth multi-octave noise."""
     h, w = height + _PAD, width + _PAD
@@ -88,6 +107,25 @@ def make_textures(width: int, height: int, num: int, kind: str = "texture", seed
         img = np.asarray(tint, np.float32) * (1.0 + chroma * 0.2) + amp * field[..., None]
         out[i] = np.clip(img, 90, 200).astype(np.uint8)
     return out
+
+
+@functools.lru_cache(maxsize=8)
+def _banks(width: int, height: int, num_textures: int, background: str, jitter: float, noise_std: float):
+    """Cached, read-only: gain levels, textures at each gain ``[levels * num, H + pad, W + pad, 3]``, noise bank."""
+    base = make_textures(width, height, num_textures, background)
+    levels = _LEVELS if jitter > 0 else 1
+    gains = tuple(1.0 + jitter * (2.0 * i / (levels - 1) - 1.0) if levels > 1 else 1.0 for i in range(levels))
+    flat = base.reshape(-1, base.shape[2] * 3)
+    textures = np.concatenate([cv2.convertScaleAbs(flat, alpha=g).reshape(base.shape) for g in gains])
+    textures.setflags(write=False)
+    noise = None
+    if noise_std > 0:
+        g = torch.Generator().manual_seed(4321)  # the bank is fixed; which part a frame reads is random
+        bank = (torch.randn(height * width * 3 * _NOISE_FRAMES, generator=g) * noise_std).round()
+        noise = (bank.clamp(0, 255).to(torch.uint8).numpy(), (-bank).clamp(0, 255).to(torch.uint8).numpy())
+        for a in noise:
+            a.setflags(write=False)
+    return gains, textures, base.shape[0], noise
 
 
 class RenderTransform(ChainTransform):
@@ -125,21 +163,9 @@ class RenderTransform(ChainTransform):
         self.brightness_jitter = float(brightness_jitter)
         self.noise_std = float(noise_std)
         self.target_texture = bool(target_texture)
-        base = make_textures(self.width, self.height, num_textures, background)
-        levels = _LEVELS if self.brightness_jitter > 0 else 1
-        self._gains = [1.0 + self.brightness_jitter * (2.0 * i / max(levels - 1, 1) - 1.0) if levels > 1 else 1.0
-                       for i in range(levels)]
-        # [levels * textures, H + pad, W + pad, 3]: a frame's background is one copy, brightness included
-        self._textures = np.concatenate([cv2.convertScaleAbs(base.reshape(-1, base.shape[2] * 3), alpha=g)
-                                         .reshape(base.shape) for g in self._gains])
-        self._num_base = base.shape[0]
-        self._noise_pos = self._noise_neg = None
-        if self.noise_std > 0:
-            n = self.height * self.width * 3
-            g = torch.Generator().manual_seed(4321)  # the bank is fixed; which part a frame reads is random
-            bank = (torch.randn(n * _NOISE_FRAMES, generator=g) * self.noise_std).round()
-            self._noise_pos = bank.clamp(0, 255).to(torch.uint8).numpy()
-            self._noise_neg = (-bank).clamp(0, 255).to(torch.uint8).numpy()
+        self._gains, self._textures, self._num_base, noise = _banks(
+            self.width, self.height, num_textures, background, self.brightness_jitter, self.noise_std)
+        self._noise_pos, self._noise_neg = noise if noise is not None else (None, None)
 
     @classmethod
     def from_env(cls, env, **kwargs) -> "RenderTransform":
@@ -175,6 +201,7 @@ class RenderTransform(ChainTransform):
         lo, hi = uv.amin(-2), uv.amax(-2)
         on_image = (hi[..., 0] > 0) & (lo[..., 0] < self.width) & (hi[..., 1] > 0) & (lo[..., 1] < self.height)
         draw = front & on_image & (area > 1e-6)
+        uv = inset_polygon(uv, area)
         stripes = None
         if self.target_texture:
             phase = td.get(("targets", "appearance"))[..., 3].float()
@@ -182,10 +209,11 @@ class RenderTransform(ChainTransform):
             x_local = (0.1 + 0.8 * frac - 0.5) * size[..., :1]
             direction = torch.stack([torch.cos(heading), torch.sin(heading)], -1).unsqueeze(-2)
             centre = pos.unsqueeze(-2) + direction * x_local.unsqueeze(-1)
-            s_size = torch.stack([0.12 * size[..., 0], size[..., 1]], -1).unsqueeze(-2).expand(b, t, _STRIPES, 2)
+            s_size = torch.stack([0.12 * size[..., 0], 0.9 * size[..., 1]], -1).unsqueeze(-2).expand(b, t, _STRIPES, 2)
             s_corners = footprint_corners(centre, s_size, heading.unsqueeze(-1).expand(b, t, _STRIPES))
             suv, _ = project(s_corners.reshape(b, t * _STRIPES * 4, 3), cam_pos, R, K)
-            stripes = self._to_cv(suv.reshape(b, t, _STRIPES, 4, 2))
+            suv = suv.reshape(b, t, _STRIPES, 4, 2)
+            stripes = self._to_cv(inset_polygon(suv, polygon_area(suv)))
         return self._to_cv(uv), stripes, area, draw
 
     @staticmethod

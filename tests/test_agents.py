@@ -1,0 +1,79 @@
+import pytest
+import torch
+from tensordict import TensorDict
+from torch import nn
+from torchrl.data import Categorical
+from torchrl.modules import QValueActor
+from torchrl.objectives import DQNLoss, HardUpdate
+
+from tracking_rl.agents.factory import make_agent
+from tracking_rl.agents.networks import DuelingQNet, dueling_q
+from tracking_rl.buffers import TRANSITION_KEYS
+from tracking_rl.tasks import make_env
+
+
+def test_dueling_combination_is_eq_5():
+    v, a = torch.tensor([[2.0]]), torch.tensor([[1.0, 2.0, 6.0]])
+    assert torch.allclose(dueling_q(v, a), torch.tensor([[0.0, 1.0, 5.0]]))
+    # identifiable: a constant added to every advantage changes nothing
+    assert torch.allclose(dueling_q(v, a + 7.0), dueling_q(v, a))
+
+
+@pytest.mark.parametrize("double", [False, True])
+def test_double_estimate_uses_online_argmax_and_target_value(double):
+    spec = Categorical(2)
+    net = nn.Linear(1, 2, bias=False)
+    loss = DQNLoss(QValueActor(net, in_keys=["observation"], spec=spec), delay_value=True, double_dqn=double,
+                   action_space=spec, loss_function="l2")
+    loss.make_value_estimator(gamma=0.5)
+    HardUpdate(loss, value_network_update_interval=1000)  # targets are set by hand below
+    with torch.no_grad():
+        net.weight.copy_(torch.tensor([[1.0], [2.0]]))                     # online: Q(s') = [1, 2] -> argmax 1
+        loss.target_value_network_params["module", "0", "module", "weight"].copy_(torch.tensor([[5.0], [3.0]]))  # target: [5, 3]
+    td = TensorDict({"observation": torch.ones(1, 1), "action": torch.tensor([0]),
+                     "next": {"observation": torch.ones(1, 1), "reward": torch.zeros(1, 1),
+                              "done": torch.zeros(1, 1, dtype=torch.bool), "terminated": torch.zeros(1, 1, dtype=torch.bool)}}, [1])
+    # Q(s, a=0) = 1; DQN: y = 0.5 * max target = 2.5; DDQN: y = 0.5 * target[argmax online] = 1.5
+    y = 1.5 if double else 2.5
+    assert loss(td)["loss"].item() == pytest.approx((1.0 - y) ** 2)
+
+
+@pytest.mark.parametrize("algo,double,dueling", [("dqn", False, False), ("ddqn", True, False), ("dddqn", True, True)])
+def test_dqn_family_configs_pick_the_estimator_and_head(compose, algo, double, dueling):
+    cfg = compose(f"algo={algo}")
+    agent = make_agent(cfg.algo, make_env(cfg, num_envs=2))
+    assert agent.loss.double_dqn is double
+    assert any(isinstance(m, DuelingQNet) for m in agent.actor.modules()) is dueling
+
+
+def _batch(env, n=64):
+    td = env.rollout(n // env.batch_size.numel(), break_when_any_done=False)
+    return td.select(*TRANSITION_KEYS).reshape(-1)
+
+
+@pytest.mark.parametrize("algo", ["dqn", "ddqn", "dddqn", "ddpg", "td3", "per_ddpg"])
+def test_each_algorithm_updates_its_networks_and_targets(compose, algo):
+    torch.manual_seed(0)
+    cfg = compose(f"algo={algo}")
+    env = make_env(cfg, num_envs=4)
+    agent = make_agent(cfg.algo, env)
+    before = {k: v.clone() for k, v in agent.loss.state_dict().items()}
+    batch = _batch(env)
+    logs = agent.update(batch)
+    after = agent.loss.state_dict()
+    online = [k for k in before if "target" not in k and before[k].is_floating_point()]
+    target = [k for k in before if "target" in k]
+    assert any(not torch.equal(before[k], after[k]) for k in online)
+    assert target, "the loss keeps target networks"
+    if cfg.algo.target.kind == "soft":
+        assert any(not torch.equal(before[k], after[k]) for k in target)
+    assert all(torch.isfinite(torch.tensor(v)) for v in logs.values())
+    # the loss wrote |TD error| for prioritized replay
+    assert batch["td_error"].shape == batch.shape and (batch["td_error"] >= 0).all()
+
+
+def test_family_mismatch_is_a_clear_error(compose):
+    cfg = compose("algo=td3")
+    env = make_env(compose("algo=dqn"), num_envs=2)  # categorical action
+    with pytest.raises(ValueError, match="algo=td3 needs a bounded continuous action"):
+        make_agent(cfg.algo, env)

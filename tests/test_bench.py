@@ -1,0 +1,80 @@
+"""``python -m tracking_rl.bench --quick``: the JSON report has every section with positive numbers.
+
+No timing thresholds: the numbers depend on the machine."""
+import json
+import sys
+import warnings
+
+import pytest
+
+with warnings.catch_warnings():
+    # torchrl 0.15 warns about its *own* WeightUpdaterBase subclasses (VanillaWeightUpdater, ...) when torchrl.collectors is
+    # first imported (tracking_rl.train imports it); not our code, and it would otherwise fail under
+    # -W error::DeprecationWarning / pyproject's "error::DeprecationWarning:torchrl.*"
+    warnings.filterwarnings("ignore", message="Creating .* which inherits from WeightUpdaterBase", category=DeprecationWarning)
+    import torchrl.collectors  # noqa: F401
+
+from tracking_rl import bench
+
+
+def _positive(x):
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and x > 0
+
+
+@pytest.fixture(scope="module")
+def quick_report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench") / "bench.json"
+    report = bench.main(["--quick", "--sizes", "1,8", "--out", str(out)])
+    return report, out
+
+
+def test_quick_report_has_every_key(quick_report, capsys):
+    report, out = quick_report
+    assert json.loads(out.read_text()) == json.loads(json.dumps(report))
+
+    m = report["machine"]
+    for key in ("torch", "torchrl", "tensordict", "python"):
+        assert isinstance(m[key], str) and m[key]
+    assert m["torch_threads"] == 2 and _positive(m["cpu_count"])
+
+    assert report["settings"]["quick"] is True and report["settings"]["sizes"] == [1, 8]
+    assert set(report["env"]) == {"1", "8"}
+    for size, row in report["env"].items():
+        for key in ("raw_steps_per_s", "wrapped_steps_per_s", "ratio"):
+            assert _positive(row[key]), (size, key, row[key])
+        assert row["ratio"] == pytest.approx(row["wrapped_steps_per_s"] / row["raw_steps_per_s"])
+
+    render = report["render"]
+    assert render["num_targets"] == 10
+    for key in ("128x128", "640x480"):
+        assert key in render
+        # the renderer is optional: a missing/failing one is reported as null with a note
+        assert _positive(render[key]) or (render[key] is None and render.get("note"))
+
+    assert set(report["train"]) == {"dddqn", "td3"}
+    assert report["train"]["dddqn"]["family"] == "dqn" and report["train"]["td3"]["family"] == "ddpg"
+    for algo, row in report["train"].items():
+        assert row["frames"] == 400
+        for key in ("run_s", "frames_per_s", "updates", "update_s", "updates_per_s", "eval_s"):
+            assert _positive(row[key]), (algo, key, row[key])
+        assert row["updates"] == 2 * 5  # two batches past learning_starts, 5 updates each
+    assert _positive(report["total_s"])
+
+
+def test_stdout_is_one_json_object(capsys):
+    report = bench.main(["--quick", "--sizes", "2", "--skip", "render", "train"])
+    printed = json.loads(capsys.readouterr().out)  # the whole of stdout parses as one object
+    assert printed["env"].keys() == {"2"} and "train" not in printed and "render" not in printed
+    assert printed["settings"] == json.loads(json.dumps(report["settings"]))
+
+
+def test_missing_renderer_reports_null_with_note(monkeypatch):
+    monkeypatch.setitem(sys.modules, "tracking_rl.transforms.render", None)  # import -> ImportError
+    out = bench.bench_render_sizes(0.01, quick=True)
+    assert out["128x128"] is None and out["640x480"] is None
+    assert "bench_render unavailable" in out["note"]
+
+
+def test_bad_sizes_rejected():
+    with pytest.raises(SystemExit):
+        bench.parse_args(["--sizes", "0"])

@@ -1,0 +1,120 @@
+"""End-to-end runs of the training and evaluation apps on tiny configs."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from tracking_rl.train import train
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = [
+    "env.num_envs=4", "env.max_steps=30", "collector.total_frames=400", "collector.frames_per_batch=40",
+    "collector.init_random_frames=80", "collector.learning_starts=80", "optim.updates_per_batch=2",
+    "optim.batch_size=32", "eval.episodes=3", "eval.train_episodes=2", "eval.every_frames=200",
+    "checkpointing.every_frames=200", "log.every_batches=2", "progress=false",
+]
+IBVS_KEYS = ("mean_return", "episodes", "lost_rate", "convergence_time_median_s", "final_error_median")
+
+
+def run_app(module, *overrides, check=True, **kw):
+    env = dict(os.environ, HYDRA_FULL_ERROR="1")
+    proc = subprocess.run([sys.executable, "-m", module, *overrides], cwd=ROOT, env=env, capture_output=True, text=True, **kw)
+    if check and proc.returncode != 0:
+        raise AssertionError(f"{module} failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-5000:]}")
+    return proc
+
+
+@pytest.mark.parametrize("algo", ["dqn", "ddqn", "dddqn", "ddpg", "td3", "per_ddpg"])
+def test_every_algorithm_trains_and_writes_the_run_files(compose, tmp_path, algo):
+    cfg = compose(f"algo={algo}", *TINY)
+    results = train(cfg, tmp_path)
+    saved = json.loads((tmp_path / "eval.json").read_text())
+    assert saved == results
+    for key in IBVS_KEYS:
+        assert isinstance(saved[key], (int, float))
+    assert saved["episodes"] == 3 and saved["train_frames"] == 400
+    assert 0.0 <= saved["lost_rate"] <= 1.0 and 0.0 <= saved["convergence_time_median_s"] <= 3.0  # 30 steps of 0.1 s
+    import csv
+
+    with (tmp_path / "metrics.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    # a row every 2 batches of 40 frames, and one at each periodic evaluation (every 200 frames)
+    assert [int(r["frames"]) for r in rows] == [80, 160, 200, 240, 320, 400]
+    assert [r["eval_mean_return"] != "" for r in rows] == [False, False, True, False, False, True]
+    assert (tmp_path / "checkpoints" / "last.pt").is_file() and (tmp_path / "checkpoints" / "final.pt").is_file()
+    for png in ("errors.png", "returns.png"):
+        assert (tmp_path / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_same_config_and_seed_give_identical_eval_json(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    run_app("tracking_rl.train", "algo=dddqn", *TINY, f"hydra.run.dir={a}")
+    run_app("tracking_rl.train", "algo=dddqn", *TINY, f"hydra.run.dir={b}")
+    assert (a / "eval.json").read_text() == (b / "eval.json").read_text()
+    assert (a / ".hydra" / "config.yaml").is_file()
+    c = tmp_path / "c"
+    run_app("tracking_rl.train", "algo=dddqn", *TINY, "seed=1", f"hydra.run.dir={c}")
+    assert (a / "eval.json").read_text() != (c / "eval.json").read_text()
+
+
+def test_a_run_killed_with_sigkill_resumes_to_the_same_result(tmp_path):
+    longer = [o for o in TINY if not o.startswith("collector.total_frames")] + ["collector.total_frames=1200"]
+    full, killed = tmp_path / "full", tmp_path / "killed"
+    run_app("tracking_rl.train", "algo=per_ddpg", *longer, f"hydra.run.dir={full}")
+    proc = subprocess.Popen([sys.executable, "-m", "tracking_rl.train", "algo=per_ddpg", *longer, f"hydra.run.dir={killed}"],
+                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    ckpt = killed / "checkpoints" / "last.pt"
+    deadline = time.time() + 300
+    while not ckpt.is_file() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.02)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert ckpt.is_file() and not (killed / "eval.json").exists(), "the run must die mid-way for this test to mean anything"
+    run_app("tracking_rl.train", "algo=per_ddpg", *longer, f"hydra.run.dir={killed}", "resume=true")
+    assert (full / "eval.json").read_text() == (killed / "eval.json").read_text()
+    assert (full / "metrics.csv").read_text() == (killed / "metrics.csv").read_text()
+
+
+def test_evaluate_app_on_held_out_seeds(tmp_path):
+    run_dir = tmp_path / "run"
+    run_app("tracking_rl.train", "algo=td3", *TINY, f"hydra.run.dir={run_dir}")
+    out = tmp_path / "eval"
+    run_app("tracking_rl.evaluate", f"checkpoint={run_dir / 'checkpoints' / 'final.pt'}", "eval.episodes=5", "eval.seed=777",
+            f"hydra.run.dir={out}")
+    res = json.loads((out / "eval.json").read_text())
+    assert res["episodes"] == 5 and all(k in res for k in IBVS_KEYS)
+    # the last.pt checkpoint (full state) evaluates to the same numbers as final.pt
+    out2 = tmp_path / "eval2"
+    run_app("tracking_rl.evaluate", f"checkpoint={run_dir / 'checkpoints' / 'last.pt'}", "eval.episodes=5", "eval.seed=777",
+            f"hydra.run.dir={out2}")
+    assert json.loads((out2 / "eval.json").read_text()) == res
+
+
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["algo=sac"], "algo"),
+        (["env.num_envs=-3"], "env.num_envs: expected a positive integer, got -3"),
+        (["env.uav.z_min=50"], "env.uav.z_min/z_max"),
+        (["perception.backend=lidar"], "perception.backend: expected one of"),
+    ],
+)
+def test_bad_input_names_the_key(args, needle, tmp_path):
+    proc = run_app("tracking_rl.train", *TINY, *args, f"hydra.run.dir={tmp_path}", check=False)
+    assert proc.returncode != 0
+    assert needle in proc.stderr + proc.stdout
+
+
+def test_missing_checkpoint_names_the_path(tmp_path):
+    missing = tmp_path / "nope.pt"
+    proc = run_app("tracking_rl.evaluate", f"checkpoint={missing}", f"hydra.run.dir={tmp_path}", check=False)
+    assert proc.returncode != 0 and f"checkpoint: no file at {missing}" in proc.stderr
+    bad = tmp_path / "bad.pt"
+    bad.write_text("not a checkpoint")
+    proc = run_app("tracking_rl.evaluate", f"checkpoint={bad}", f"hydra.run.dir={tmp_path}", check=False)
+    assert proc.returncode != 0 and f"checkpoint: {bad} is not a readable torch checkpoint" in proc.stderr

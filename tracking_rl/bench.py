@@ -1,0 +1,296 @@
+"""``python -m tracking_rl.bench``: throughput of the simulator, the TorchRL chain, the renderer and training.
+
+Prints one JSON object to stdout (``--out FILE`` also writes it):
+
+* ``env``: env steps/s with oracle perception per batch size (``--sizes``, default 1 64 1024) for
+  ``raw`` (the pure simulator: ``world.step(action)`` + ``world.project_targets()``) and ``wrapped`` (the whole
+  TorchRL chain of ``tracking_rl.tasks.make_env``: ``env.step_and_maybe_reset``, i.e. step, perception, IBVS
+  state, reward, auto-reset), and ``ratio`` = wrapped / raw;
+* ``render``: frames/s of ``tracking_rl.transforms.render.bench_render`` at 128x128 and 640x480 with 10
+  targets (``null`` with a ``note`` when the renderer is missing or fails);
+* ``train``: one short ``tracking_rl.train.train`` run per algorithm (``dddqn``, DQN family; ``td3``, DDPG
+  family) in a temporary directory: frames/s of the whole run (collection, updates, final evaluation, plots,
+  checkpoints) and gradient updates/s (time spent inside ``agent.update``);
+* ``machine``: versions, torch threads, CPU count.
+
+Every timing warms up first and then runs for at least ``--min-time`` seconds (1 s; ``--quick``: a smoke
+run with small counts). Threads: ``torch.set_num_threads(--threads)`` (2), the training configs' count too.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Callable, Sequence
+
+import torch
+
+DEFAULT_SIZES = (1, 64, 1024)
+RENDER_SIZES = ((128, 128), (640, 480))
+RENDER_TARGETS = 10
+TRAIN_ALGOS = ("dddqn", "td3")
+
+
+def compose(overrides: Sequence[str] = ()):
+    from envs.gym_wrapper import compose_config
+
+    return compose_config(overrides)
+
+
+def _rate(fn: Callable[[], None], items_per_call: int, min_time: float, warmup: int = 3, min_calls: int = 3) -> dict:
+    """Items/s of ``fn`` (each call handles ``items_per_call`` items), timed for at least ``min_time`` s."""
+    for _ in range(warmup):
+        fn()
+    calls, start = 0, time.perf_counter()
+    while True:
+        fn()
+        calls += 1
+        elapsed = time.perf_counter() - start
+        if calls >= min_calls and elapsed >= min_time:
+            break
+    return {"per_s": calls * items_per_call / elapsed, "seconds": elapsed, "calls": calls}
+
+
+# ---------------------------------------------------------------------------------------------- environment
+def bench_env(num_envs: int, min_time: float, overrides: Sequence[str] = ()) -> dict:
+    """Steps/s (env steps: one per environment per batched step) of the raw world and of the full chain."""
+    from tracking_rl.tasks import make_env
+
+    cfg = compose(["perception=oracle", "algo=td3", *overrides])
+    env = make_env(cfg, num_envs=num_envs, seed=0)
+    gen = torch.Generator().manual_seed(0)
+    space = env.action_spec.space
+    action = space.low + (space.high - space.low) * torch.rand(space.low.shape, generator=gen)
+    world = env.base_env.world
+
+    with torch.no_grad():
+        td = env.reset()
+
+        def raw():
+            world.step(action)
+            world.project_targets()
+
+        state = {"td": td}
+
+        def wrapped():
+            cur = state["td"]
+            cur.set("action", action)
+            _, state["td"] = env.step_and_maybe_reset(cur)
+
+        # the wrapped chain first: the raw loop moves the world without the chain seeing it
+        w = _rate(wrapped, num_envs, min_time)
+        env.reset()
+        r = _rate(raw, num_envs, min_time)
+    env.close()
+    return {
+        "raw_steps_per_s": r["per_s"],
+        "wrapped_steps_per_s": w["per_s"],
+        "ratio": w["per_s"] / r["per_s"],
+        "raw_batched_steps": r["calls"],
+        "wrapped_batched_steps": w["calls"],
+    }
+
+
+# ---------------------------------------------------------------------------------------------- renderer
+def bench_render_sizes(min_time: float, quick: bool) -> dict:
+    out: dict = {"num_targets": RENDER_TARGETS}
+    try:
+        from tracking_rl.transforms.render import bench_render
+    except Exception as err:  # the renderer is optional / may be under construction
+        for w, h in RENDER_SIZES:
+            out[f"{w}x{h}"] = None
+        out["note"] = f"tracking_rl.transforms.render.bench_render unavailable: {type(err).__name__}: {err}"
+        return out
+    notes = []
+    for w, h in RENDER_SIZES:
+        key = f"{w}x{h}"
+        try:
+            probe = 8 if quick else 32
+            fps = float(bench_render(w, h, RENDER_TARGETS, probe, batch=probe))  # also warms up
+            if not quick:
+                batch = 256 if w * h <= 128 * 128 else 32
+                frames = max(batch, int(fps * min_time * 1.2) // batch * batch)
+                fps = float(bench_render(w, h, RENDER_TARGETS, frames, batch=batch))
+            out[key] = fps
+        except Exception as err:
+            out[key] = None
+            notes.append(f"{key}: {type(err).__name__}: {err}")
+    if notes:
+        out["note"] = "; ".join(notes)
+    return out
+
+
+# ---------------------------------------------------------------------------------------------- training
+def train_overrides(algo: str, quick: bool, threads: int) -> list[str]:
+    common = [f"algo={algo}", "progress=false", "logger=none", f"threads={threads}",
+              "eval.every_frames=100000"]
+    if quick:
+        return common + ["collector.total_frames=400", "collector.frames_per_batch=200",
+                         "collector.init_random_frames=200", "collector.learning_starts=200",
+                         "optim.updates_per_batch=5", "optim.batch_size=32", "eval.episodes=1", "env.max_steps=50"]
+    return common + ["collector.total_frames=4000", "eval.episodes=2"]
+
+
+def bench_train(algo: str, quick: bool, threads: int) -> dict:
+    """Wall-clock throughput of one short ``train()`` run; updates/s from the time inside ``agent.update``."""
+    import tracking_rl.train as train_mod
+
+    from omegaconf import DictConfig, OmegaConf
+
+    cfg = compose(train_overrides(algo, quick, threads))
+    # no periodic checkpoint (its collector reset would skew the timing); the group is `checkpointing`
+    # (`checkpoint` before it was renamed): set whichever this config has
+    for key in ("checkpointing", "checkpoint"):
+        if isinstance(cfg.get(key), DictConfig) and "every_frames" in cfg[key]:
+            OmegaConf.update(cfg, f"{key}.every_frames", 100_000)
+    timers = {"update_s": 0.0, "updates": 0, "eval_s": 0.0}
+    make_agent, evaluate_policy = train_mod.make_agent, train_mod.evaluate_policy
+
+    def timed_make_agent(*args, **kwargs):
+        agent = make_agent(*args, **kwargs)
+        update = agent.update
+
+        def timed_update(batch):
+            t0 = time.perf_counter()
+            out = update(batch)
+            timers["update_s"] += time.perf_counter() - t0
+            timers["updates"] += 1
+            return out
+
+        agent.update = timed_update
+        return agent
+
+    def timed_evaluate(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return evaluate_policy(*args, **kwargs)
+        finally:
+            timers["eval_s"] += time.perf_counter() - t0
+
+    train_mod.make_agent, train_mod.evaluate_policy = timed_make_agent, timed_evaluate
+    try:
+        with tempfile.TemporaryDirectory(prefix="tracking_rl_bench_") as tmp:
+            t0 = time.perf_counter()
+            results = train_mod.train(cfg, Path(tmp))
+            run_s = time.perf_counter() - t0
+    finally:
+        train_mod.make_agent, train_mod.evaluate_policy = make_agent, evaluate_policy
+    frames = int(results["train_frames"])
+    return {
+        "frames": frames,
+        "run_s": run_s,
+        "frames_per_s": frames / run_s,
+        "updates": timers["updates"],
+        "update_s": timers["update_s"],
+        "updates_per_s": timers["updates"] / timers["update_s"] if timers["update_s"] > 0 else None,
+        "eval_s": timers["eval_s"],
+        "num_envs": int(cfg.env.num_envs),
+        "batch_size": int(cfg.optim.batch_size),
+        "family": str(cfg.algo.family),
+    }
+
+
+# ---------------------------------------------------------------------------------------------- main
+def threading_probe(threads: int, reps: int = 20) -> dict:
+    """Microseconds per ``torch.sin`` of 4096 floats at ``threads`` and at 1 thread.
+
+    On a small, shared machine OpenMP's spin-waiting workers can make every parallel element-wise op cost
+    a scheduler time slice (~ms instead of us); that slows every timing here and is flagged in ``warnings``.
+    """
+    x = torch.rand(4096)
+    out = {}
+    for n in (threads, 1):
+        torch.set_num_threads(n)
+        torch.sin(x)
+        t0 = time.perf_counter()
+        for _ in range(reps):
+            torch.sin(x)
+        out[f"sin4096_us_{n}_threads"] = (time.perf_counter() - t0) / reps * 1e6
+    torch.set_num_threads(threads)
+    return out
+
+
+def machine_info(threads: int) -> dict:
+    import tensordict
+    import torchrl
+
+    probe = threading_probe(threads)
+    warnings = []
+    slow, fast = probe[f"sin4096_us_{threads}_threads"], probe["sin4096_us_1_threads"]
+    if threads > 1 and slow > 20 * fast and slow > 200:
+        warnings.append(
+            f"parallel element-wise ops are {slow / fast:.0f}x slower with {threads} threads than with 1 "
+            f"({slow:.0f} us vs {fast:.0f} us): OpenMP workers are starved (shared/overloaded CPU); every number "
+            "below is affected. Try OMP_WAIT_POLICY=PASSIVE or --threads 1."
+        )
+    return {
+        **probe,
+        "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY"),
+        "omp_num_threads": os.environ.get("OMP_NUM_THREADS"),
+        "load_avg_1min": os.getloadavg()[0] if hasattr(os, "getloadavg") else None,
+        "warnings": warnings,
+        "torch": torch.__version__, "torchrl": torchrl.__version__, "tensordict": tensordict.__version__,
+        "python": platform.python_version(), "platform": platform.platform(), "processor": platform.machine(),
+        "torch_threads": torch.get_num_threads(), "requested_threads": threads, "cpu_count": os.cpu_count(),
+        "affinity_cpus": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
+    }
+
+
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python -m tracking_rl.bench", description=__doc__.split("\n\n")[0])
+    p.add_argument("--quick", action="store_true", help="fast smoke run: small counts, short timings")
+    p.add_argument("--sizes", type=lambda s: [int(x) for x in s.split(",") if x], nargs="+", default=None,
+                   help="env batch sizes, e.g. --sizes 1 64 1024 or --sizes 1,64 (default 1 64 1024)")
+    p.add_argument("--min-time", type=float, default=None, help="seconds per timing (default 1.0; --quick 0.05)")
+    p.add_argument("--threads", type=int, default=2, help="torch intra-op threads (default 2)")
+    p.add_argument("--skip", nargs="*", default=[], choices=["env", "render", "train"], help="sections to skip")
+    p.add_argument("--out", type=Path, default=None, help="also write the JSON here")
+    args = p.parse_args(argv)
+    args.sizes = sorted({n for group in args.sizes for n in group}) if args.sizes else list(DEFAULT_SIZES)
+    if any(n < 1 for n in args.sizes):
+        p.error(f"--sizes: expected positive batch sizes, got {args.sizes}")
+    if args.min_time is None:
+        args.min_time = 0.05 if args.quick else 1.0
+    return args
+
+
+def run(args: argparse.Namespace) -> dict:
+    torch.set_num_threads(args.threads)
+    t0 = time.perf_counter()
+    report: dict = {
+        "machine": machine_info(args.threads),
+        "settings": {"quick": args.quick, "min_time_s": args.min_time, "sizes": args.sizes,
+                     "perception": "oracle", "render_targets": RENDER_TARGETS, "train_algos": list(TRAIN_ALGOS)},
+    }
+    if "env" not in args.skip:
+        report["env"] = {str(n): bench_env(n, args.min_time) for n in args.sizes}
+    if "render" not in args.skip:
+        report["render"] = bench_render_sizes(args.min_time, args.quick)
+    if "train" not in args.skip:
+        report["train"] = {}
+        for algo in TRAIN_ALGOS:
+            report["train"][algo] = bench_train(algo, args.quick, args.threads)
+            torch.set_num_threads(args.threads)  # train() sets the config's count
+    report["total_s"] = time.perf_counter() - t0
+    return report
+
+
+def main(argv: Sequence[str] | None = None) -> dict:
+    args = parse_args(argv)
+    report = run(args)
+    text = json.dumps(report, indent=2)
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(text + "\n")
+    print(text)
+    sys.stdout.flush()
+    return report
+
+
+if __name__ == "__main__":
+    main()
