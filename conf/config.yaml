@@ -1,6 +1,7 @@
 # tracking-rl: one training loop for every task and algorithm; every experiment is a config.
 # python -m tracking_rl.train [group=option ...] [key=value ...]     (-m for sweeps)
 defaults:
+  - _self_            # first: the groups and experiment/ files below override these values
   - task: ibvs
   - scene: moving
   - camera: default
@@ -9,11 +10,10 @@ defaults:
   - algo: td3
   - logger: csv
   - experiment: null
-  - _self_
 
 seed: 0
 device: cpu
-threads: 2            # torch intra-op threads (same count -> same numbers)
+threads: 1            # torch intra-op threads (same count -> same numbers; 1 is fastest for these small nets)
 resume: false         # continue from <run dir>/checkpoints/last.pt (set hydra.run.dir to the killed run's dir)
 progress: true        # tqdm bar
 objective: mean_return  # the eval.json key a sweeper optimises
@@ -58,13 +58,14 @@ checkpointing:
 log:
   every_batches: 5
 
+report:                       # tracking_rl.report: tabulate a sweep
+  dir: null
+  group_by: [task.name, algo.name, algo.gamma, buffer.kind]
+  metrics: [mean_return, lost_rate, convergence_time_median_s, final_error_median]
+
 hydra:
   run:
     dir: outputs/${hydra:job.name}/${now:%Y-%m-%d_%H-%M-%S}_${task.name}_${algo.name}
   sweep:
     dir: outputs/sweeps/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${hydra.job.num}_${hydra.job.override_dirname}
-  job:
-    config:
-      override_dirname:
-        exclude_keys: [resume]
+    subdir: ${hydra.job.num}_${task.name}_${algo.name}_seed${seed}   # the job's overrides: <subdir>/.hydra/overrides.yaml

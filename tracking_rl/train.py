@@ -61,7 +61,7 @@ def train(cfg: DictConfig, out: Path) -> dict:
         collector = Collector(
             env, agent.policy, frames_per_batch=fpb, total_frames=remaining,
             init_random_frames=max(int(cfg.collector.init_random_frames) - state["frames"], 0),
-            trust_policy=True, auto_register_policy_transforms=True,
+            trust_policy=True, auto_register_policy_transforms=False,
         )
         if resumed is not None:
             load_env_state(env, resumed["env"])

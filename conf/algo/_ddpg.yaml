@@ -4,7 +4,7 @@ td3: false
 gamma: 0.99
 actor_lr: 3.0e-4
 critic_lr: 1.0e-3
-hidden: [256, 256]
+hidden: [128, 128]
 loss_function: l2
 grad_clip: 0.0
 policy_noise: 0.2             # TD3 target smoothing (action units)

@@ -4,7 +4,7 @@ double: false
 dueling: false
 gamma: 0.99
 lr: 5.0e-4
-hidden: [256, 256]
+hidden: [128, 128]
 loss_function: smooth_l1
 grad_clip: 10.0
 eps_init: 1.0

@@ -42,6 +42,8 @@ class Agent:
     # ------------------------------------------------------------------ one gradient step
     def update(self, batch: TensorDictBase) -> dict[str, float]:
         cfg = self.cfg
+        if "td_error" in batch.keys():  # a batch seen before: the loss writes a fresh one
+            del batch["td_error"]
         out = self.loss(batch)
         logs = {}
         if cfg.family == "dqn":

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from omegaconf import DictConfig, OmegaConf
-from torchrl.envs import Compose, EnvBase, RewardSum, TransformedEnv
+from torchrl.envs import Compose, EnvBase, InitTracker, RewardSum, TransformedEnv
 
 from envs.config import ConfigError
 
@@ -32,7 +32,7 @@ def make_ibvs_env(cfg: DictConfig, num_envs: int, seed: int) -> TransformedEnv:
                                       **task.reward))
     if cfg.algo.family == "dqn":
         stages.append(DiscreteVelocityTransform(task.action_levels))
-    stages.append(RewardSum())
+    stages += [RewardSum(), InitTracker()]  # InitTracker: the OU exploration noise resets on is_init
     return TransformedEnv(base, Compose(*stages))
 
 
@@ -55,8 +55,13 @@ def make_gym_env(cfg: DictConfig, num_envs: int, seed: int) -> TransformedEnv:
         levels = cfg.task.action_levels
         levels = [int(levels)] * action.shape[-1] if isinstance(levels, int) else list(levels)
         stages.append(DiscreteVelocityTransform(levels))
-    stages.append(RewardSum())
-    env = TransformedEnv(base, Compose(*stages))
+    stages += [RewardSum(), InitTracker()]
+    if isinstance(base, TransformedEnv):  # GymEnv(num_envs > 1) already comes wrapped: extend its chain
+        for stage in stages:
+            base.append_transform(stage)
+        env = base
+    else:
+        env = TransformedEnv(base, Compose(*stages))
     env.set_seed(seed)
     return env
 

@@ -1,0 +1,63 @@
+"""Hydra multirun: the basic launcher, joblib, submitit (local) and the Optuna sweeper, on tiny configs."""
+import json
+from pathlib import Path
+
+import yaml
+
+from tests.test_train import TINY, run_app
+
+
+def _evals(sweep: Path):
+    return sorted(sweep.rglob("eval.json"))
+
+
+def test_basic_multirun_over_algorithms_and_seeds(tmp_path):
+    run_app("tracking_rl.train", "-m", "algo=dqn,ddqn", "seed=0,1", *TINY, f"hydra.sweep.dir={tmp_path}")
+    evals = _evals(tmp_path)
+    assert len(evals) == 4
+    names = sorted(p.parent.name for p in evals)
+    assert names == ["0_ibvs_dqn_seed0", "1_ibvs_dqn_seed1", "2_ibvs_ddqn_seed0", "3_ibvs_ddqn_seed1"]
+    curves = {(p.parent / "metrics.csv").read_text() for p in evals}
+    assert len(curves) == 4  # four different runs, not four copies
+
+
+def test_buffer_and_gamma_sweep_with_the_joblib_launcher(tmp_path):
+    run_app("tracking_rl.train", "-m", "hydra/launcher=parallel", "algo=dddqn", "algo.gamma=0.9,0.99",
+            "buffer=uniform,prioritized", *TINY, f"hydra.sweep.dir={tmp_path}")
+    evals = _evals(tmp_path)
+    assert len(evals) == 4
+    cfgs = [yaml.safe_load((p.parent / ".hydra" / "config.yaml").read_text()) for p in evals]
+    assert sorted((c["algo"]["gamma"], c["buffer"]["kind"]) for c in cfgs) == [
+        (0.9, "prioritized"), (0.9, "uniform"), (0.99, "prioritized"), (0.99, "uniform")]
+
+
+def test_submitit_local_launcher(tmp_path):
+    run_app("tracking_rl.train", "-m", "hydra/launcher=local_queue", "algo=per_ddpg", *TINY, f"hydra.sweep.dir={tmp_path}")
+    evals = _evals(tmp_path)
+    assert len(evals) == 1 and (tmp_path / ".submitit").is_dir()
+    cfg = yaml.safe_load((evals[0].parent / ".hydra" / "config.yaml").read_text())
+    assert cfg["buffer"]["kind"] == "prioritized"  # per_ddpg brings prioritized replay
+
+
+def test_optuna_sweeper_records_the_best_trial(tmp_path):
+    run_app("tracking_rl.train", "-m", "experiment=tune_td3", "hydra.sweeper.n_trials=2", *TINY, f"hydra.sweep.dir={tmp_path}")
+    evals = _evals(tmp_path)
+    assert len(evals) == 2
+    best = yaml.safe_load((tmp_path / "optimization_results.yaml").read_text())
+    values = [json.loads(p.read_text())["mean_return"] for p in evals]
+    assert abs(best["best_value"] - max(values)) < 1e-6
+
+
+def test_report_tabulates_a_sweep_over_seeds(tmp_path):
+    run_app("tracking_rl.train", "-m", "algo=dqn,dddqn", "seed=0,1", *TINY, f"hydra.sweep.dir={tmp_path}")
+    run_app("tracking_rl.report", f"report.dir={tmp_path}", f"hydra.run.dir={tmp_path / 'report_log'}")
+    import csv
+
+    with (tmp_path / "report.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["algo.name"], r["runs"]) for r in rows] == [("dddqn", "2"), ("dqn", "2")]
+    for r in rows:
+        name = r["algo.name"]
+        vals = [json.loads(p.read_text())["mean_return"] for p in tmp_path.glob(f"*_{name}_seed*/eval.json")]
+        assert abs(float(r["mean_return_mean"]) - sum(vals) / 2) < 1e-6
+    assert "± " in (tmp_path / "report.md").read_text()

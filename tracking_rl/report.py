@@ -1,0 +1,100 @@
+"""``python -m tracking_rl.report report.dir=outputs/sweeps/<sweep>``: one table for a sweep.
+
+Collects every ``eval.json`` under ``report.dir`` with its job's resolved config, groups the runs by the
+``report.group_by`` config keys (seeds pooled), and writes ``report.csv`` and ``report.md`` (mean, std and
+count per metric) into ``report.dir``; the table also goes to the log.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import logging
+import math
+from pathlib import Path
+
+import hydra
+import yaml
+from omegaconf import DictConfig, OmegaConf
+
+log = logging.getLogger("tracking_rl.report")
+
+
+def _select(cfg: dict, key: str):
+    node = cfg
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return node
+
+
+def collect(root: Path) -> list[tuple[dict, dict]]:
+    """``(config, eval)`` pairs of every finished run under ``root``."""
+    runs = []
+    for ev in sorted(root.rglob("eval.json")):
+        conf = ev.parent / ".hydra" / "config.yaml"
+        cfg = yaml.safe_load(conf.read_text()) if conf.is_file() else {}
+        runs.append((cfg, json.loads(ev.read_text())))
+    return runs
+
+
+def summarise(runs, group_by: list[str], metrics: list[str]) -> list[dict]:
+    groups: dict[tuple, list[dict]] = {}
+    for cfg, ev in runs:
+        groups.setdefault(tuple(_select(cfg, k) for k in group_by), []).append(ev)
+    rows = []
+    for key, evs in sorted(groups.items(), key=lambda kv: tuple(str(x) for x in kv[0])):
+        row = dict(zip(group_by, key))
+        row["runs"] = len(evs)
+        for m in metrics:
+            vals = [float(e[m]) for e in evs if m in e]
+            if not vals:
+                continue
+            mean = sum(vals) / len(vals)
+            std = math.sqrt(sum((v - mean) ** 2 for v in vals) / (len(vals) - 1)) if len(vals) > 1 else 0.0
+            row[f"{m}_mean"], row[f"{m}_std"] = mean, std
+        rows.append(row)
+    return rows
+
+
+def to_markdown(rows: list[dict], group_by: list[str], metrics: list[str]) -> str:
+    head = group_by + ["runs"] + metrics
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        cells = [str(r.get(k)) for k in group_by] + [str(r["runs"])]
+        for m in metrics:
+            cells.append(f"{r[m + '_mean']:.3f} ± {r[m + '_std']:.3f}" if f"{m}_mean" in r else "-")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_report(root: Path, group_by: list[str], metrics: list[str]) -> list[dict]:
+    if not root.is_dir():
+        raise FileNotFoundError(f"report.dir: no directory at {root}")
+    runs = collect(root)
+    if not runs:
+        raise FileNotFoundError(f"report.dir: no eval.json under {root}")
+    rows = summarise(runs, group_by, metrics)
+    with (root / "report.csv").open("w", newline="") as f:
+        cols: list[str] = []
+        for r in rows:
+            cols += [k for k in r if k not in cols]
+        w = csv.DictWriter(f, fieldnames=cols)
+        w.writeheader()
+        w.writerows(rows)
+    (root / "report.md").write_text(to_markdown(rows, group_by, metrics))
+    return rows
+
+
+@hydra.main(config_path="../conf", config_name="config", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    rep = cfg.report
+    if not rep.dir:
+        raise ValueError("report.dir: expected a run or sweep directory (report.dir=outputs/sweeps/<sweep>)")
+    group_by, metrics = list(rep.group_by), list(rep.metrics)
+    rows = write_report(Path(hydra.utils.to_absolute_path(rep.dir)), group_by, metrics)
+    log.info("\n%s", to_markdown(rows, group_by, metrics))
+
+
+if __name__ == "__main__":
+    main()
