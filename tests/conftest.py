@@ -14,14 +14,6 @@ torch.set_num_threads(2)
 @pytest.fixture
 def compose():
     """``compose(*overrides)``: the project's Hydra config, composed for real (no hydra app run)."""
-    from hydra import compose as hydra_compose
-    from hydra import initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
+    from envs.gym_wrapper import compose_config
 
-    def _compose(*overrides):
-        GlobalHydra.instance().clear()
-        with initialize_config_dir(version_base="1.3", config_dir=str(ROOT / "conf")):
-            return hydra_compose("config", overrides=list(overrides), return_hydra_config=False)
-
-    yield _compose
-    GlobalHydra.instance().clear()
+    return lambda *overrides: compose_config(overrides)

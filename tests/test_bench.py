@@ -35,12 +35,12 @@ def test_quick_report_has_every_key(quick_report, capsys):
     m = report["machine"]
     for key in ("torch", "torchrl", "tensordict", "python"):
         assert isinstance(m[key], str) and m[key]
-    assert m["torch_threads"] == 2 and _positive(m["cpu_count"])
+    assert m["torch_threads"] == 1 and _positive(m["cpu_count"])
 
     assert report["settings"]["quick"] is True and report["settings"]["sizes"] == [1, 8]
     assert set(report["env"]) == {"1", "8"}
     for size, row in report["env"].items():
-        for key in ("raw_steps_per_s", "wrapped_steps_per_s", "ratio"):
+        for key in ("raw_steps_per_s", "env_steps_per_s", "wrapped_steps_per_s", "ratio", "env_overhead", "chain_cost"):
             assert _positive(row[key]), (size, key, row[key])
         assert row["ratio"] == pytest.approx(row["wrapped_steps_per_s"] / row["raw_steps_per_s"])
 

@@ -3,9 +3,11 @@
 Prints one JSON object to stdout (``--out FILE`` also writes it):
 
 * ``env``: env steps/s with oracle perception per batch size (``--sizes``, default 1 64 1024) for
-  ``raw`` (the pure simulator: ``world.step(action)`` + ``world.project_targets()``) and ``wrapped`` (the whole
-  TorchRL chain of ``tracking_rl.tasks.make_env``: ``env.step_and_maybe_reset``, i.e. step, perception, IBVS
-  state, reward, auto-reset), and ``ratio`` = wrapped / raw;
+  ``raw`` (the pure simulator: ``world.step(action)`` + ``world.project_targets()``), ``env`` (the same world as
+  a TorchRL ``EnvBase``: ``UAVTrackingEnv.step_and_maybe_reset``) and ``wrapped`` (the whole TorchRL chain of
+  ``tracking_rl.tasks.make_env``: step, oracle perception, IBVS state, reward, auto-reset);
+  ``env_overhead`` = time of the TorchRL env step / raw step, ``chain_cost`` = time of the full chain / raw step,
+  ``ratio`` = wrapped / raw steps/s;
 * ``render``: frames/s of ``tracking_rl.transforms.render.bench_render`` at 128x128 and 640x480 with 10
   targets (``null`` with a ``note`` when the renderer is missing or fails);
 * ``train``: one short ``tracking_rl.train.train`` run per algorithm (``dddqn``, DQN family; ``td3``, DDPG
@@ -75,21 +77,28 @@ def bench_env(num_envs: int, min_time: float, overrides: Sequence[str] = ()) -> 
             world.step(action)
             world.project_targets()
 
-        state = {"td": td}
+        def stepper(e, start):
+            state = {"td": start}
 
-        def wrapped():
-            cur = state["td"]
-            cur.set("action", action)
-            _, state["td"] = env.step_and_maybe_reset(cur)
+            def step():
+                cur = state["td"]
+                cur.set("action", action)
+                _, state["td"] = e.step_and_maybe_reset(cur)
 
-        # the wrapped chain first: the raw loop moves the world without the chain seeing it
-        w = _rate(wrapped, num_envs, min_time)
-        env.reset()
+            return step
+
+        # the TorchRL loops first: the raw loop moves the world without the env seeing it
+        w = _rate(stepper(env, td), num_envs, min_time)
+        base = env.base_env
+        b = _rate(stepper(base, base.reset()), num_envs, min_time)
         r = _rate(raw, num_envs, min_time)
     env.close()
     return {
         "raw_steps_per_s": r["per_s"],
+        "env_steps_per_s": b["per_s"],
         "wrapped_steps_per_s": w["per_s"],
+        "env_overhead": r["per_s"] / b["per_s"],
+        "chain_cost": r["per_s"] / w["per_s"],
         "ratio": w["per_s"] / r["per_s"],
         "raw_batched_steps": r["calls"],
         "wrapped_batched_steps": w["calls"],
@@ -128,7 +137,7 @@ def bench_render_sizes(min_time: float, quick: bool) -> dict:
 # ---------------------------------------------------------------------------------------------- training
 def train_overrides(algo: str, quick: bool, threads: int) -> list[str]:
     common = [f"algo={algo}", "progress=false", "logger=none", f"threads={threads}",
-              "eval.every_frames=100000"]
+              "eval.every_frames=100000", "checkpointing.every_frames=100000"]
     if quick:
         return common + ["collector.total_frames=400", "collector.frames_per_batch=200",
                          "collector.init_random_frames=200", "collector.learning_starts=200",
@@ -140,14 +149,7 @@ def bench_train(algo: str, quick: bool, threads: int) -> dict:
     """Wall-clock throughput of one short ``train()`` run; updates/s from the time inside ``agent.update``."""
     import tracking_rl.train as train_mod
 
-    from omegaconf import DictConfig, OmegaConf
-
     cfg = compose(train_overrides(algo, quick, threads))
-    # no periodic checkpoint (its collector reset would skew the timing); the group is `checkpointing`
-    # (`checkpoint` before it was renamed): set whichever this config has
-    for key in ("checkpointing", "checkpoint"):
-        if isinstance(cfg.get(key), DictConfig) and "every_frames" in cfg[key]:
-            OmegaConf.update(cfg, f"{key}.every_frames", 100_000)
     timers = {"update_s": 0.0, "updates": 0, "eval_s": 0.0}
     make_agent, evaluate_policy = train_mod.make_agent, train_mod.evaluate_policy
 
@@ -247,7 +249,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--sizes", type=lambda s: [int(x) for x in s.split(",") if x], nargs="+", default=None,
                    help="env batch sizes, e.g. --sizes 1 64 1024 or --sizes 1,64 (default 1 64 1024)")
     p.add_argument("--min-time", type=float, default=None, help="seconds per timing (default 1.0; --quick 0.05)")
-    p.add_argument("--threads", type=int, default=2, help="torch intra-op threads (default 2)")
+    p.add_argument("--threads", type=int, default=1, help="torch intra-op threads (default 1, as the configs)")
     p.add_argument("--skip", nargs="*", default=[], choices=["env", "render", "train"], help="sections to skip")
     p.add_argument("--out", type=Path, default=None, help="also write the JSON here")
     args = p.parse_args(argv)
