@@ -46,9 +46,11 @@ optim:
 
 eval:
   episodes: 20
-  seed: 100_000               # held-out: training envs use `seed`
-  every_frames: 10_000        # periodic evaluation during training
-  train_episodes: 8           # episodes per periodic evaluation
+  seed: 100_000               # held-out test episodes: training envs use `seed`
+  val_seed: 200_000           # validation episodes of the periodic evaluation
+  every_frames: 10_000        # periodic validation during training
+  train_episodes: 16          # episodes per validation
+  select: best                # final policy: best on validation (objective) | last
   converge_threshold: 0.05
   converge_hold_s: 1.0
 

@@ -82,7 +82,7 @@ class UAVTrackingGymEnv(gym.Env):
         self._env = make_env(cfg, num_envs=1, seed=int(seed))
         base = self._env.base_env
         self.max_steps = int(base.cfg.max_steps)
-        space = self._env.action_spec.space
+        space = base.action_spec.space  # physical units; the chain's agents see [-1, 1]
         self._low = space.low.reshape(-1, 3)[0].to(torch.float32)
         self._high = space.high.reshape(-1, 3)[0].to(torch.float32)
         self.action_space = spaces.Box(self._low.numpy().copy(), self._high.numpy().copy(), shape=(3,), dtype=np.float32)
@@ -103,7 +103,8 @@ class UAVTrackingGymEnv(gym.Env):
             raise RuntimeError("UAVTrackingGymEnv.step: call reset() before step()")
         act = self._check_action(action)
         td = self._td.clone(False)
-        td.set("action", act.unsqueeze(0))
+        # the DDPG-family chain takes the command normalised to [-1, 1] (NormalizedActionTransform)
+        td.set("action", (2.0 * (act - self._low) / (self._high - self._low) - 1.0).unsqueeze(0))
         td = self._env.step(td)
         nxt = td.get("next")
         reward = float(nxt.get("reward").reshape(-1)[0])

@@ -95,8 +95,9 @@ def test_matches_the_torchrl_chain():
     for k in range(5):
         a = np.array([0.5, -0.3, 0.1 * k], dtype=np.float32)
         obs, r, *_ = genv.step(a)
-        td["action"] = torch.from_numpy(a)[None]
+        td["action"] = (torch.from_numpy(a) / torch.tensor([3.0, 3.0, 1.5]))[None]  # the agents' [-1, 1] action
         td = chain.step(td)
+        assert torch.allclose(td["next", "uav", "command"][0], torch.from_numpy(a))
         np.testing.assert_array_equal(obs, td["next", "observation"][0].numpy())
         assert r == pytest.approx(float(td["next", "reward"]))
         td = step_mdp(td)

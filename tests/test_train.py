@@ -46,9 +46,20 @@ def test_every_algorithm_trains_and_writes_the_run_files(compose, tmp_path, algo
     # a row every 2 batches of 40 frames, and one at each periodic evaluation (every 200 frames)
     assert [int(r["frames"]) for r in rows] == [80, 160, 200, 240, 320, 400]
     assert [r["eval_mean_return"] != "" for r in rows] == [False, False, True, False, False, True]
-    assert (tmp_path / "checkpoints" / "last.pt").is_file() and (tmp_path / "checkpoints" / "final.pt").is_file()
+    for name in ("last.pt", "best.pt", "final.pt"):
+        assert (tmp_path / "checkpoints" / name).is_file()
+    # the final policy is the one that validated best (periodic validations at 200 and 400 frames)
+    val = {int(r["frames"]): float(r["eval_mean_return"]) for r in rows if r["eval_mean_return"]}
+    assert saved["selected_frames"] == max(val, key=lambda f: (val[f], -f))
     for png in ("errors.png", "returns.png"):
         assert (tmp_path / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_select_last_evaluates_the_final_policy(compose, tmp_path):
+    res = train(compose("algo=ddpg", "eval.select=last", *TINY), tmp_path)
+    assert res["selected_frames"] == 400
+    with pytest.raises(ValueError, match="eval.select"):
+        train(compose("algo=ddpg", "eval.select=median", *TINY), tmp_path / "bad")
 
 
 def test_same_config_and_seed_give_identical_eval_json(tmp_path):

@@ -37,5 +37,7 @@ def validate(cfg: DictConfig) -> None:
         for key in ("eps_init", "eps_end"):
             if not 0.0 <= float(cfg.algo[key]) <= 1.0:
                 raise ConfigError(f"algo.{key}: expected a probability in [0, 1], got {cfg.algo[key]}")
+    if cfg.eval.select not in ("best", "last"):
+        raise ConfigError(f"eval.select: expected 'best' or 'last', got {cfg.eval.select!r}")
     if cfg.objective is None:
         raise ConfigError("objective: expected an eval.json key for sweepers to optimise, got null")

@@ -1,7 +1,10 @@
 """``python -m tracking_rl.train``: one training loop for every task and algorithm (a Hydra app).
 
-collect (TorchRL ``Collector``) -> replay buffer -> ``agent.update`` -> target update -> log / evaluate /
-checkpoint, then a final held-out evaluation that writes ``eval.json`` and the plots. The run directory
+collect (TorchRL ``Collector``) -> replay buffer -> ``agent.update`` -> target update -> log / validate /
+checkpoint, then a final held-out evaluation that writes ``eval.json`` and the plots. With
+``eval.select=best`` (default) the final evaluation uses the policy that scored best (``objective``) on the
+periodic validation episodes (``eval.val_seed``), which are disjoint from the held-out test episodes
+(``eval.seed``); ``eval.select=last`` takes the policy as it is at the end. The run directory
 holds Hydra's resolved config (``.hydra/``), ``metrics.csv``, ``checkpoints/``, ``eval.json`` and PNG plots.
 """
 from __future__ import annotations
@@ -42,8 +45,9 @@ def train(cfg: DictConfig, out: Path) -> dict:
         raise ValueError(f"collector.frames_per_batch: expected a multiple of env.num_envs={env.batch_size.numel()}, got {fpb}")
 
     state = {"frames": 0, "batches": 0, "next_eval": int(cfg.eval.every_frames), "next_ckpt": int(cfg.checkpointing.every_frames),
-             "episode_frames": [], "episode_returns": [], "losses": {}}
+             "episode_frames": [], "episode_returns": [], "losses": {}, "best": None}
     last = out / "checkpoints" / "last.pt"
+    last.parent.mkdir(parents=True, exist_ok=True)
     resumed = None
     if cfg.resume and last.is_file():
         resumed = ckpt.load(last)
@@ -105,7 +109,11 @@ def train(cfg: DictConfig, out: Path) -> dict:
                 row["exploration"] = float(eps)
             losses.clear()
         if state["frames"] >= state["next_eval"]:
-            ev, _ = evaluate_policy(cfg, agent.actor, episodes=int(cfg.eval.train_episodes), seed=int(cfg.eval.seed) + 1)
+            # validation episodes: seeds of their own, apart from both training and the final held-out test
+            ev, _ = evaluate_policy(cfg, agent.actor, episodes=int(cfg.eval.train_episodes), seed=int(cfg.eval.val_seed))
+            if state["best"] is None or ev[cfg.objective] > state["best"]["value"]:
+                state["best"] = {"value": ev[cfg.objective], "frames": state["frames"]}
+                torch.save(policy_weights(cfg, agent), out / "checkpoints" / "best.pt")
             row = row or {"frames": state["frames"], "updates": agent.num_updates}
             row.update({f"eval_{k}": v for k, v in ev.items()})
             state["next_eval"] += int(cfg.eval.every_frames)
@@ -124,16 +132,28 @@ def train(cfg: DictConfig, out: Path) -> dict:
         save_checkpoint(last, cfg, agent, buffer, env, state)
     metrics.close()
 
+    final = policy_weights(cfg, agent)
+    selected = state["frames"]
+    if cfg.eval.select == "best" and state["best"] is not None:
+        final = torch.load(out / "checkpoints" / "best.pt", weights_only=False)
+        agent.loss.load_state_dict(final["agent"]["loss"])
+        selected = state["best"]["frames"]
+    torch.save(final, out / "checkpoints" / "final.pt")
     results, traces = evaluate_policy(cfg, agent.actor)
     results["train_frames"] = state["frames"]
+    results["selected_frames"] = selected
     (out / "eval.json").write_text(json.dumps(results, indent=2, sort_keys=True))
-    torch.save({"agent": {"loss": agent.loss.state_dict(), "policy": agent.policy.state_dict()},
-                "config": OmegaConf.to_container(cfg, resolve=True)}, out / "checkpoints" / "final.pt")
     plot_errors(traces, out / "errors.png", title=f"{cfg.algo.name}: normalised image error (held-out episodes)")
     plot_returns(state["episode_frames"], state["episode_returns"], out / "returns.png",
                  title=f"{cfg.task.name} / {cfg.algo.name}: return per training episode")
     log.info("eval: %s", json.dumps(results))
     return results
+
+
+def policy_weights(cfg, agent) -> dict:
+    """What ``tracking_rl.evaluate`` needs: the networks (with targets) and the config."""
+    return {"agent": {"loss": agent.loss.state_dict(), "policy": agent.policy.state_dict()},
+            "config": OmegaConf.to_container(cfg, resolve=True)}
 
 
 def env_state(env) -> dict | None:

@@ -3,7 +3,7 @@ family: dqn
 double: false
 dueling: false
 gamma: 0.99
-lr: 5.0e-4
+lr: 1.0e-4
 hidden: [128, 128]
 loss_function: smooth_l1
 grad_clip: 10.0

@@ -17,10 +17,18 @@ def _sim_node(cfg: DictConfig, num_envs: int) -> dict:
     return node
 
 
+def action_transform(cfg: DictConfig, levels):
+    """How the agent's action reaches a continuous-action env: a velocity grid index (DQN family) or a command
+    normalised to ``[-1, 1]`` (DDPG family)."""
+    from tracking_rl.transforms.discrete_action import DiscreteVelocityTransform
+    from tracking_rl.transforms.scale_action import NormalizedActionTransform
+
+    return DiscreteVelocityTransform(levels) if cfg.algo.family == "dqn" else NormalizedActionTransform()
+
+
 def make_ibvs_env(cfg: DictConfig, num_envs: int, seed: int) -> TransformedEnv:
     from envs.uav_env import UAVTrackingEnv
     from tracking_rl.tasks.perception import perception_transforms
-    from tracking_rl.transforms.discrete_action import DiscreteVelocityTransform
     from tracking_rl.transforms.ibvs_reward import IBVSRewardTransform
     from tracking_rl.transforms.ibvs_state import IBVSStateTransform
 
@@ -30,8 +38,7 @@ def make_ibvs_env(cfg: DictConfig, num_envs: int, seed: int) -> TransformedEnv:
     stages.append(IBVSStateTransform(cam.width, cam.height, base.cfg.dt, desired_area_frac=task.desired_area_frac))
     stages.append(IBVSRewardTransform(cam.width, cam.height, base.cfg.uav.v_max_xy, lost_reward=task.lost_reward,
                                       **task.reward))
-    if cfg.algo.family == "dqn":
-        stages.append(DiscreteVelocityTransform(task.action_levels))
+    stages.append(action_transform(cfg, task.action_levels))
     stages += [RewardSum(), InitTracker()]  # InitTracker: the OU exploration noise resets on is_init
     return TransformedEnv(base, Compose(*stages))
 
@@ -39,8 +46,6 @@ def make_ibvs_env(cfg: DictConfig, num_envs: int, seed: int) -> TransformedEnv:
 def make_gym_env(cfg: DictConfig, num_envs: int, seed: int) -> TransformedEnv:
     from torchrl.data import Bounded
     from torchrl.envs import DoubleToFloat, GymEnv
-
-    from tracking_rl.transforms.discrete_action import DiscreteVelocityTransform
 
     kwargs = dict(categorical_action_encoding=True, device=cfg.device)
     if num_envs > 1:
@@ -51,10 +56,9 @@ def make_gym_env(cfg: DictConfig, num_envs: int, seed: int) -> TransformedEnv:
         raise ConfigError(f"task.env_id: gymnasium could not make {cfg.task.env_id!r}: {err}") from err
     stages = [DoubleToFloat()]
     action = base.full_action_spec_unbatched["action"]
-    if cfg.algo.family == "dqn" and isinstance(action, Bounded):
+    if isinstance(action, Bounded):
         levels = cfg.task.action_levels
-        levels = [int(levels)] * action.shape[-1] if isinstance(levels, int) else list(levels)
-        stages.append(DiscreteVelocityTransform(levels))
+        stages.append(action_transform(cfg, [int(levels)] * action.shape[-1] if isinstance(levels, int) else list(levels)))
     stages += [RewardSum(), InitTracker()]
     if isinstance(base, TransformedEnv):  # GymEnv(num_envs > 1) already comes wrapped: extend its chain
         for stage in stages:
