@@ -13,11 +13,13 @@ def test_bare_env_specs(n):
 
 
 @pytest.mark.parametrize("n", [1, 64])
-@pytest.mark.parametrize("algo", ["td3", "dddqn"])
-def test_full_chain_specs(compose, n, algo):
-    env = make_env(compose(f"algo={algo}", "scene=crowd"), num_envs=n, seed=0)
+@pytest.mark.parametrize("algo,perception", [("td3", "oracle"), ("dddqn", "oracle"), ("per_ddpg", "classical")])
+def test_full_chain_specs(compose, n, algo, perception):
+    env = make_env(compose(f"algo={algo}", f"perception={perception}", "scene=crowd", "camera=small"), num_envs=n, seed=0)
     check_env_specs(env)
     assert env.observation_spec["observation"].shape[-1] == 6
+    if perception == "classical":
+        assert env.observation_spec["pixels"].shape == (n, 3, 96, 128)
 
 
 def test_seeding_is_reproducible_and_distinct():

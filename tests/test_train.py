@@ -29,9 +29,9 @@ def run_app(module, *overrides, check=True, **kw):
     return proc
 
 
-@pytest.mark.parametrize("algo", ["dqn", "ddqn", "dddqn", "ddpg", "td3", "per_ddpg"])
+@pytest.mark.parametrize("algo", ["dqn", "ddqn", "dddqn", "ddpg", "td3", "per_ddpg", "ddpg algo.noise.kind=ou"])
 def test_every_algorithm_trains_and_writes_the_run_files(compose, tmp_path, algo):
-    cfg = compose(f"algo={algo}", *TINY)
+    cfg = compose(*f"algo={algo}".split(), *TINY)
     results = train(cfg, tmp_path)
     saved = json.loads((tmp_path / "eval.json").read_text())
     assert saved == results
@@ -53,6 +53,13 @@ def test_every_algorithm_trains_and_writes_the_run_files(compose, tmp_path, algo
     assert saved["selected_frames"] == max(val, key=lambda f: (val[f], -f))
     for png in ("errors.png", "returns.png"):
         assert (tmp_path / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_tensorboard_logger_through_torchrl(compose, tmp_path):
+    train(compose("algo=dqn", "logger=tensorboard", *TINY), tmp_path)
+    events = list(tmp_path.rglob("events.out.tfevents.*"))
+    assert events and events[0].stat().st_size > 0
+    assert (tmp_path / "metrics.csv").is_file()  # the CSV is always written
 
 
 def test_select_last_evaluates_the_final_policy(compose, tmp_path):
@@ -99,11 +106,16 @@ def test_evaluate_app_on_held_out_seeds(tmp_path):
             f"hydra.run.dir={out}")
     res = json.loads((out / "eval.json").read_text())
     assert res["episodes"] == 5 and all(k in res for k in IBVS_KEYS)
-    # the last.pt checkpoint (full state) evaluates to the same numbers as final.pt
+    # final.pt, evaluated with the run's own settings, reproduces the run's eval.json
     out2 = tmp_path / "eval2"
-    run_app("tracking_rl.evaluate", f"checkpoint={run_dir / 'checkpoints' / 'last.pt'}", "eval.episodes=5", "eval.seed=777",
-            f"hydra.run.dir={out2}")
-    assert json.loads((out2 / "eval.json").read_text()) == res
+    run_app("tracking_rl.evaluate", f"checkpoint={run_dir / 'checkpoints' / 'final.pt'}", f"hydra.run.dir={out2}")
+    own = json.loads((run_dir / "eval.json").read_text())
+    again = json.loads((out2 / "eval.json").read_text())
+    assert again == {k: v for k, v in own.items() if k not in ("train_frames", "selected_frames")}
+    # the full-state last.pt loads too
+    out3 = tmp_path / "eval3"
+    run_app("tracking_rl.evaluate", f"checkpoint={run_dir / 'checkpoints' / 'last.pt'}", "eval.episodes=2", f"hydra.run.dir={out3}")
+    assert json.loads((out3 / "eval.json").read_text())["episodes"] == 2
 
 
 @pytest.mark.parametrize(

@@ -5,8 +5,8 @@ gamma: 0.99
 actor_lr: 3.0e-4
 critic_lr: 1.0e-3
 hidden: [128, 128]
-loss_function: l2
-grad_clip: 0.0
+loss_function: smooth_l1     # Huber: the -100 of a lost target would dominate a squared loss
+grad_clip: 10.0
 # actions are normalised to [-1, 1] (NormalizedActionTransform): noise values are fractions of the range
 policy_noise: 0.2             # TD3 target-policy smoothing std
 noise_clip: 0.5

@@ -2,4 +2,3 @@
 defaults: [_ddpg, _self_]
 name: td3
 td3: true
-loss_function: l2

@@ -22,28 +22,10 @@ import cv2
 import numpy as np
 import torch
 from tensordict import TensorDictBase
-from torchrl.data import Bounded, Categorical, Composite
+from torchrl.data import Composite
 
 from tracking_rl.transforms.base import ChainTransform
-
-DETECTION_KEYS = ("boxes", "obj_prob", "cls_prob", "labels", "valid")
-
-
-def detection_specs(observation_spec: Composite, max_det: int, num_classes: int, width: int, height: int) -> Composite:
-    """Add the detection contract's specs (``("detections", ...)``) to ``observation_spec``; returns it."""
-    b, dev = observation_spec.shape, observation_spec.device
-    d = max_det
-    high = torch.tensor([width, height, width, height], dtype=torch.float32, device=dev).expand(*b, d, 4)
-    if "detections" not in observation_spec.keys():
-        observation_spec["detections"] = Composite(shape=b, device=dev)
-    det = observation_spec["detections"]
-    det["boxes"] = Bounded(torch.zeros_like(high), high, shape=(*b, d, 4), dtype=torch.float32, device=dev)
-    det["obj_prob"] = Bounded(0.0, 1.0, shape=(*b, d), dtype=torch.float32, device=dev)
-    det["cls_prob"] = Bounded(0.0, 1.0, shape=(*b, d), dtype=torch.float32, device=dev)
-    det["labels"] = Categorical(num_classes, shape=(*b, d), dtype=torch.int64, device=dev)
-    det["valid"] = Categorical(2, shape=(*b, d), dtype=torch.bool, device=dev)
-    return observation_spec
-
+from tracking_rl.transforms.detections import DETECTION_KEYS, declare_detections
 
 def pixels_hwc(pixels: torch.Tensor) -> np.ndarray:
     """``uint8 [B, 3, H, W]`` -> a ``[B, H, W, 3]`` numpy array (no copy when the tensor is channels-last)."""
@@ -70,8 +52,7 @@ class ClassicalDetectTransform(ChainTransform):
         self._kernel = np.ones((open_size, open_size), np.uint8) if open_size > 1 else None
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
-        _, _, h, w = observation_spec["pixels"].shape[-4:]
-        return detection_specs(observation_spec, self.max_det, self.num_classes, w, h)
+        return declare_detections(observation_spec, self.max_det, self.num_classes)
 
     def detect_frame(self, frame: np.ndarray):
         """One RGB frame ``[H, W, 3]`` -> ``boxes [n, 4]``, ``obj_prob [n]`` (numpy, ``n <= max_det``)."""

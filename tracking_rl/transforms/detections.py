@@ -10,6 +10,8 @@ from __future__ import annotations
 import torch
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 
+DETECTION_KEYS = ("boxes", "obj_prob", "cls_prob", "labels", "valid")
+
 
 def ensure_group(spec: Composite, name: str) -> Composite:
     if name not in spec.keys():
@@ -17,8 +19,11 @@ def ensure_group(spec: Composite, name: str) -> Composite:
     return spec[name]
 
 
-def declare_detections(spec: Composite, max_det: int, num_classes: int, width: int, height: int) -> Composite:
-    """Add the detection keys to an observation spec (batch shape ``spec.shape``)."""
+def declare_detections(spec: Composite, max_det: int, num_classes: int) -> Composite:
+    """Add the detection keys to an observation spec (batch shape ``spec.shape``).
+
+    Boxes are unbounded: a jittered or partly visible box may extend past the image.
+    """
     b, dev = spec.shape, spec.device
     group = ensure_group(spec, "detections")
     group["boxes"] = Unbounded(shape=(*b, max_det, 4), device=dev)

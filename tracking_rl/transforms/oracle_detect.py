@@ -55,7 +55,7 @@ class OracleDetectTransform(ChainTransform):
         self.tp_score, self.fp_score, self.cls_score = tp_score, fp_score, cls_score
 
     def transform_observation_spec(self, observation_spec):
-        return declare_detections(observation_spec, self.max_det, self.num_classes, self.width, self.height)
+        return declare_detections(observation_spec, self.max_det, self.num_classes)
 
     def compute(self, td: TensorDictBase, prev_td=None) -> TensorDictBase:
         gen = self.generator
