@@ -45,13 +45,16 @@ def make_ibvs_env(cfg: DictConfig, num_envs: int, seed: int) -> TransformedEnv:
 
 def make_gym_env(cfg: DictConfig, num_envs: int, seed: int) -> TransformedEnv:
     from torchrl.data import Bounded
-    from torchrl.envs import DoubleToFloat, GymEnv
+    from torchrl.envs import DoubleToFloat, GymEnv, SerialEnv
 
-    kwargs = dict(categorical_action_encoding=True, device=cfg.device)
-    if num_envs > 1:
-        kwargs["num_envs"] = num_envs
+    def one():
+        return GymEnv(cfg.task.env_id, categorical_action_encoding=True, device=cfg.device)
+
     try:
-        base = GymEnv(cfg.task.env_id, **kwargs)
+        # several copies step in this process, one after the other (gymnasium's async vector env would start a
+        # process per copy, which costs more than these small tasks' steps)
+        base = one() if num_envs == 1 else SerialEnv(num_envs, one)
+        base.full_action_spec  # builds the copies: an unknown id fails here
     except Exception as err:  # gymnasium raises several error types for an unknown id
         raise ConfigError(f"task.env_id: gymnasium could not make {cfg.task.env_id!r}: {err}") from err
     stages = [DoubleToFloat()]
@@ -60,12 +63,7 @@ def make_gym_env(cfg: DictConfig, num_envs: int, seed: int) -> TransformedEnv:
         levels = cfg.task.action_levels
         stages.append(action_transform(cfg, [int(levels)] * action.shape[-1] if isinstance(levels, int) else list(levels)))
     stages += [RewardSum(), InitTracker()]
-    if isinstance(base, TransformedEnv):  # GymEnv(num_envs > 1) already comes wrapped: extend its chain
-        for stage in stages:
-            base.append_transform(stage)
-        env = base
-    else:
-        env = TransformedEnv(base, Compose(*stages))
+    env = TransformedEnv(base, Compose(*stages))
     env.set_seed(seed)
     return env
 
