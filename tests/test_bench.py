@@ -2,6 +2,7 @@
 
 No timing thresholds: the numbers depend on the machine."""
 import json
+from pathlib import Path
 import sys
 import warnings
 
@@ -61,11 +62,14 @@ def test_quick_report_has_every_key(quick_report, capsys):
     assert _positive(report["total_s"])
 
 
-def test_stdout_is_one_json_object(capsys):
-    report = bench.main(["--quick", "--sizes", "2", "--skip", "render", "train"])
-    printed = json.loads(capsys.readouterr().out)  # the whole of stdout parses as one object
-    assert printed["env"].keys() == {"2"} and "train" not in printed and "render" not in printed
-    assert printed["settings"] == json.loads(json.dumps(report["settings"]))
+def test_stdout_is_one_json_object():
+    """As a command: the whole of stdout parses as one object, even with training (and TorchRL's log) in it."""
+    import subprocess
+
+    proc = subprocess.run([sys.executable, "-m", "tracking_rl.bench", "--quick", "--sizes", "2", "--skip", "render"],
+                          capture_output=True, text=True, check=True, cwd=Path(__file__).resolve().parents[1])
+    printed = json.loads(proc.stdout)
+    assert printed["env"].keys() == {"2"} and "render" not in printed and set(printed["train"]) == {"dddqn", "td3"}
 
 
 def test_missing_renderer_reports_null_with_note(monkeypatch):
