@@ -151,10 +151,3 @@ class UAVTrackingEnv(EnvBase):
             }
         )
         return out
-
-    # ------------------------------------------------------------------ checkpoints
-    def state_dict(self, *args, **kwargs):
-        return {"world": self.world.state_dict()}
-
-    def load_state_dict(self, state_dict, *args, **kwargs):
-        self.world.load_state_dict(state_dict["world"])
