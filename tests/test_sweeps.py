@@ -61,3 +61,17 @@ def test_report_tabulates_a_sweep_over_seeds(tmp_path):
         vals = [json.loads(p.read_text())["mean_return"] for p in tmp_path.glob(f"*_{name}_seed*/eval.json")]
         assert abs(float(r["mean_return_mean"]) - sum(vals) / 2) < 1e-6
     assert "± " in (tmp_path / "report.md").read_text()
+
+
+def test_slurm_launcher_config_composes_for_clusters():
+    """SLURM cannot run here: check the launcher config resolves to submitit's SLURM launcher with our defaults."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(version_base="1.3", config_dir=str(Path(__file__).resolve().parents[1] / "conf")):
+        cfg = compose("config", overrides=["hydra/launcher=slurm", "hydra.launcher.partition=gpu"], return_hydra_config=True)
+    GlobalHydra.instance().clear()
+    launcher = cfg.hydra.launcher
+    assert launcher._target_.endswith("submitit_launcher.SlurmLauncher")
+    assert launcher.partition == "gpu" and launcher.cpus_per_task == 2 and launcher.timeout_min == 120
