@@ -76,7 +76,11 @@ class World:
         self.tgt_size[m] = torch.stack(
             [self._u(k, t, lo=tc.length[0], hi=tc.length[1]), self._u(k, t, lo=tc.width[0], hi=tc.width[1])], -1
         )
-        cls = (self._u(k, t) * tc.num_classes).long().clamp(max=tc.num_classes - 1)
+        # class 0 is the tracked target's (index 0); with more classes the others draw from 1 .. num_classes - 1
+        if tc.num_classes > 1:
+            cls = 1 + (self._u(k, t) * (tc.num_classes - 1)).long().clamp(max=tc.num_classes - 2)
+        else:
+            cls = torch.zeros(k, t, dtype=torch.long, device=self.device)
         cls[:, 0] = 0
         self.tgt_class[m] = cls
         self.tgt_id[m] = torch.arange(t, device=self.device).expand(k, t) + self._next_id

@@ -80,3 +80,10 @@ def test_bad_actions_and_config_raise_clear_errors():
         UAVTrackingEnv({"uav": {"v_maxx": 1.0}})
     with pytest.raises(ConfigError, match="env.targets.motion"):
         UAVTrackingEnv({"targets": {"motion": "teleport"}})
+
+
+def test_the_tracked_target_alone_has_class_0():
+    env = UAVTrackingEnv({"num_envs": 64, "targets": {"num": 5, "num_classes": 3}}, seed=0)
+    cls = env.reset()["targets", "class"]
+    assert (cls[:, 0] == 0).all() and (cls[:, 1:] >= 1).all() and (cls[:, 1:] <= 2).all()
+    assert set(cls[:, 1:].flatten().tolist()) == {1, 2}
