@@ -77,8 +77,9 @@ class World:
             [self._u(k, t, lo=tc.length[0], hi=tc.length[1]), self._u(k, t, lo=tc.width[0], hi=tc.width[1])], -1
         )
         # class 0 is the tracked target's (index 0); with more classes the others draw from 1 .. num_classes - 1
+        u = self._u(k, t)
         if tc.num_classes > 1:
-            cls = 1 + (self._u(k, t) * (tc.num_classes - 1)).long().clamp(max=tc.num_classes - 2)
+            cls = 1 + (u * (tc.num_classes - 1)).long().clamp(max=tc.num_classes - 2)
         else:
             cls = torch.zeros(k, t, dtype=torch.long, device=self.device)
         cls[:, 0] = 0
