@@ -1,0 +1,1 @@
+"""Pure, batched geometry helpers (occlusion, field of view, monocular depth)."""

@@ -1,0 +1,315 @@
+"""Occlusion and field-of-view timing for a downward camera: pure, batched torch functions.
+
+Groundwork for occlusion-aware tracking, after the thesis seed (``shared/seeds/
+occlusion_avoidance_aerial_tracking_thesis.txt``, sections 3.2-3.5 and chapter 5, Eq. 2), with each
+formula re-derived here (the seed has sign and x/y typos).
+
+Conventions (as ``envs.camera``): world z up, ground ``z = 0``. Occluders are horizontal discs
+(table tops) of centre ``O`` (xy), height ``0 < h`` and radius ``r``. The target is a point on the
+ground. Every function broadcasts over leading dimensions; functions taking several occluders expect
+them on a trailing axis ``K`` (``disc_centre [..., K, 2]``, ``disc_height [..., K]``,
+``disc_radius [..., K]``; ``K`` may be 0) and reduce over it unless ``reduce=False``.
+
+Derivations
+-----------
+Shadow (central projection from ``C``): the ray from ``C = (C_xy, z_c)`` through a disc point
+``Q = (q, h)`` meets ``z = 0`` at ``C + (Q - C) * z_c / (z_c - h)``; writing ``k = z_c / (z_c - h)``
+the disc maps to the disc of centre ``S = C_xy + k (O - C_xy) = k O + (1 - k) C_xy`` and radius
+``k r`` (a homothety of centre ``C_xy`` and ratio ``k > 1``). Requires ``z_c > h``.
+
+Occlusion: the segment from the ground point ``P`` to ``C`` crosses the plane ``z = h`` at
+``P + (C - P) h / z_c`` (fraction ``h / z_c`` of the way up); that point lies in the disc iff
+``|P (1 - h/z_c) + C_xy h/z_c - O| < r`` iff (multiply by ``k``) ``|P - S| < k r``.
+
+Moving camera at constant altitude: ``S(t) = k O + (1 - k) C_xy(t)``, so the shadow moves with velocity
+``(1 - k) v_c = -h / (z_c - h) v_c``: *opposite* to the UAV, and slower than it when ``h < z_c / 2``.
+With the target ``p(t) = p0 + v t + a t^2 / 2`` the relative position is
+``d(t) = d0 + w t + a t^2 / 2`` with ``d0 = p0 - S(0)``, ``w = v - (1 - k) v_c``, and the target is
+occluded iff ``f(t) = |d(t)|^2 - (k r)^2 < 0``; ``f`` is a quartic
+``|a|^2/4 t^4 + (a.w) t^3 + (|w|^2 + a.d0) t^2 + 2 (d0.w) t + |d0|^2 - R^2`` (a quadratic when
+``a = 0``).
+"""
+from __future__ import annotations
+
+import math
+
+import torch
+
+from envs.camera import R_WC_DOWN, Camera, backproject_to_ground
+
+__all__ = [
+    "disc_shadow",
+    "is_occluded",
+    "time_to_occlusion",
+    "thesis_time_to_occlusion_linear",
+    "time_to_exit_fov",
+    "depth_from_box_height",
+    "ground_point_from_box",
+]
+
+
+def _check_above(cam_z: torch.Tensor, disc_height: torch.Tensor) -> None:
+    if disc_height.numel() and cam_z.numel() and bool((cam_z <= disc_height).any()):
+        raise ValueError(
+            "camera below an occluder: every camera altitude must exceed every disc height "
+            "(z_c > h), the shadow of a disc at or above the camera is undefined"
+        )
+
+
+def _check_level_flight(cam_v: torch.Tensor) -> None:
+    if cam_v.shape[-1] == 3 and bool((cam_v[..., 2] != 0).any()):
+        raise ValueError("camera velocity must have a zero z-component (constant altitude is assumed)")
+
+
+def disc_shadow(cam_pos: torch.Tensor, disc_centre: torch.Tensor, disc_height: torch.Tensor, disc_radius: torch.Tensor):
+    """Ground shadow of a horizontal disc seen from the camera centre (module docstring, 'Shadow').
+
+    ``cam_pos [..., 3]``, ``disc_centre [..., 2]``, ``disc_height [...]``, ``disc_radius [...]``
+    (broadcast together). Returns ``shadow_centre [..., 2] = C_xy + (O - C_xy) k`` and
+    ``shadow_radius [...] = r k`` with ``k = z_c / (z_c - h)``: the ground point ``L`` of the thesis's
+    eq. 3.3-3.5 (``L = C + lambda (Occ - C)``, ``lambda = z_c / (z_c - h)`` for the nadir camera) for every
+    rim point at once. Raises ``ValueError`` if a camera is at or below a disc (``z_c <= h``).
+    """
+    z = cam_pos[..., 2]
+    _check_above(z, disc_height)
+    k = z / (z - disc_height)
+    c_xy = cam_pos[..., :2]
+    centre = c_xy + (disc_centre - c_xy) * k.unsqueeze(-1)
+    return centre, disc_radius * k
+
+
+def _reduce(values: torch.Tensor, reduce: bool, how: str) -> torch.Tensor:
+    if not reduce:
+        return values
+    if how == "any":
+        return values.any(dim=-1) if values.shape[-1] else torch.zeros(values.shape[:-1], dtype=torch.bool, device=values.device)
+    pad = torch.full(values.shape[:-1] + (1,), math.inf, dtype=values.dtype, device=values.device)
+    return torch.cat([values, pad], dim=-1).amin(dim=-1)
+
+
+def is_occluded(target_xy, cam_pos, disc_centre, disc_height, disc_radius, reduce: bool = True) -> torch.Tensor:
+    """Whether the line of sight from the ground point ``target_xy [..., 2]`` to ``cam_pos [..., 3]`` crosses a disc.
+
+    Discs on a trailing axis ``K`` (module docstring). Segment-vs-disc is equivalent to
+    ``|P - S| < k r`` (module docstring, 'Occlusion'), the point strictly inside the shadow disc.
+    Returns ``[...]`` (any disc) or ``[..., K]`` with ``reduce=False``; ``K = 0`` gives all ``False``.
+    """
+    centre, radius = disc_shadow(cam_pos.unsqueeze(-2), disc_centre, disc_height, disc_radius)
+    inside = ((target_xy.unsqueeze(-2) - centre) ** 2).sum(-1) < radius**2
+    return _reduce(inside, reduce, "any")
+
+
+def _first_entry_time(c: torch.Tensor, horizon: float, grid: int = 33) -> torch.Tensor:
+    """First ``t`` in ``(0, horizon]`` with ``f(t) <= 0`` for ``f = sum_i c[..., i] t^(4-i)``, given ``f(0) > 0``.
+
+    Candidates: real parts of the quartic's roots (float64 companion-matrix eigenvalues, used only where
+    the leading coefficient is not negligible), the roots of the quadratic part (exact when ``a = 0``),
+    and a uniform grid; all are sorted with their midpoints, ``f`` is evaluated on that sequence and the
+    first sign change to ``<= 0`` is bracketed and bisected to machine precision. Every real root of
+    ``f`` in ``[0, horizon]`` lies (approximately) among the candidates, so every interval where ``f < 0``
+    contains a midpoint or candidate: short dips between grid points are not missed.
+    """
+    c = c.to(torch.float64)
+    shape = c.shape[:-1]
+    flat = c.reshape(-1, 5)
+    n = flat.shape[0]
+    if n == 0:
+        return torch.full(shape, math.inf, dtype=torch.float64, device=c.device)
+    c4, c3, c2, c1, c0 = flat.unbind(-1)
+    scale = flat.abs().amax(-1).clamp(min=1e-300)
+    quartic = c4.abs() > 1e-12 * scale
+    lead = torch.where(quartic, c4, torch.ones_like(c4))
+    comp = torch.zeros(n, 4, 4, dtype=torch.float64, device=c.device)
+    comp[:, 1:, :3] = torch.eye(3, dtype=torch.float64, device=c.device)
+    comp[:, 0, :] = -torch.stack([c3, c2, c1, c0], -1) / lead.unsqueeze(-1)
+    comp = torch.where(quartic[:, None, None], comp, torch.zeros_like(comp))
+    roots4 = torch.linalg.eigvals(comp).real
+    roots4 = torch.where(quartic.unsqueeze(-1), roots4, torch.zeros_like(roots4))
+    # quadratic part c2 t^2 + c1 t + c0 (the exact candidates when a = 0), vertex included
+    disc = (c1**2 - 4 * c2 * c0).clamp(min=0.0)
+    q = -0.5 * (c1 + torch.where(c1 >= 0, 1.0, -1.0) * disc.sqrt())
+    safe = lambda x: torch.where(x.abs() > 1e-300, x, torch.ones_like(x))  # noqa: E731
+    r2 = torch.stack([
+        torch.where(c2.abs() > 1e-300, q / safe(c2), torch.zeros_like(q)),
+        torch.where(q.abs() > 1e-300, c0 / safe(q), torch.zeros_like(q)),
+        torch.where(c2.abs() > 1e-300, -c1 / (2 * safe(c2)), torch.zeros_like(q)),
+    ], -1)
+    roots2 = torch.where(quartic.unsqueeze(-1), torch.zeros_like(r2), r2)
+    ts = torch.linspace(0.0, horizon, grid, dtype=torch.float64, device=c.device).expand(n, grid)
+    cand = torch.cat([ts, roots4, roots2], -1)
+    cand = torch.nan_to_num(cand, nan=0.0).clamp(0.0, horizon).sort(-1).values
+    mids = 0.5 * (cand[:, 1:] + cand[:, :-1])
+    pts = torch.stack([cand[:, :-1], mids], -1).reshape(n, -1)
+    pts = torch.cat([pts, cand[:, -1:]], -1)
+
+    def f(t):
+        return (((flat[:, 0:1] * t + flat[:, 1:2]) * t + flat[:, 2:3]) * t + flat[:, 3:4]) * t + flat[:, 4:5]
+
+    neg = f(pts) <= 0
+    found = neg.any(-1)
+    j = torch.where(found, neg.int().argmax(-1), torch.ones_like(found, dtype=torch.long))
+    j = j.clamp(min=1)
+    hi = pts.gather(-1, j.unsqueeze(-1))
+    lo = pts.gather(-1, (j - 1).unsqueeze(-1))
+    for _ in range(64):
+        mid = 0.5 * (lo + hi)
+        m_neg = f(mid) <= 0
+        hi = torch.where(m_neg, mid, hi)
+        lo = torch.where(m_neg, lo, mid)
+    t = torch.where(found, hi.squeeze(-1), torch.full_like(hi.squeeze(-1), math.inf))
+    return t.reshape(shape)
+
+
+def time_to_occlusion(
+    p0, v, a, cam_p0, cam_v, disc_centre, disc_height, disc_radius, horizon: float = 10.0, reduce: bool = True
+) -> torch.Tensor:
+    """Exact first time the ground target enters a disc's shadow (occlusion), within ``horizon`` seconds.
+
+    Target ``p(t) = p0 + v t + a t^2 / 2`` (``[..., 2]`` each; ``a`` may be zero: constant velocity, the
+    thesis's Case 1; ``a != 0``: Case 2), camera ``C(t) = cam_p0 + cam_v t`` (``[..., 3]``, constant
+    altitude: ``cam_v[..., 2]`` must be 0, else ``ValueError``; a ``[..., 2]`` ``cam_v`` is taken as
+    horizontal). Discs on a trailing axis ``K``. Solves ``f(t) = |d0 + w t + a t^2/2|^2 - R^2 = 0`` for the
+    first entry (module docstring, 'Moving camera'; ``a = 0`` reduces to the smaller root of
+    ``|d0 + w t|^2 = R^2``), by :func:`_first_entry_time` (float64, exact to bisection precision).
+    Returns ``t [...]`` (or ``[..., K]``): 0 if already occluded, ``inf`` if no entry in ``[0, horizon]``.
+    """
+    _check_level_flight(cam_v)
+    dtype = torch.promote_types(p0.dtype, cam_p0.dtype)
+    f64 = lambda x: torch.as_tensor(x).to(torch.float64).unsqueeze(-2)  # noqa: E731
+    p0, v, a, cam_p0 = f64(p0), f64(v), f64(a), f64(cam_p0)
+    cam_vxy = f64(cam_v)[..., :2]
+    centre = torch.as_tensor(disc_centre).to(torch.float64)
+    h = torch.as_tensor(disc_height).to(torch.float64)
+    s0, radius = disc_shadow(cam_p0, centre, h, torch.as_tensor(disc_radius).to(torch.float64))
+    k = cam_p0[..., 2] / (cam_p0[..., 2] - h)
+    d0 = p0 - s0
+    w = v - (1 - k).unsqueeze(-1) * cam_vxy
+    d0, w, a = torch.broadcast_tensors(d0, w, a)
+    radius = radius.expand(d0.shape[:-1])
+    dot = lambda x, y: (x * y).sum(-1)  # noqa: E731
+    coeffs = torch.stack(
+        [dot(a, a) / 4, dot(a, w), dot(w, w) + dot(a, d0), 2 * dot(d0, w), dot(d0, d0) - radius**2], -1
+    )
+    inside = coeffs[..., 4] < 0
+    t = _first_entry_time(coeffs, float(horizon))
+    t = torch.where(inside, torch.zeros_like(t), t)
+    return _reduce(t, reduce, "min").to(dtype)
+
+
+def thesis_time_to_occlusion_linear(
+    target_xy, target_v, cam_pos, disc_centre, disc_height, disc_radius, rot_wc=None, border_dir=None
+) -> torch.Tensor:
+    """The thesis's Case 1 formula, eq. 3.5: ``t_Occ = ||M - lambda Occ_bar|| / ||v_M||`` (camera frame).
+
+    One disc per element (no ``K`` axis). ``Occ_bar`` is a single border point of the occluder,
+    ``O + r * border_dir`` at height ``h``; expressed in the camera frame (``rot_wc``: ``R_WC``, default
+    nadir ``envs.camera.R_WC_DOWN``) it is scaled by ``lambda`` so that its world z is 0 (eq. 3.3-3.4:
+    ``0 = z_c + lambda (R_WC Occ_bar^C)_z``; the seed's eq. 3.5 denominator has the sign flipped;
+    nadir camera: ``lambda = z_c / (z_c - h)``), giving the shadow point ``L``; then eq. 3.1
+    ``t = ||M - L|| / ||v_M||``. Typos fixed: eq. 3.2c's ``(x_Occ - r, y_Occ - r)`` is not on the rim
+    (it is ``r sqrt 2`` from the centre, diagonally); by default ``border_dir`` is the unit vector from
+    ``O`` towards the target (so ``L`` is the shadow point nearest the target); pass
+    ``border_dir=(-1, -1)`` for the literal eq. 3.2c.
+
+    Where it differs from :func:`time_to_occlusion`: it is a distance over a speed, blind to the direction
+    of motion (a target moving away or passing beside the shadow still gets a finite time); it aims at a
+    single shadow point, so it is exact only when the target heads straight at that point
+    (default: at the shadow centre); it ignores the UAV's motion (the shadow moves at ``-h/(z_c-h) v_c``)
+    and acceleration; it never returns ``inf`` and gives ``||M - L|| / ||v||`` (not 0) when already
+    occluded (the tests pin these cases down).
+    """
+    dtype = torch.promote_types(target_xy.dtype, cam_pos.dtype)
+    rot = (R_WC_DOWN if rot_wc is None else rot_wc).to(dtype)
+    _check_above(cam_pos[..., 2], disc_height)
+    if border_dir is None:
+        diff = target_xy - disc_centre
+        border_dir = diff / diff.norm(dim=-1, keepdim=True).clamp(min=1e-12)
+    border_dir = torch.as_tensor(border_dir, dtype=dtype)
+    occ_w_xy = disc_centre + disc_radius.unsqueeze(-1) * border_dir
+    occ_w = torch.cat([occ_w_xy, disc_height.unsqueeze(-1).expand(occ_w_xy.shape[:-1] + (1,))], -1)
+    occ_c = (occ_w - cam_pos) @ rot  # R_WC^T (Occ_W - C_W)
+    lam = -cam_pos[..., 2] / (occ_c @ rot.T)[..., 2]  # eq. 3.4b with the sign fixed
+    l_c = lam.unsqueeze(-1) * occ_c  # eq. 3.3b
+    m_w = torch.cat([target_xy, torch.zeros_like(target_xy[..., :1])], -1)
+    m_c = (m_w - cam_pos) @ rot
+    return (m_c - l_c).norm(dim=-1) / target_v.norm(dim=-1)
+
+
+def _first_root_from_inside(qa, qb, qc) -> torch.Tensor:
+    """Smallest ``t > 0`` with ``qa t^2 + qb t + qc = 0`` given ``qc < 0`` (inside); ``inf`` if none."""
+    inf = torch.full_like(qc, math.inf)
+    safe = lambda x: torch.where(x != 0, x, torch.ones_like(x))  # noqa: E731
+    disc = qb**2 - 4 * qa * qc
+    real = disc >= 0
+    sq = disc.clamp(min=0).sqrt()
+    q = -0.5 * (qb + torch.where(qb >= 0, sq, -sq))
+    r1 = torch.where(qa != 0, q / safe(qa), inf)
+    r2 = torch.where(q != 0, qc / safe(q), inf)
+    r1 = torch.where(real & (r1 > 0), r1, inf)
+    r2 = torch.where(real & (r2 > 0), r2, inf)
+    quad = torch.minimum(r1, r2)
+    lin = torch.where(qb > 0, -qc / safe(qb), inf)
+    return torch.where(qa == 0, lin, quad)
+
+
+def time_to_exit_fov(p0, v, a, cam_pos, cam_v, camera: Camera, horizon: float = 10.0) -> torch.Tensor:
+    """First time the target's ground point leaves the image's ground footprint (nadir camera).
+
+    ``camera`` must have zero mounting angles (else ``ValueError``): the footprint is then the rectangle
+    ``x - C_x in [-c_x, W - c_x] z / f_x``, ``y - C_y in [-(H - c_y), c_y] z / f_y`` (image right = +x,
+    image top = +y), i.e. half-sizes ``z (W/2) / f_x`` and ``z (H/2) / f_y`` for a centred principal point.
+    Constant altitude (``cam_v[..., 2] == 0``, else ``ValueError``). The relative position
+    ``e(t) = p0 - C_xy + (v - v_c) t + a t^2 / 2`` crosses each of the four sides at the first positive root
+    of a per-axis quadratic; the answer is the smallest, 0 if already outside, ``inf`` if after ``horizon``.
+    """
+    if camera.roll_deg or camera.pitch_deg or camera.yaw_deg:
+        raise ValueError("time_to_exit_fov needs a downward camera with zero mounting angles")
+    _check_level_flight(cam_v)
+    z = cam_pos[..., 2]
+    if bool((z <= 0).any()):
+        raise ValueError("camera must be above the ground (z > 0)")
+    cx, cy = camera.centre
+    fx, fy = camera.focal_x, camera.focal_y
+    e0 = p0 - cam_pos[..., :2]
+    rv = v - cam_v[..., :2]
+    e0, rv, a = torch.broadcast_tensors(e0, rv, torch.as_tensor(a, dtype=e0.dtype))
+    z = z.expand(e0.shape[:-1])
+    lo = torch.stack([-cx * z / fx, -(camera.height - cy) * z / fy], -1)
+    hi = torch.stack([(camera.width - cx) * z / fx, cy * z / fy], -1)
+    outside = ((e0 <= lo) | (e0 >= hi)).any(-1)
+    # upper side: e - hi = 0 from below; lower side: lo - e = 0 from below
+    t_hi = _first_root_from_inside(a / 2, rv, e0 - hi)
+    t_lo = _first_root_from_inside(-a / 2, -rv, lo - e0)
+    t = torch.minimum(t_hi, t_lo).amin(-1)
+    t = torch.where(t <= horizon, t, torch.full_like(t, math.inf))
+    return torch.where(outside, torch.zeros_like(t), t)
+
+
+def depth_from_box_height(pixel_height, target_height, focal):
+    """Triangle similarity (thesis ch. 5, Eq. 2): ``D = H F / P``.
+
+    ``H``: the target's metric extent perpendicular to the optical axis along the image's vertical axis
+    (for our nadir camera: its ground extent along world y), ``P``: its box height in pixels, ``F``: the
+    focal length in pixels (``Camera.focal_y``); ``D`` is the depth along the optical axis. Exact for an
+    extent perpendicular to the axis (a pinhole maps it to ``F H / D`` pixels). Batched, broadcasting.
+    """
+    return target_height * focal / pixel_height
+
+
+def ground_point_from_box(box_xyxy, cam_pos, camera: Camera, anchor: str = "centre") -> torch.Tensor:
+    """Ground point ``[..., 3]`` of a box ``[..., 4]`` (``x1, y1, x2, y2`` pixels) via ``backproject_to_ground``.
+
+    ``anchor="centre"`` (default) back-projects the box centre: right for our downward camera, where a
+    ground footprint's projection is a similarity of it, so the centre of the box of a centrally
+    symmetric footprint (a rectangle, any heading) is the image of the footprint centre. ``"bottom"``
+    back-projects the bottom-centre ``((x1 + x2)/2, y2)``, the foot of an upright target for a camera
+    looking forward.
+    """
+    u = 0.5 * (box_xyxy[..., 0] + box_xyxy[..., 2])
+    if anchor == "centre":
+        v = 0.5 * (box_xyxy[..., 1] + box_xyxy[..., 3])
+    elif anchor == "bottom":
+        v = box_xyxy[..., 3]
+    else:
+        raise ValueError(f"anchor must be 'centre' or 'bottom', got {anchor!r}")
+    return backproject_to_ground(torch.stack([u, v], -1), cam_pos, camera.rotation(), camera.intrinsics())
