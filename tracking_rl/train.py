@@ -97,26 +97,11 @@ def train(cfg: DictConfig, out: Path) -> dict:
                     buffer.update_tensordict_priority(sample)
         if bar is not None:
             bar.update(n)
-        row = None
-        if state["batches"] % int(cfg.log.every_batches) == 0:
-            recent = state["episode_returns"][-20:]
-            row = {"frames": state["frames"], "updates": agent.num_updates,
-                   "train_return": sum(recent) / len(recent) if recent else math.nan,
-                   "episodes": len(state["episode_returns"]),
-                   **{k: sum(v) / len(v) for k, v in losses.items()}}
-            eps = getattr(agent.exploration, "eps", getattr(agent.exploration, "sigma", None))
-            if eps is not None:
-                row["exploration"] = float(eps)
-            losses.clear()
+        row = training_row(state, agent, losses) if state["batches"] % int(cfg.log.every_batches) == 0 else None
         if state["frames"] >= state["next_eval"]:
-            # validation episodes: seeds of their own, apart from both training and the final held-out test
-            ev, _ = evaluate_policy(cfg, agent.actor, episodes=int(cfg.eval.train_episodes), seed=int(cfg.eval.val_seed))
-            if state["best"] is None or ev[cfg.objective] > state["best"]["value"]:
-                state["best"] = {"value": ev[cfg.objective], "frames": state["frames"]}
-                torch.save(policy_weights(cfg, agent), out / "checkpoints" / "best.pt")
+            ev = validate_and_keep_best(cfg, agent, state, out)
             row = row or {"frames": state["frames"], "updates": agent.num_updates}
             row.update({f"eval_{k}": v for k, v in ev.items()})
-            state["next_eval"] += int(cfg.eval.every_frames)
             if bar is not None:
                 bar.set_postfix(eval_return=f"{ev['mean_return']:.1f}")
         if row is not None:
@@ -148,6 +133,31 @@ def train(cfg: DictConfig, out: Path) -> dict:
                  title=f"{cfg.task.name} / {cfg.algo.name}: return per training episode")
     log.info("eval: %s", json.dumps(results))
     return results
+
+
+def training_row(state: dict, agent, losses: dict[str, list[float]]) -> dict:
+    """One ``metrics.csv`` row: counters, the mean return of the last 20 episodes, mean losses since the last row."""
+    recent = state["episode_returns"][-20:]
+    row = {"frames": state["frames"], "updates": agent.num_updates,
+           "train_return": sum(recent) / len(recent) if recent else math.nan,
+           "episodes": len(state["episode_returns"]),
+           **{k: sum(v) / len(v) for k, v in losses.items()}}
+    eps = getattr(agent.exploration, "eps", getattr(agent.exploration, "sigma", None))
+    if eps is not None:
+        row["exploration"] = float(eps)
+    losses.clear()
+    return row
+
+
+def validate_and_keep_best(cfg, agent, state: dict, out: Path) -> dict:
+    """Score the greedy policy on the validation episodes (seeds apart from training and from the held-out test);
+    keep it as ``checkpoints/best.pt`` when it beats the best so far on ``cfg.objective``."""
+    ev, _ = evaluate_policy(cfg, agent.actor, episodes=int(cfg.eval.train_episodes), seed=int(cfg.eval.val_seed))
+    if state["best"] is None or ev[cfg.objective] > state["best"]["value"]:
+        state["best"] = {"value": ev[cfg.objective], "frames": state["frames"]}
+        torch.save(policy_weights(cfg, agent), out / "checkpoints" / "best.pt")
+    state["next_eval"] += int(cfg.eval.every_frames)
+    return ev
 
 
 def policy_weights(cfg, agent) -> dict:
