@@ -1,6 +1,5 @@
 import pytest
 import torch
-from tensordict import TensorDict
 from torchrl.envs import Compose, TransformedEnv
 
 from envs.uav_env import UAVTrackingEnv

@@ -1,8 +1,6 @@
 """RenderTransform on frames of the real UAVTrackingEnv: geometry of the drawn footprints, visible fraction,
 occlusion order, appearance (flat background, noise level) and seeded reproducibility."""
-import math
 
-import numpy as np
 import pytest
 import torch
 from torchrl.envs import Compose, TransformedEnv
@@ -92,7 +90,7 @@ def test_half_out_of_view_visible_half():
 def test_later_target_occludes_earlier():
     base, env = make_env(targets=2, noise_std=0.0)
     env.reset()
-    td = place(base, (320.0, 240.0))
+    place(base, (320.0, 240.0))
     w = base.world
     w.tgt_pos[:, 1] = torch.tensor([1.0, 0.0])  # shifted by half the length: covers half of target 0
     w.tgt_heading[:, 1] = 0.0

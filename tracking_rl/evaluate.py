@@ -41,9 +41,10 @@ def merged_config(saved: dict, current: DictConfig, overrides: list[str]) -> Dic
     return cfg
 
 
-def load_agent(path: str | Path, cfg: DictConfig | None = None):
-    """Rebuild the agent stored at ``path`` (a ``last.pt`` or ``final.pt``) and return ``(agent, cfg)``."""
-    payload = ckpt.load(path)
+def load_agent(path: str | Path, cfg: DictConfig | None = None, payload: dict | None = None):
+    """Rebuild the agent stored at ``path`` (a ``last.pt`` or ``final.pt``; ``payload`` if already loaded)
+    and return ``(agent, cfg)``."""
+    payload = ckpt.load(path) if payload is None else payload
     cfg = cfg if cfg is not None else OmegaConf.create(payload["config"])
     env = make_env(cfg, num_envs=1)
     agent = make_agent(cfg.algo, env)
@@ -62,7 +63,7 @@ def evaluate_checkpoint(cfg: DictConfig, overrides: list[str], out: Path) -> dic
         raise ValueError("checkpoint: expected the path of a checkpoint (checkpoint=outputs/runs/<run>/checkpoints/final.pt)")
     payload = ckpt.load(cfg.checkpoint)
     merged = merged_config(payload["config"], cfg, [o for o in overrides if not o.startswith(EVAL_ONLY)])
-    agent, merged = load_agent(cfg.checkpoint, merged)
+    agent, merged = load_agent(cfg.checkpoint, merged, payload)
     results, traces = evaluate_policy(merged, agent.actor)
     out.mkdir(parents=True, exist_ok=True)
     (out / "eval.json").write_text(json.dumps(results, indent=2, sort_keys=True))

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import hydra
 import yaml
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 log = logging.getLogger("tracking_rl.report")
 

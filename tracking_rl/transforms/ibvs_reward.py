@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import torch
 from tensordict import TensorDictBase
+from torchrl.data import Categorical
 
 from tracking_rl.transforms.base import ChainTransform
 
@@ -54,8 +55,6 @@ class IBVSRewardTransform(ChainTransform):
         return td
 
     def transform_observation_spec(self, observation_spec):
-        from torchrl.data import Categorical
-
         b, dev = observation_spec.shape, observation_spec.device
         observation_spec["ibvs"]["lost"] = Categorical(2, shape=(*b, 1), dtype=torch.bool, device=dev)
         return observation_spec
