@@ -53,6 +53,7 @@ eval:
   select: best                # final policy: best on validation (objective) | last
   converge_threshold: 0.05
   converge_hold_s: 1.0
+  visible_threshold: 0.5     # visible_fraction: frames where at least this fraction of the target is in view and unoccluded
 
 checkpointing:
   every_frames: 10_000        # also resets the collector, so a resumed run matches an uninterrupted one

@@ -45,6 +45,30 @@ class TargetConfig:
     arena_half: float = 200.0
 
 
+OCCLUDER_PLACEMENTS = ("path", "uniform")
+
+
+@dataclass
+class OccluderConfig:
+    """Horizontal discs (table tops) between the ground and the camera; ``num = 0``: none.
+
+    ``placement="path"`` puts disc ``k`` on the tracked target's initial motion (``p0 + v t_k + a t_k^2 / 2``, with
+    ``t_k`` drawn in ``path_time`` seconds) shifted sideways by up to ``lateral`` radii, so that the target meets
+    it; ``"uniform"`` draws centres in a square of half-size ``spread`` metres around the target's start.
+    With ``clear_at_reset`` a disc whose shadow would cover the tracked target at reset is pushed away from it
+    along the line joining them, just far enough; without it a target may start hidden.
+    """
+
+    num: int = 0
+    radius: tuple[float, float] = (1.0, 2.0)
+    height: tuple[float, float] = (1.0, 2.5)
+    placement: str = "path"
+    path_time: tuple[float, float] = (2.0, 12.0)
+    lateral: float = 1.0
+    spread: float = 10.0
+    clear_at_reset: bool = True
+
+
 @dataclass
 class SimConfig:
     num_envs: int = 1
@@ -54,6 +78,7 @@ class SimConfig:
     uav: UAVConfig = field(default_factory=UAVConfig)
     camera: Camera = field(default_factory=Camera)
     targets: TargetConfig = field(default_factory=TargetConfig)
+    occluders: OccluderConfig = field(default_factory=OccluderConfig)
 
     def validate(self, prefix: str = "env") -> "SimConfig":
         def need(cond: bool, key: str, expected: str, value: Any):
@@ -80,6 +105,19 @@ class SimConfig:
         need(0 < t.width[0] <= t.width[1], "targets.width", "a positive range (m)", t.width)
         need(t.num_classes >= 1, "targets.num_classes", "an integer >= 1", t.num_classes)
         need(t.arena_half > 0, "targets.arena_half", "a positive half-size (m)", t.arena_half)
+        o = self.occluders
+        need(isinstance(o.num, int) and o.num >= 0, "occluders.num", "an integer >= 0", o.num)
+        need(0 < o.radius[0] <= o.radius[1], "occluders.radius", "a positive range (m)", o.radius)
+        need(0 < o.height[0] <= o.height[1], "occluders.height", "a positive range (m)", o.height)
+        need(
+            o.num == 0 or o.height[1] < u.z_min, "occluders.height",
+            f"heights below the lowest camera altitude uav.z_min={u.z_min} m (a camera at or below a disc has no "
+            "defined line of sight over it)", o.height,
+        )
+        need(o.placement in OCCLUDER_PLACEMENTS, "occluders.placement", f"one of {OCCLUDER_PLACEMENTS}", o.placement)
+        need(0 <= o.path_time[0] <= o.path_time[1], "occluders.path_time", "a range 0 <= lo <= hi (s)", o.path_time)
+        need(o.lateral >= 0, "occluders.lateral", "a sideways offset >= 0 (in radii)", o.lateral)
+        need(o.spread > 0, "occluders.spread", "a positive half-size (m)", o.spread)
         return self
 
 
@@ -95,7 +133,7 @@ def _build(cls, node: Mapping[str, Any] | None, prefix: str):
     for key, value in node.items():
         if key not in fields:
             raise ConfigError(f"{prefix}.{key}: unknown key; expected one of {sorted(fields)}")
-        sub = {"uav": UAVConfig, "targets": TargetConfig, "camera": Camera}.get(key) if cls is SimConfig else None
+        sub = {"uav": UAVConfig, "targets": TargetConfig, "camera": Camera, "occluders": OccluderConfig}.get(key) if cls is SimConfig else None
         if sub is not None:
             value = _build(sub, value, f"{prefix}.{key}")
         elif isinstance(fields[key].default, tuple) or "tuple" in str(fields[key].type):

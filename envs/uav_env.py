@@ -8,8 +8,12 @@ Output keys (batch ``[num_envs]``; ``T`` targets):
   ``("targets", "size")`` ``[T, 2]`` (length, width in m), ``("targets", "class" | "id")`` ``[T]``,
   ``("targets", "appearance")`` ``[T, 4]`` (hue, saturation, value, texture phase in [0, 1))
 * ``("scene", "seed")`` ``[]``: the seed of the scene's background texture
+* ``("occluders", "centre")`` ``[K, 2]``, ``("occluders", "height" | "radius")`` ``[K]``: the horizontal discs
+  (``K = env.occluders.num``, possibly 0), fixed over an episode
 * ``("truth", "boxes")`` ``[T, 4]`` xyxy pixels clipped to the image, ``("truth", "centre")`` ``[T, 2]``
-  (unclipped), ``("truth", "visible")`` ``[T]`` fraction of the box in view, ``("truth", "depth")`` ``[T]``
+  (unclipped), ``("truth", "in_view")`` ``[T]`` fraction of the box inside the image, ``("truth", "occluded")``
+  ``[T]`` fraction of the in-view footprint hidden by occluders (``World.occluded_fraction``),
+  ``("truth", "visible")`` ``[T]`` = ``in_view * (1 - occluded)``, ``("truth", "depth")`` ``[T]``
 * ``step_count`` ``[1]``; ``reward`` ``[1]`` (zero here: the task's reward transform writes it);
   ``done`` / ``terminated`` / ``truncated`` ``[1]`` (truncated after ``max_steps``).
 
@@ -49,6 +53,7 @@ class UAVTrackingEnv(EnvBase):
     # ------------------------------------------------------------------ specs
     def _make_specs(self) -> None:
         b, t, dev = self.batch_size, self.cfg.targets.num, self.device
+        k = self.cfg.occluders.num
         uc, cam = self.cfg.uav, self.cfg.camera
         f = lambda *s: Unbounded(shape=(*b, *s), device=dev)  # noqa: E731
         lim = torch.tensor([uc.v_max_xy, uc.v_max_xy, uc.v_max_z], device=dev).expand(*b, 3)
@@ -63,6 +68,7 @@ class UAVTrackingEnv(EnvBase):
                 shape=b,
             ),
             scene=Composite(seed=Unbounded(shape=b, dtype=torch.long, device=dev), shape=b),
+            occluders=Composite(centre=f(k, 2), height=f(k), radius=f(k), shape=b),
             truth=Composite(
                 boxes=Bounded(
                     torch.zeros(*b, t, 4, device=dev),
@@ -70,6 +76,8 @@ class UAVTrackingEnv(EnvBase):
                     shape=(*b, t, 4), device=dev,
                 ),
                 centre=f(t, 2),
+                in_view=Bounded(0.0, 1.0, shape=(*b, t), device=dev),
+                occluded=Bounded(0.0, 1.0, shape=(*b, t), device=dev),
                 visible=Bounded(0.0, 1.0, shape=(*b, t), device=dev),
                 depth=f(t),
                 shape=b,
@@ -88,6 +96,7 @@ class UAVTrackingEnv(EnvBase):
     def _observe(self, command: torch.Tensor | None = None) -> TensorDict:
         w = self.world
         boxes, centre, inside, _, depth = w.project_targets()
+        occluded = w.occluded_fraction()
         b = self.batch_size
         return TensorDict(
             {
@@ -102,7 +111,9 @@ class UAVTrackingEnv(EnvBase):
                     "id": w.tgt_id.clone(), "appearance": w.appearance.clone(),
                 },
                 "scene": {"seed": w.scene_seed.clone()},
-                "truth": {"boxes": boxes, "centre": centre, "visible": inside, "depth": depth},
+                "occluders": {"centre": w.occ_centre.clone(), "height": w.occ_height.clone(), "radius": w.occ_radius.clone()},
+                "truth": {"boxes": boxes, "centre": centre, "in_view": inside, "occluded": occluded,
+                          "visible": inside * (1.0 - occluded), "depth": depth},
                 "step_count": w.step_count.unsqueeze(-1).clone(),
             },
             batch_size=b,

@@ -11,6 +11,10 @@ import torch
 from envs.camera import backproject_to_ground, footprint_corners, project, project_boxes
 from envs.config import SimConfig
 from envs.dynamics import MOTION_MODELS, point_mass_step, target_step, uav_velocity_update
+from tracking_rl.geometry.occlusion import is_occluded
+
+#: footprint sample grid (along length x width) for the occluded fraction of a target
+_SAMPLES = (10, 5)
 
 
 class World:
@@ -35,6 +39,8 @@ class World:
         self.appearance = z(b, t, 4)  # colour hue, saturation, value, texture phase in [0, 1)
         self.scene_seed = torch.zeros(b, dtype=torch.long, device=self.device)
         self.step_count = torch.zeros(b, dtype=torch.long, device=self.device)
+        k_occ = cfg.occluders.num
+        self.occ_centre, self.occ_height, self.occ_radius = z(b, k_occ, 2), z(b, k_occ), z(b, k_occ)
         self._next_id = 0
 
     # ------------------------------------------------------------------ randomness
@@ -99,6 +105,48 @@ class World:
         self.uav_pos[m] = torch.stack([pos[:, 0, 0] - ground[:, 0], pos[:, 0, 1] - ground[:, 1], z], -1)
         self.uav_vel[m] = 0.0
         self.step_count[m] = 0
+        if cfg.occluders.num:  # drawn last, so scenes without occluders keep their random stream
+            self._reset_occluders(m, pos[:, 0], vel[:, 0], acc[:, 0] * (model[:, 0:1] == 2), heading[:, 0])
+
+    def _reset_occluders(self, m, p0, v0, a0, heading) -> None:
+        """Occluder discs for the environments ``m`` around the tracked target (``OccluderConfig``)."""
+        oc, k, n = self.cfg.occluders, self.cfg.occluders.num, int(m.numel())
+        radius = self._u(n, k, lo=oc.radius[0], hi=oc.radius[1])
+        height = self._u(n, k, lo=oc.height[0], hi=oc.height[1])
+        if oc.placement == "path":
+            t = self._u(n, k, 1, lo=oc.path_time[0], hi=oc.path_time[1])
+            along = p0.unsqueeze(1) + v0.unsqueeze(1) * t + 0.5 * a0.unsqueeze(1) * t**2
+            speed = v0.norm(dim=-1, keepdim=True)
+            direction = torch.where(speed > 1e-6, v0 / speed.clamp(min=1e-6),
+                                    torch.stack([torch.cos(heading), torch.sin(heading)], -1))
+            normal = torch.stack([-direction[:, 1], direction[:, 0]], -1).unsqueeze(1)
+            side = self._u(n, k, 1, lo=-oc.lateral, hi=oc.lateral) * radius.unsqueeze(-1)
+            centre = along + normal * side
+        else:
+            centre = p0.unsqueeze(1) + self._u(n, k, 2, lo=-oc.spread, hi=oc.spread)
+        if oc.clear_at_reset:
+            centre = self._clear_target(centre, height, radius, p0, direction=v0, m=m)
+        self.occ_centre[m], self.occ_height[m], self.occ_radius[m] = centre, height, radius
+
+    def _clear_target(self, centre, height, radius, p0, direction, m):
+        """Push discs away from the tracked target until no shadow touches its footprint at reset.
+
+        The shadow of a disc ``(O, h, r)`` seen from ``C`` is the disc ``S = k O + (1 - k) C_xy``, ``k r`` with
+        ``k = z / (z - h)`` (``tracking_rl.geometry.occlusion``), so ``|p - S| >= k |p - O| - (k - 1) |C_xy - p|``;
+        with the target's footprint within ``rho`` (its half-diagonal) of ``p``, it is clear when
+        ``|p - O| >= r + (rho + (k - 1) |C_xy - p|) / k``.
+        """
+        cam = self.uav_pos[m]
+        k = cam[:, 2:3] / (cam[:, 2:3] - height)
+        rho = 0.5 * self.tgt_size[m, 0].norm(dim=-1, keepdim=True)
+        offset = (cam[:, :2] - p0).norm(dim=-1, keepdim=True)
+        need = radius + (rho + (k - 1) * offset) / k + 1e-3
+        rel = centre - p0.unsqueeze(1)
+        dist = rel.norm(dim=-1)
+        fallback = torch.where(direction.norm(dim=-1, keepdim=True) > 1e-6, direction, torch.ones_like(direction))
+        fallback = fallback / fallback.norm(dim=-1, keepdim=True)
+        unit = torch.where((dist > 1e-6).unsqueeze(-1), rel / dist.clamp(min=1e-6).unsqueeze(-1), fallback.unsqueeze(1))
+        return torch.where((dist < need).unsqueeze(-1), p0.unsqueeze(1) + unit * need.unsqueeze(-1), centre)
 
     # ------------------------------------------------------------------ step
     def step(self, v_cmd: torch.Tensor) -> None:
@@ -140,10 +188,37 @@ class World:
         centre = 0.5 * (boxes[..., :2] + boxes[..., 2:])
         return clipped, centre, inside, uv, depth.mean(-1)
 
+    def occluded_fraction(self) -> torch.Tensor:
+        """Fraction ``[B, T]`` of each target's in-view footprint whose line of sight crosses an occluder disc.
+
+        Sampled on a ``_SAMPLES`` grid of cell centres over the footprint: among the samples that project inside
+        the image (all of them, when none does), the share hidden by any disc (``geometry.occlusion.is_occluded``).
+        Zeros without occluders.
+        """
+        b, t = self.tgt_pos.shape[:2]
+        if self.cfg.occluders.num == 0:
+            return torch.zeros(b, t, device=self.device)
+        nl, nw = _SAMPLES
+        gl = (torch.arange(nl, device=self.device) + 0.5) / nl - 0.5
+        gw = (torch.arange(nw, device=self.device) + 0.5) / nw - 0.5
+        lx = (gl[:, None] * self.tgt_size[..., 0, None, None]).expand(b, t, nl, nw).reshape(b, t, -1)
+        ly = (gw[None, :] * self.tgt_size[..., 1, None, None]).expand(b, t, nl, nw).reshape(b, t, -1)
+        c, s = torch.cos(self.tgt_heading).unsqueeze(-1), torch.sin(self.tgt_heading).unsqueeze(-1)
+        pts = self.tgt_pos.unsqueeze(-2) + torch.stack([c * lx - s * ly, s * lx + c * ly], -1)  # [B, T, G, 2]
+        cam = self.cfg.camera
+        uv, depth = project(torch.cat([pts, torch.zeros_like(pts[..., :1])], -1).reshape(b, -1, 3), self.uav_pos, self.R, self.K)
+        uv, depth = uv.reshape(b, t, -1, 2), depth.reshape(b, t, -1)
+        in_image = (depth > 0) & (uv[..., 0] >= 0) & (uv[..., 0] < cam.width) & (uv[..., 1] >= 0) & (uv[..., 1] < cam.height)
+        hidden = is_occluded(pts, self.uav_pos[:, None, None, :], self.occ_centre[:, None, None],
+                             self.occ_height[:, None, None], self.occ_radius[:, None, None])
+        weight = torch.where(in_image.any(-1, keepdim=True), in_image, torch.ones_like(in_image)).float()
+        return (hidden.float() * weight).sum(-1) / weight.sum(-1)
+
     # ------------------------------------------------------------------ checkpoints
     _STATE = (
         "uav_pos", "uav_vel", "tgt_pos", "tgt_vel", "tgt_acc", "tgt_heading", "tgt_yaw_rate", "tgt_size",
-        "tgt_model", "tgt_class", "tgt_id", "appearance", "scene_seed", "step_count",
+        "tgt_model", "tgt_class", "tgt_id", "appearance", "scene_seed", "step_count", "occ_centre", "occ_height",
+        "occ_radius",
     )
 
     def state_dict(self) -> dict:
@@ -154,6 +229,7 @@ class World:
 
     def load_state_dict(self, state: dict) -> None:
         for k in self._STATE:
-            getattr(self, k).copy_(state[k])
+            if k in state or not k.startswith("occ_"):  # checkpoints from before occluders have none
+                getattr(self, k).copy_(state[k])
         self.generator.set_state(state["generator"])
         self._next_id = int(state["next_id"])

@@ -36,3 +36,24 @@ def first_done_mask(done: torch.Tensor) -> torch.Tensor:
 def median(x: torch.Tensor) -> float:
     """The median (mean of the two middle values for an even count), as a float."""
     return float(torch.quantile(x.double(), 0.5))
+
+
+def visible_fraction(visible: torch.Tensor, alive: torch.Tensor) -> torch.Tensor:
+    """Per episode: frames with the target visible over all ``S`` frames of the horizon ``[E]``.
+
+    ``visible``, ``alive``: ``[E, S]`` bool. Frames after the episode ended (the target was lost) count as not
+    visible, so losing the target early can only lower the fraction.
+    """
+    return (visible & alive).float().mean(-1)
+
+
+def occlusion_intervals(occluded: torch.Tensor, alive: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Occlusion events and occluded frames per episode, ``([E], [E])``.
+
+    ``occluded``: ``[E, S]`` bool, the target hidden by an occluder. An event is a maximal run of occluded frames
+    inside the episode (one that is already running at the first frame counts).
+    """
+    occ = occluded & alive
+    start = occ.clone()
+    start[:, 1:] &= ~occ[:, :-1]
+    return start.sum(-1), occ.sum(-1)

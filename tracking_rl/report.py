@@ -1,5 +1,6 @@
 """``python -m tracking_rl.report report.dir=outputs/sweeps/<sweep>``: one table for a sweep.
 
+Also a Hydra callback (``ReportCallback``) that writes the same files when a multirun ends.
 Collects every ``eval.json`` under ``report.dir`` with its job's resolved config, groups the runs by the
 ``report.group_by`` config keys (seeds pooled), and writes ``report.csv`` and ``report.md`` (mean, std and
 count per metric) into ``report.dir``; the table also goes to the log.
@@ -14,6 +15,7 @@ from pathlib import Path
 
 import hydra
 import yaml
+from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
 log = logging.getLogger("tracking_rl.report")
@@ -38,10 +40,15 @@ def collect(root: Path) -> list[tuple[dict, dict]]:
     return runs
 
 
+def _label(value):
+    """A config value as a group label: lists (``task.features``) become their ``[a, b]`` text."""
+    return "[" + ", ".join(str(v) for v in value) + "]" if isinstance(value, list) else value
+
+
 def summarise(runs, group_by: list[str], metrics: list[str]) -> list[dict]:
     groups: dict[tuple, list[dict]] = {}
     for cfg, ev in runs:
-        groups.setdefault(tuple(_select(cfg, k) for k in group_by), []).append(ev)
+        groups.setdefault(tuple(_label(_select(cfg, k)) for k in group_by), []).append(ev)
     rows = []
     for key, evs in sorted(groups.items(), key=lambda kv: tuple(str(x) for x in kv[0])):
         row = dict(zip(group_by, key))
@@ -84,6 +91,17 @@ def write_report(root: Path, group_by: list[str], metrics: list[str]) -> list[di
         w.writerows(rows)
     (root / "report.md").write_text(to_markdown(rows, group_by, metrics))
     return rows
+
+
+class ReportCallback(Callback):
+    """Hydra callback: when a multirun ends, write the report of its sweep directory (``report.group_by`` /
+    ``report.metrics`` of the experiment). Enable with ``hydra.callbacks.report._target_=tracking_rl.report.ReportCallback``."""
+
+    def on_multirun_end(self, config: DictConfig, **kwargs) -> None:
+        root = Path(config.hydra.sweep.dir)
+        group_by, metrics = list(config.report.group_by), list(config.report.metrics)
+        rows = write_report(root, group_by, metrics)
+        log.info("report of %s:\n%s", root, to_markdown(rows, group_by, metrics))
 
 
 @hydra.main(config_path="../conf", config_name="config", version_base="1.3")

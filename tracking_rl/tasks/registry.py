@@ -1,4 +1,4 @@
-"""``make_env``: the environment and transform chain for ``task=ibvs`` or ``task=gym``."""
+"""``make_env``: the environment and transform chain for ``task=ibvs``, ``task=occlusion`` or ``task=gym``."""
 from __future__ import annotations
 
 from omegaconf import DictConfig, OmegaConf
@@ -6,13 +6,15 @@ from torchrl.envs import Compose, EnvBase, InitTracker, RewardSum, TransformedEn
 
 from envs.config import ConfigError
 
-TASKS = ("ibvs", "gym")
+TASKS = ("ibvs", "occlusion", "gym")
 
 
 def _sim_node(cfg: DictConfig, num_envs: int) -> dict:
     node = OmegaConf.to_container(cfg.env, resolve=True)
     node["num_envs"] = num_envs
     node["targets"] = OmegaConf.to_container(cfg.scene.targets, resolve=True)
+    if "occluders" in cfg.scene:
+        node["occluders"] = OmegaConf.to_container(cfg.scene.occluders, resolve=True)
     node["device"] = cfg.device
     return node
 
@@ -38,9 +40,29 @@ def make_ibvs_env(cfg: DictConfig, num_envs: int, seed: int) -> TransformedEnv:
     stages.append(IBVSStateTransform(cam.width, cam.height, base.cfg.dt, desired_area_frac=task.desired_area_frac))
     stages.append(IBVSRewardTransform(cam.width, cam.height, base.cfg.uav.v_max_xy, lost_reward=task.lost_reward,
                                       **task.reward))
+    if task.name == "occlusion":
+        stages += occlusion_stages(task, base)
     stages.append(action_transform(cfg, task.action_levels))
     stages += [RewardSum(), InitTracker()]  # InitTracker: the OU exploration noise resets on is_init
     return TransformedEnv(base, Compose(*stages))
+
+
+def occlusion_stages(task: DictConfig, base) -> list:
+    """After the IBVS state and reward: the Kalman estimate, the occlusion features and the hidden penalty."""
+    from tracking_rl.transforms.occlusion_reward import OcclusionRewardTransform
+    from tracking_rl.transforms.occlusion_state import OcclusionStateTransform
+    from tracking_rl.transforms.target_estimate import TargetEstimateTransform
+
+    kf = OmegaConf.to_container(task.kalman, resolve=True)
+    try:
+        return [
+            TargetEstimateTransform(base.camera, base.cfg.dt, **kf),
+            OcclusionStateTransform(base.camera, features=list(task.features), horizon_s=task.horizon_s,
+                                    target_extent_m=task.target_extent_m, depth_ref=task.depth_ref),
+            OcclusionRewardTransform(penalty=task.hidden_penalty, visible_threshold=task.visible_threshold),
+        ]
+    except TypeError as err:
+        raise ConfigError(f"task.kalman: {err}") from err
 
 
 def make_gym_env(cfg: DictConfig, num_envs: int, seed: int) -> TransformedEnv:
@@ -75,7 +97,7 @@ def make_env(cfg: DictConfig, num_envs: int | None = None, seed: int | None = No
         raise ConfigError(f"env.num_envs: expected an integer >= 1, got {n}")
     seed = int(cfg.seed if seed is None else seed)
     name = cfg.task.name
-    if name == "ibvs":
+    if name in ("ibvs", "occlusion"):
         return make_ibvs_env(cfg, n, seed)
     if name == "gym":
         return make_gym_env(cfg, n, seed)

@@ -3,7 +3,11 @@
 Cheap (no pixels), so training can skip rendering. From ``("truth", "boxes" | "visible")`` and
 ``("targets", "class")`` it writes the detection contract (``tracking_rl.transforms.detections``) with
 
-* a miss with probability ``miss_prob`` (and always when less than ``min_visible`` of the target is in view),
+* a miss with probability ``miss_prob``, and always when less than ``min_visible`` of the target is visible
+  (``("truth", "visible")``: in view and not hidden by an occluder);
+* partial occlusion, ``partial``: ``"threshold"`` (default) detects any target above ``min_visible`` alike;
+  ``"proportional"`` also misses a partly hidden one with probability ``1 - visible`` and scales its
+  ``P(object)`` by ``visible``. The box of a detected target is its full (amodal) box either way,
 * box jitter: each coordinate moves by ``N(0, box_jitter * box side)``,
 * false positives: ``Poisson(false_positives)`` random boxes a frame, side ``fp_size`` of the image's
   smaller side, scores from ``fp_score``,
@@ -19,6 +23,10 @@ from tensordict import TensorDictBase
 
 from tracking_rl.transforms.base import ChainTransform
 from tracking_rl.transforms.detections import declare_detections
+
+
+#: how a partly hidden target (``("truth", "visible")`` below 1: out of view or occluded) is detected
+PARTIAL_MODES = ("threshold", "proportional")
 
 
 def _uniform(shape, rng, generator, device):
@@ -42,11 +50,15 @@ class OracleDetectTransform(ChainTransform):
         tp_score: tuple[float, float] = (0.8, 1.0),
         fp_score: tuple[float, float] = (0.2, 0.6),
         cls_score: tuple[float, float] = (0.9, 1.0),
+        partial: str = "threshold",
     ):
         super().__init__(in_keys=[("truth", "boxes"), ("truth", "visible")], out_keys=[("detections", "boxes")])
         for name, p in (("miss_prob", miss_prob), ("min_visible", min_visible)):
             if not 0.0 <= p <= 1.0:
                 raise ValueError(f"perception.{name}: expected a probability in [0, 1], got {p}")
+        if partial not in PARTIAL_MODES:
+            raise ValueError(f"perception.partial: expected one of {PARTIAL_MODES}, got {partial!r}")
+        self.partial = partial
         if box_jitter < 0 or false_positives < 0:
             raise ValueError("perception.box_jitter and perception.false_positives must be >= 0")
         self.width, self.height, self.max_det, self.num_classes = width, height, max_det, num_classes
@@ -71,6 +83,9 @@ class OracleDetectTransform(ChainTransform):
             side = torch.cat([boxes[..., 2:] - boxes[..., :2]] * 2, dim=-1)
             boxes = boxes + self.box_jitter * side * torch.randn(b, t, 4, generator=gen, device=dev)
         obj = _uniform((b, t), self.tp_score, gen, dev)
+        if self.partial == "proportional":
+            seen = seen & (torch.rand(b, t, generator=gen, device=dev) < visible)
+            obj = obj * visible
         cls = _uniform((b, t), self.cls_score, gen, dev)
 
         out_boxes = torch.zeros(b, d, 4, device=dev)

@@ -25,6 +25,9 @@ Appearance:
 * targets: colour from ``("targets", "appearance")`` (hue, saturation, value, texture phase): hue as given,
   saturation mapped to ``[0.6, 1]`` and value to ``[0.55, 1]`` so targets stand out from the grey-ish ground;
   with ``target_texture`` two darker transverse stripes whose position follows the texture phase.
+* occluders (``("occluders", "centre" | "height" | "radius")``, when the env has them): each disc's rim
+  (``_RIM`` points at its height) projected and filled over the targets in a dark brown; the pixels it covers
+  belong to no target in the instance map and do not count as visible.
 * noise: additive zero-mean Gaussian noise of std ``noise_std`` (grey levels, saturating at 0 and 255), read from a
   precomputed noise bank at offsets drawn from ``self.generator`` (the env's generator: seeded runs repeat).
 
@@ -52,6 +55,8 @@ _PAD = 32  # texture margin: background offsets range over [0, _PAD)
 _LEVELS = 5  # brightness levels precomputed per texture
 _NOISE_FRAMES = 4  # noise bank length, in frames
 _STRIPES = 2
+_RIM = 32  # vertices of an occluder disc's outline
+_OCCLUDER_RGB = (96, 78, 66)  # table tops: a dark, unsaturated brown
 # base RGB tints of the ground textures (low saturation) and their noise amplitude
 _TINTS = [((118, 130, 104), 26), ((122, 122, 124), 18), ((150, 140, 120), 22), ((128, 116, 104), 24)]
 
@@ -214,7 +219,21 @@ class RenderTransform(ChainTransform):
             suv, _ = project(s_corners.reshape(b, t * _STRIPES * 4, 3), cam_pos, R, K)
             suv = suv.reshape(b, t, _STRIPES, 4, 2)
             stripes = self._to_cv(inset_polygon(suv, polygon_area(suv)))
-        return self._to_cv(uv), stripes, area, draw
+        return self._to_cv(uv), stripes, area, draw, self._occluder_polygons(td, cam_pos, R, K)
+
+    def _occluder_polygons(self, td: TensorDictBase, cam_pos, R, K):
+        """OpenCV polygons ``[B, Kd, _RIM, 2]`` of the occluder discs' projected rims, or ``None`` without discs."""
+        if "occluders" not in td.keys() or td.get(("occluders", "radius")).shape[-1] == 0:
+            return None
+        centre = td.get(("occluders", "centre")).float()
+        height = td.get(("occluders", "height")).float()
+        radius = td.get(("occluders", "radius")).float()
+        b, kd = radius.shape
+        ang = torch.arange(_RIM, device=centre.device) * (2 * torch.pi / _RIM)
+        rim = centre.unsqueeze(-2) + radius[..., None, None] * torch.stack([torch.cos(ang), torch.sin(ang)], -1)
+        rim = torch.cat([rim, height[..., None, None].expand(b, kd, _RIM, 1)], -1)
+        uv, _ = project(rim.reshape(b, kd * _RIM, 3), cam_pos, R, K)
+        return self._to_cv(uv.reshape(b, kd, _RIM, 2))
 
     @staticmethod
     def _to_cv(uv: torch.Tensor) -> np.ndarray:
@@ -253,8 +272,11 @@ class RenderTransform(ChainTransform):
         b = next_td.batch_size[0]
         h, w, n = self.height, self.width, self.height * self.width * 3
         dev = next_td.device
-        corners, stripes, area, draw = self._geometry(next_td)
+        corners, stripes, area, draw, discs = self._geometry(next_td)
         t = corners.shape[1]
+        occ_rgb = None
+        if discs is not None:
+            occ_rgb = [[int(round(min(255.0, c * g))) for c in _OCCLUDER_RGB] for g in self._gains]
         levels, body, dark = self._colours(next_td)
         rois, shared = self._count_boxes(corners, draw.cpu())
         seeds = next_td.get(("scene", "seed")).long().cpu().numpy().tolist()
@@ -282,10 +304,18 @@ class RenderTransform(ChainTransform):
                     if stripes is not None:
                         fill_poly(frame, stripes[i, k], cd[k], line, _SHIFT)
                     fill(imap, poly[k], k + 1, line, _SHIFT)
+            if discs is not None:  # above every target: drawn last, and they clear the instance map
+                for disc in discs[i]:
+                    fill(frame, disc, occ_rgb[levels[i]], line, _SHIFT)
+                    fill(imap, disc, 0, line, _SHIFT)
+            if ks:
                 row, c = rois[i], counts[i]
-                if any(shared[i][k] for k in ks):
-                    # visible pixels of k = new pixels it adds to a coverage mask drawn from the top target down
+                if discs is not None or any(shared[i][k] for k in ks):
+                    # visible pixels of k = new pixels it adds to a coverage mask drawn from the top down
                     cover = cov[i]
+                    if discs is not None:
+                        for disc in discs[i]:
+                            fill(cover, disc, 1, line, _SHIFT)
                     for k in reversed(ks):
                         x0, y0, x1, y1 = row[k]
                         if x1 > x0 and y1 > y0:

@@ -1,0 +1,1 @@
+"""State estimation for the tracked ground target (batched linear Kalman filters)."""

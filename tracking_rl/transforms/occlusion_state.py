@@ -1,0 +1,135 @@
+"""``OcclusionStateTransform``: the IBVS state plus occlusion-aware features, each switchable for ablation.
+
+``observation = [s_ibvs (6, seed drl_ibvs eq. 8), features...]`` with ``features`` any of (in this order):
+
+* ``"estimate"`` (3): the Kalman estimate's image error ``(e_x, e_y)`` (the estimated ground position
+  projected into the image, normalised as eq. 8) and ``1`` while the target is not detected (0 otherwise): what
+  keeps a policy on the target while it is hidden;
+* ``"t_occ"`` (3): the urgency ``1 - min(t_occ, H) / H`` of the exact time to occlusion (thesis sec. 3.4-3.5,
+  :func:`tracking_rl.geometry.occlusion.time_to_occlusion`, from the Kalman position, velocity and acceleration
+  and the UAV's own position and velocity) over the horizon ``H``, and the target's position relative to the
+  shadow of the disc it meets first (nearest shadow if none), in shadow radii, clipped to ``+-REL_CLIP`` and
+  scaled to ``[-1, 1]``: which way to move so that the shadow misses it;
+* ``"t_exit"`` (1): the urgency of the time until the target leaves the field of view
+  (:func:`~tracking_rl.geometry.occlusion.time_to_exit_fov`);
+* ``"depth"`` (1): ``log(D / depth_ref)`` with ``D = H_t F / P`` by triangle similarity (thesis ch. 5, Eq. 2;
+  :func:`~tracking_rl.geometry.occlusion.depth_from_box_height`), ``P`` the detection's box height in pixels and
+  ``H_t`` an assumed target extent (``target_extent_m``): the thesis's known-size assumption, so it is biased
+  by the target's heading; 0 without a detection.
+
+Every feature is 0 until the Kalman filter has a first detection. Also writes ``("occlusion", "t_occ" |
+"t_exit" | "depth")`` ``[1]`` (seconds, capped at ``H``; metres) for inspection.
+"""
+from __future__ import annotations
+
+import math
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import Unbounded
+
+from envs.camera import Camera, project
+from tracking_rl.geometry.occlusion import depth_from_box_height, disc_shadow, time_to_exit_fov, time_to_occlusion
+from tracking_rl.transforms.base import ChainTransform
+from tracking_rl.transforms.detections import ensure_group
+from tracking_rl.transforms.ibvs_state import select_target
+
+FEATURES = {"estimate": 3, "t_occ": 3, "t_exit": 1, "depth": 1}
+REL_CLIP = 4.0
+
+
+def urgency(t: torch.Tensor, horizon: float) -> torch.Tensor:
+    """``1 - min(t, H) / H``: 1 when the event is now, 0 when it is ``H`` seconds away or more (or never)."""
+    return 1.0 - t.clamp(min=0.0, max=horizon) / horizon
+
+
+class OcclusionStateTransform(ChainTransform):
+    def __init__(self, camera: Camera, features=("estimate", "t_occ", "t_exit", "depth"), horizon_s: float = 5.0,
+                 target_extent_m: float = 2.8, depth_ref: float = 10.0, target_class: int = 0):
+        super().__init__(in_keys=["observation", ("estimate", "mean")], out_keys=["observation"])
+        features = tuple(features)
+        bad = [f for f in features if f not in FEATURES]
+        if bad or len(set(features)) != len(features):
+            raise ValueError(f"task.features: expected distinct names from {tuple(FEATURES)}, got {list(features)}")
+        if "t_exit" in features and (camera.roll_deg or camera.pitch_deg or camera.yaw_deg):
+            raise ValueError("task.features: 't_exit' needs a downward camera with zero mounting angles "
+                             f"(camera.roll_deg/pitch_deg/yaw_deg), got {camera.roll_deg}/{camera.pitch_deg}/{camera.yaw_deg}")
+        if horizon_s <= 0 or target_extent_m <= 0 or depth_ref <= 0:
+            raise ValueError("task.horizon_s, task.target_extent_m and task.depth_ref must be positive, got "
+                             f"{horizon_s}, {target_extent_m}, {depth_ref}")
+        order = [f for f in FEATURES if f in features]  # a fixed order: the observation layout never depends on it
+        self.features, self.camera, self.horizon = tuple(order), camera, float(horizon_s)
+        self.target_extent, self.depth_ref, self.target_class = float(target_extent_m), float(depth_ref), target_class
+        self.R, self.K = camera.rotation(), camera.intrinsics()
+
+    @property
+    def obs_dim(self) -> int:
+        return 6 + sum(FEATURES[f] for f in self.features)
+
+    def transform_observation_spec(self, observation_spec):
+        b, dev = observation_spec.shape, observation_spec.device
+        observation_spec["observation"] = Unbounded(shape=(*b, self.obs_dim), device=dev)
+        group = ensure_group(observation_spec, "occlusion")
+        for key in ("t_occ", "t_exit", "depth"):
+            group[key] = Unbounded(shape=(*b, 1), device=dev)
+        return observation_spec
+
+    # ------------------------------------------------------------------ features
+    def _image_error(self, pos: torch.Tensor, cam: torch.Tensor) -> torch.Tensor:
+        ground = torch.cat([pos, torch.zeros_like(pos[..., :1])], -1).unsqueeze(-2)
+        uv, depth = project(ground, cam, self.R.to(pos), self.K.to(pos))
+        uv = uv.squeeze(-2)
+        w, h = self.camera.width, self.camera.height
+        err = torch.stack([(uv[..., 0] - w / 2) / (w / 2), (uv[..., 1] - h / 2) / (h / 2)], -1)
+        return torch.where((depth > 0), err, torch.zeros_like(err)).clamp(-REL_CLIP, REL_CLIP)
+
+    def _t_occ(self, td, pos, vel, acc, cam, cam_v):
+        centre, height = td.get(("occluders", "centre")), td.get(("occluders", "height"))
+        radius = td.get(("occluders", "radius"))
+        b = pos.shape[0]
+        if radius.shape[-1] == 0:
+            return torch.full((b,), math.inf, device=pos.device), torch.zeros_like(pos)
+        t = time_to_occlusion(pos, vel, acc, cam, cam_v, centre, height, radius, horizon=self.horizon, reduce=False)
+        s_centre, s_radius = disc_shadow(cam.unsqueeze(-2), centre, height, radius)
+        rel = (pos.unsqueeze(-2) - s_centre) / s_radius.unsqueeze(-1)  # [B, K, 2] in shadow radii
+        dist = rel.norm(dim=-1)
+        first = torch.where(torch.isfinite(t), t, self.horizon + dist)  # earliest entry, else the nearest shadow
+        j = first.argmin(-1)
+        rel_j = rel.gather(1, j.view(b, 1, 1).expand(b, 1, 2)).squeeze(1)
+        return t.amin(-1), rel_j.clamp(-REL_CLIP, REL_CLIP) / REL_CLIP
+
+    def compute(self, td: TensorDictBase, prev_td: TensorDictBase | None) -> TensorDictBase:
+        ready = td.get(("estimate", "ready")).squeeze(-1)
+        pos, vel = td.get(("estimate", "position")), td.get(("estimate", "velocity"))
+        acc = td.get(("estimate", "acceleration"))
+        cam = td.get(("uav", "position"))
+        cam_v = td.get(("uav", "velocity")).clone()
+        cam_v[..., 2] = 0.0  # the formulas take level flight: the vertical rate changes the shadow only slowly
+        b, dev = pos.shape[0], pos.device
+        out = [td.get("observation")[..., :6]]
+        t_occ = torch.full((b,), math.inf, device=dev)
+        t_exit = torch.full((b,), math.inf, device=dev)
+        depth = torch.zeros(b, device=dev)
+        if "estimate" in self.features:
+            lost = ~td.get(("ibvs", "found")).squeeze(-1)
+            out += [self._image_error(pos, cam), lost.float().unsqueeze(-1)]
+        if "t_occ" in self.features:
+            t_occ, rel = self._t_occ(td, pos, vel, acc, cam, cam_v)
+            out += [urgency(t_occ, self.horizon).unsqueeze(-1), rel]
+        if "t_exit" in self.features:
+            t_exit = time_to_exit_fov(pos, vel, acc, cam, cam_v, self.camera, horizon=self.horizon)
+            out.append(urgency(t_exit, self.horizon).unsqueeze(-1))
+        if "depth" in self.features:
+            det = td.get("detections")
+            idx, found = select_target(det.get("confidence"), det.get("labels"), det.get("valid"), self.target_class)
+            box = det.get("fused_boxes").gather(-2, idx.view(-1, 1, 1).expand(-1, 1, 4)).squeeze(-2)
+            p = (box[..., 3] - box[..., 1]).clamp(min=1.0)
+            depth = torch.where(found, depth_from_box_height(p, self.target_extent, self.camera.focal_y), depth)
+            out.append(torch.where(found, torch.log(depth.clamp(min=1e-3) / self.depth_ref), depth).unsqueeze(-1))
+        obs = torch.cat([o.to(torch.float32) for o in out], -1)
+        obs[:, 6:] = torch.where(ready.unsqueeze(-1), obs[:, 6:], torch.zeros_like(obs[:, 6:]))
+        td.set("observation", obs)
+        group = {"t_occ": t_occ, "t_exit": t_exit, "depth": depth}
+        for key, value in group.items():
+            td.set(("occlusion", key), value.to(torch.float32).clamp(max=self.horizon if key != "depth" else math.inf).unsqueeze(-1))
+        return td
