@@ -18,6 +18,7 @@ resume: false         # continue from <run dir>/checkpoints/last.pt (set hydra.r
 progress: true        # tqdm bar
 objective: mean_return  # the eval.json key a sweeper optimises
 checkpoint: null      # tracking_rl.evaluate: the checkpoint to evaluate
+policy: null          # tracking_rl.evaluate: or a scripted reference instead, follow | dodge (ground truth, continuous algo)
 
 env:                  # the simulator (envs/); env.targets comes from scene=, env.camera from camera=
   num_envs: 8

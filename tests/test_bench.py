@@ -45,6 +45,10 @@ def test_quick_report_has_every_key(quick_report, capsys):
             assert _positive(row[key]), (size, key, row[key])
         assert row["ratio"] == pytest.approx(row["wrapped_steps_per_s"] / row["raw_steps_per_s"])
 
+    assert set(report["occlusion"]) == {"1", "8"}
+    for size, row in report["occlusion"].items():
+        assert _positive(row["wrapped_steps_per_s"]) and _positive(row["chain_cost"]), size
+
     render = report["render"]
     assert render["num_targets"] == 10
     for key in ("128x128", "640x480"):

@@ -10,6 +10,7 @@ from tracking_rl.geometry.occlusion import (
     disc_shadow,
     ground_point_from_box,
     is_occluded,
+    thesis_time_to_occlusion_accel,
     thesis_time_to_occlusion_linear,
     time_to_exit_fov,
     time_to_occlusion,
@@ -190,6 +191,134 @@ def test_thesis_case1_agrees_where_its_assumptions_hold_and_not_elsewhere():
     lit = thesis_time_to_occlusion_linear(p, one(-1.0, 0.0), cam1, c1, h1, r1, border_dir=(-1.0, -1.0))
     assert abs(lit.item() - math.hypot(8.0, 2.0)) < 1e-9
 
+
+def random_rotation(seed):
+    q, _ = torch.linalg.qr(torch.randn(3, 3, generator=torch.Generator().manual_seed(seed), dtype=D))
+    return q
+
+
+def test_thesis_case2_agrees_where_its_assumptions_hold():
+    g = torch.Generator().manual_seed(21)
+    n = 600
+    u = lambda *shape: torch.rand(*shape, generator=g, dtype=D)  # noqa: E731
+    cam = torch.cat([u(n, 2) * 4 - 2, 8 + 4 * u(n, 1)], -1)
+    h, r, centre = 1 + 3 * u(n), 0.5 + u(n), u(n, 2) * 4 - 2
+    s, big_r = disc_shadow(cam, centre, h, r)
+    ang = u(n) * 2 * math.pi
+    dirn = torch.stack([ang.cos(), ang.sin()], -1)
+    p0 = s + dirn * (6 + 4 * u(n, 1))
+    # head-on through the shadow centre, acceleration along the same line (either sign: some stop short)
+    v = -dirn * (0.5 + 2 * u(n, 1))
+    a = dirn * (u(n, 1) * 3 - 2)
+    static = torch.zeros(n, 3, dtype=D)
+    exact = time_to_occlusion(p0, v, a, cam, static, centre[:, None], h[:, None], r[:, None], horizon=1e3)
+    thesis = thesis_time_to_occlusion_accel(p0, v, a, cam, centre, h, r)
+    assert thesis.shape == (n,)
+    fin = torch.isfinite(exact)
+    assert 0.2 < fin.double().mean() < 0.9  # both outcomes exercised
+    assert torch.equal(fin, torch.isfinite(thesis))
+    assert torch.allclose(thesis[fin], exact[fin], rtol=0, atol=1e-9)
+    # the camera orientation cancels (L = C + lambda (Occ - C) whatever R_WC): a random R_WC, same values
+    tilted = thesis_time_to_occlusion_accel(p0, v, a, cam, centre, h, r, rot_wc=random_rotation(3))
+    assert torch.equal(torch.isfinite(tilted), fin) and torch.allclose(tilted[fin], exact[fin], rtol=0, atol=1e-9)
+    # a = 0: the linear root, Case 1's ||M - L|| / ||v|| for this head-on motion
+    z = torch.zeros(n, 2, dtype=D)
+    lin = thesis_time_to_occlusion_accel(p0, v, z, cam, centre, h, r)
+    border = (p0 - s) / (p0 - s).norm(dim=-1, keepdim=True)
+    case1 = thesis_time_to_occlusion_linear(p0, v, cam, centre, h, r, border_dir=border)
+    assert torch.allclose(lin, case1, rtol=0, atol=1e-9)
+    assert torch.allclose(lin * v.norm(dim=-1), (p0 - s).norm(dim=-1) - big_r, rtol=0, atol=1e-9)
+
+    one = lambda *x: torch.tensor([x], dtype=D)  # noqa: E731
+    cam1, c1, h1, r1 = one(0.0, 0.0, 10.0), one(0.0, 0.0), torch.tensor([5.0], dtype=D), torch.tensor([1.0], dtype=D)
+    th = lambda p, vv, aa, **kw: thesis_time_to_occlusion_accel(p, vv, aa, cam1, c1, h1, r1, **kw).item()  # noqa: E731
+    ex = lambda p, vv, aa: time_to_occlusion(  # noqa: E731
+        p, vv, aa, cam1, one(0.0, 0.0, 0.0), c1[:, None], h1[:, None], r1[:, None], horizon=50).item()
+    # shadow: centre 0, radius 2. Moving away, decelerated back: x = 6 + t - t^2/2 = 2 at t = 4 (other root -2)
+    assert abs(th(one(6.0, 0.0), one(1.0, 0.0), one(-1.0, 0.0)) - 4.0) < 1e-12
+    assert abs(ex(one(6.0, 0.0), one(1.0, 0.0), one(-1.0, 0.0)) - 4.0) < 1e-9
+    # two positive roots (x = 6 - 3t + t^2/2 = 2 at t = 2 and 4): the smaller one
+    assert abs(th(one(6.0, 0.0), one(-3.0, 0.0), one(1.0, 0.0)) - 2.0) < 1e-12
+    assert abs(ex(one(6.0, 0.0), one(-3.0, 0.0), one(1.0, 0.0)) - 2.0) < 1e-9
+    # stops short (x = 6 - t + t^2 / 2 >= 5.5) and moving away: inf, as the exact one
+    assert math.isinf(th(one(6.0, 0.0), one(-1.0, 0.0), one(1.0, 0.0)))
+    assert math.isinf(th(one(6.0, 0.0), one(1.0, 0.0), one(0.0, 0.0)))
+    # already in the shadow: 0
+    assert th(one(1.0, 0.5), one(5.0, 0.0), one(1.0, 1.0)) == 0.0
+    # a border line parallel to x (x + a y + b = 0 cannot write it): y = 6 - t^2/4 = 2 at t = 4
+    assert abs(th(one(0.0, 6.0), one(0.0, 0.0), one(0.0, -0.5), border_dir=(0.0, 1.0)) - 4.0) < 1e-12
+    # batched, broadcasting: [5, 1] targets x [1, 3] discs
+    p5 = torch.stack([torch.linspace(4, 8, 5, dtype=D), torch.zeros(5, dtype=D)], -1)[:, None]
+    out = thesis_time_to_occlusion_accel(p5, one(-1.0, 0.0), one(0.0, 0.0), cam1, c1.expand(3, 2),
+                                         torch.tensor([5.0, 5.0, 5.0], dtype=D), torch.tensor([1.0, 0.5, 0.25], dtype=D))
+    assert out.shape == (5, 3)
+    assert torch.allclose(out, p5[..., 0] - 2 * torch.tensor([1.0, 0.5, 0.25], dtype=D), rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match="camera below an occluder"):
+        thesis_time_to_occlusion_accel(one(6.0, 0.0), one(-1.0, 0.0), one(0.0, 0.0), one(0.0, 0.0, 4.0), c1, h1, r1)
+
+
+def test_thesis_case2_is_the_first_crossing_of_the_tangent_line():
+    # any motion, static camera, any R_WC: t is the first root of (M(t) - S).u = R (default u: S -> target),
+    # i.e. the crossing of the tangent to the shadow disc at its point nearest the target
+    p0, v, a, cam, _, centre, h, r = random_configs(2000, 4, True, False)
+    t = thesis_time_to_occlusion_accel(p0, v, a, cam, centre, h, r, rot_wc=random_rotation(5))
+    s, big_r = disc_shadow(cam, centre, h, r)
+    uu = (p0 - s) / (p0 - s).norm(dim=-1, keepdim=True)
+    dist = lambda tt: ((p0 + v * tt[:, None] + 0.5 * a * tt[:, None] ** 2 - s) * uu).sum(-1) - big_r  # noqa: E731
+    outside = dist(torch.zeros(2000, dtype=D)) > 0
+    assert torch.equal(t == 0, ~outside)
+    fin = torch.isfinite(t) & outside
+    assert 0.5 < fin.double().mean() < 0.99
+    assert dist(t)[fin].abs().max() < 1e-9
+    for frac in torch.linspace(0.0, 0.999, 40, dtype=D):  # free side before it
+        assert (dist(t * frac)[fin] > 0).all()
+    # never crossing: the quadratic (A/2) t^2 + B t + c keeps c's sign for all t > 0
+    never = torch.isinf(t)
+    assert never.any()
+    for tt in (0.5, 2.0, 10.0, 100.0, 1e4):
+        assert (dist(torch.full((2000,), tt, dtype=D))[never] > 0).all()
+
+
+def test_thesis_case2_disagrees_where_its_assumptions_fail():
+    # (0) statistically: static camera, any motion. The disc lies inside the line's shadow half-plane, so
+    # the line is crossed no later than the disc is entered; strictly earlier for oblique entries (the
+    # line vs disc curvature) and finite for targets passing beside the disc (exact inf)
+    cfg = random_configs(3000, 6, True, False)
+    p0, v, a, cam, cam_v, centre, h, r = cfg
+    exact = time_to_occlusion(p0, v, a, cam, cam_v, centre[:, None], h[:, None], r[:, None], horizon=1e3)
+    thesis = thesis_time_to_occlusion_accel(p0, v, a, cam, centre, h, r)
+    assert (thesis <= exact + 1e-9).all()
+    both = torch.isfinite(exact) & (exact > 0)
+    assert ((thesis < exact - 1e-3) & both).double().sum() > 0.5 * both.double().sum()
+    beside = torch.isfinite(thesis) & torch.isinf(exact)
+    assert beside.double().mean() > 0.05
+
+    one = lambda *x: torch.tensor([x], dtype=D)  # noqa: E731
+    z = one(0.0, 0.0)
+    cam1, c1, h1, r1 = one(0.0, 0.0, 10.0), one(0.0, 0.0), torch.tensor([5.0], dtype=D), torch.tensor([1.0], dtype=D)
+    th = lambda p, vv, aa, **kw: thesis_time_to_occlusion_accel(p, vv, aa, cam1, c1, h1, r1, **kw).item()  # noqa: E731
+    ex = lambda p, vv, aa, cv=one(0.0, 0.0, 0.0): time_to_occlusion(  # noqa: E731
+        p, vv, aa, cam1, cv, c1[:, None], h1[:, None], r1[:, None], horizon=50).item()
+    # shadow: centre 0, radius 2.
+    # (1) passing beside (|y| = 3 > 2): never occluded, but the tangent at 2 (6, 3) / sqrt(45) is crossed
+    assert math.isinf(ex(one(6.0, 3.0), one(-1.0, 0.0), z))
+    assert abs(th(one(6.0, 3.0), one(-1.0, 0.0), z) - (7.5 - math.sqrt(45) / 3)) < 1e-12
+    assert math.isinf(ex(one(6.0, 3.0), z, one(-1.0, 0.0)))
+    assert abs(th(one(6.0, 3.0), z, one(-1.0, 0.0)) - math.sqrt((45 - 2 * math.sqrt(45)) / 3)) < 1e-12
+    # (2) curvature: y = 1, heading -x: the disc is entered at x = sqrt(3), the line x = 2 at t = 4, the
+    # default tangent (at 2 (6, 1) / sqrt(37)) at (37 - 2 sqrt(37)) / 6
+    assert abs(ex(one(6.0, 1.0), one(-1.0, 0.0), z) - (6 - math.sqrt(3))) < 1e-9
+    assert abs(th(one(6.0, 1.0), one(-1.0, 0.0), z, border_dir=(1.0, 0.0)) - 4.0) < 1e-12
+    assert abs(th(one(6.0, 1.0), one(-1.0, 0.0), z) - (37 - 2 * math.sqrt(37)) / 6) < 1e-12
+    # the literal eq. 3.14 point Occ_1 = (x_Occ - r, y_Occ - r): border_dir (-1, 0), the edge x = -r, shadow x = -2
+    assert abs(th(one(-6.0, 0.5), one(1.0, 0.0), z, border_dir=(-1.0, 0.0)) - 4.0) < 1e-12
+    assert abs(ex(one(-6.0, 0.5), one(1.0, 0.0), z) - (6 - math.sqrt(3.75))) < 1e-9
+    # (3) a moving UAV: head-on, x = 6 - t^2/4; static camera: 4 s for both; camera at -1 m/s in x drags
+    # the shadow at +1 m/s: 6 - t^2/4 = 2 + t at t = -2 + sqrt(20); the thesis still says 4 s
+    acc = one(-0.5, 0.0)
+    assert abs(ex(one(6.0, 0.0), z, acc) - 4.0) < 1e-9
+    assert abs(th(one(6.0, 0.0), z, acc) - 4.0) < 1e-12
+    assert abs(ex(one(6.0, 0.0), z, acc, one(-1.0, 0.0, 0.0)) - (math.sqrt(20) - 2)) < 1e-9
 
 def brute_exit(p0, v, a, cam, cam_v, camera):
     k, rot = camera.intrinsics().to(D), camera.rotation().to(D)

@@ -94,7 +94,7 @@ def test_hidden_penalty_is_the_only_reward_difference(compose):
     lost = b["ibvs", "lost"].squeeze(-1)
     alive = ~(b["done"].squeeze(-1).cumsum(-1) - b["done"].squeeze(-1).long()).bool()
     diff = (b["reward"] - a["reward"]).squeeze(-1)
-    expected = -1.0 * (hidden & ~lost).float()
+    expected = -2.0 * (hidden & ~lost).float()  # task.hidden_penalty
     assert hidden[alive].sum() > 100
     assert torch.allclose(diff[alive], expected[alive], atol=1e-5)
     assert torch.equal(hidden, b["truth", "visible"][..., 0] < 0.5)
@@ -160,3 +160,43 @@ def test_kalman_config_errors_name_the_key(compose):
         make_env(compose(*TASK, "task.kalman.model=jerk"), num_envs=2)
     with pytest.raises(ConfigError, match="task.kalman"):
         make_env(compose(*TASK, "+task.kalman.gain=2"), num_envs=2)
+
+
+def test_scripted_dodger_sees_more_than_the_naive_follower(compose):
+    from tracking_rl.agents.scripted import scripted_policy
+    from tracking_rl.evaluation import evaluate_policy
+
+    cfg = compose("experiment=occlusion_td3", "eval.episodes=40")
+    follow, _ = evaluate_policy(cfg, scripted_policy("follow", cfg))
+    dodge, _ = evaluate_policy(cfg, scripted_policy("dodge", cfg))
+    assert follow["occlusion_events"] > 0.5 and follow["visible_fraction"] < 0.92  # the scene hides the target
+    assert follow["mean_error"] < 0.06 and follow["lost_rate"] == 0.0  # ... from a follower that stays on it
+    assert dodge["visible_fraction"] > follow["visible_fraction"] + 0.04
+    assert dodge["occlusion_events"] < follow["occlusion_events"]
+    with pytest.raises(ValueError, match="DDPG-family"):
+        scripted_policy("dodge", compose("experiment=occlusion_td3", "algo=dddqn"))
+    with pytest.raises(ValueError, match="policy: expected one of"):
+        scripted_policy("hover", cfg)
+
+
+def test_evaluate_app_runs_a_scripted_reference(tmp_path):
+    run_app("tracking_rl.evaluate", "policy=follow", "experiment=occlusion_td3", "eval.episodes=4",
+            f"hydra.run.dir={tmp_path}")
+    saved = json.loads((tmp_path / "eval.json").read_text())
+    assert saved["episodes"] == 4 and 0.0 <= saved["visible_fraction"] <= 1.0
+
+
+@pytest.mark.parametrize("model", ["cv", "ca"])
+def test_thesis_formula_variant_runs_in_the_chain_and_differs_from_the_exact_one(compose, model):
+    over = [*TASK, *CLEAN, "scene.targets.motion=constant_velocity", f"task.kalman.model={model}"]
+    exact = hover_rollout(make_env(compose(*over), num_envs=32, seed=5), 80)["next"]
+    thesis = hover_rollout(make_env(compose(*over, "task.t_occ_formula=thesis"), num_envs=32, seed=5), 80)["next"]
+    te, tt = exact["occlusion", "t_occ"], thesis["occlusion", "t_occ"]
+    assert torch.equal(exact["estimate", "mean"], thesis["estimate", "mean"])  # same world, same filter
+    assert ((te - tt).abs() > 0.05).float().mean() > 0.2  # the variants disagree often ...
+    # ... and the thesis's blind spot: a finite time where the target will not be occluded within the horizon
+    never = te >= 5.0
+    frac = (tt[never] < 5.0 - 0.5).float().mean()
+    assert never.sum() > 100 and frac > 0.05, frac
+    with pytest.raises(ValueError, match="task.t_occ_formula"):
+        make_env(compose(*TASK, "task.t_occ_formula=guess"), num_envs=2)

@@ -250,7 +250,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
                    help="env batch sizes, e.g. --sizes 1 64 1024 or --sizes 1,64 (default 1 64 1024)")
     p.add_argument("--min-time", type=float, default=None, help="seconds per timing (default 1.0; --quick 0.05)")
     p.add_argument("--threads", type=int, default=1, help="torch intra-op threads (default 1, as the configs)")
-    p.add_argument("--skip", nargs="*", default=[], choices=["env", "render", "train"], help="sections to skip")
+    p.add_argument("--skip", nargs="*", default=[], choices=["env", "occlusion", "render", "train"],
+                   help="sections to skip")
     p.add_argument("--out", type=Path, default=None, help="also write the JSON here")
     args = p.parse_args(argv)
     args.sizes = sorted({n for group in args.sizes for n in group}) if args.sizes else list(DEFAULT_SIZES)
@@ -276,6 +277,10 @@ def run(args: argparse.Namespace) -> dict:
     }
     if "env" not in args.skip:
         report["env"] = {str(n): bench_env(n, args.min_time) for n in args.sizes}
+    if "occlusion" not in args.skip:
+        # the occlusion task's chain: + 3 discs in the world, Kalman estimate, exact t_occ, t_exit, depth
+        occ = ["task=occlusion", "scene=occluders"]
+        report["occlusion"] = {str(n): bench_env(n, args.min_time, occ) for n in args.sizes}
     if "render" not in args.skip:
         report["render"] = bench_render_sizes(args.min_time, args.quick)
     if "train" not in args.skip:

@@ -2,7 +2,9 @@
 
 The agent and task are rebuilt from the config stored in the checkpoint; each override on the command line
 replaces that part of it (``perception=classical`` swaps the whole perception group, ``eval.episodes=50``
-one key), so a policy trained with one perception backend can be evaluated with another. Writes
+one key), so a policy trained with one perception backend can be evaluated with another.
+``python -m tracking_rl.evaluate policy=follow|dodge [overrides]`` evaluates a scripted, privileged reference
+(``tracking_rl.agents.scripted``) on the configured task instead. Writes
 ``eval.json`` and ``errors.png`` to the Hydra run directory.
 """
 from __future__ import annotations
@@ -24,7 +26,7 @@ from tracking_rl.tasks import make_env
 log = logging.getLogger("tracking_rl.evaluate")
 
 #: keys of the command line that say where and how to evaluate, not what was trained
-EVAL_ONLY = ("checkpoint",)
+EVAL_ONLY = ("checkpoint", "policy")
 
 
 def merged_config(saved: dict, current: DictConfig, overrides: list[str]) -> DictConfig:
@@ -58,6 +60,22 @@ def load_agent(path: str | Path, cfg: DictConfig | None = None, payload: dict | 
     return agent, cfg
 
 
+def write_results(results: dict, traces: dict, out: Path, title: str) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "eval.json").write_text(json.dumps(results, indent=2, sort_keys=True))
+    plot_errors(traces, out / "errors.png", title=f"{title}: normalised image error (evaluation)")
+    log.info("eval: %s", json.dumps(results))
+    return results
+
+
+def evaluate_scripted(cfg: DictConfig, out: Path) -> dict:
+    """``policy=follow|dodge``: a privileged scripted reference (``tracking_rl.agents.scripted``) on the task."""
+    from tracking_rl.agents.scripted import scripted_policy
+
+    results, traces = evaluate_policy(cfg, scripted_policy(cfg.policy, cfg))
+    return write_results(results, traces, out, f"scripted {cfg.policy}")
+
+
 def evaluate_checkpoint(cfg: DictConfig, overrides: list[str], out: Path) -> dict:
     if not cfg.get("checkpoint"):
         raise ValueError("checkpoint: expected the path of a checkpoint (checkpoint=outputs/runs/<run>/checkpoints/final.pt)")
@@ -65,18 +83,19 @@ def evaluate_checkpoint(cfg: DictConfig, overrides: list[str], out: Path) -> dic
     merged = merged_config(payload["config"], cfg, [o for o in overrides if not o.startswith(EVAL_ONLY)])
     agent, merged = load_agent(cfg.checkpoint, merged, payload)
     results, traces = evaluate_policy(merged, agent.actor)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "eval.json").write_text(json.dumps(results, indent=2, sort_keys=True))
-    plot_errors(traces, out / "errors.png", title=f"{merged.algo.name}: normalised image error (evaluation)")
-    log.info("eval: %s", json.dumps(results))
-    return results
+    return write_results(results, traces, out, merged.algo.name)
 
 
 @hydra.main(config_path="../conf", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> float:
     from hydra.core.hydra_config import HydraConfig
 
-    results = evaluate_checkpoint(cfg, list(HydraConfig.get().overrides.task), run_dir())
+    if cfg.get("policy"):
+        if cfg.get("checkpoint"):
+            raise ValueError(f"policy={cfg.policy} and checkpoint=...: pass one of them")
+        results = evaluate_scripted(cfg, run_dir())
+    else:
+        results = evaluate_checkpoint(cfg, list(HydraConfig.get().overrides.task), run_dir())
     return float(results[cfg.objective])
 
 

@@ -6,7 +6,7 @@ defaults:
   - override /scene: occluders
   - override /algo: td3
 collector:
-  total_frames: 100_000
+  total_frames: 200_000
 report:
   group_by: [task.name, task.features, algo.name]
   metrics: [visible_fraction, occlusion_events, mean_occlusion_s, lost_rate, convergence_time_median_s, mean_return]

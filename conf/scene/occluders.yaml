@@ -13,8 +13,8 @@ targets:
   arena_half: 200.0
 occluders:
   num: 3
-  radius: [0.8, 1.5]       # m
-  height: [1.0, 2.5]       # m, below uav.z_min (checked)
+  radius: [0.8, 1.4]       # m
+  height: [2.0, 2.8]       # m, below uav.z_min = 3 (checked): tall enough that an offset view can see past them
   placement: path          # on the target's initial motion, t in path_time seconds ahead
   path_time: [2.0, 13.0]
   lateral: 0.5             # sideways offset, in radii

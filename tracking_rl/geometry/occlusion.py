@@ -42,6 +42,7 @@ __all__ = [
     "is_occluded",
     "time_to_occlusion",
     "thesis_time_to_occlusion_linear",
+    "thesis_time_to_occlusion_accel",
     "time_to_exit_fov",
     "depth_from_box_height",
     "ground_point_from_box",
@@ -233,6 +234,96 @@ def thesis_time_to_occlusion_linear(
     m_w = torch.cat([target_xy, torch.zeros_like(target_xy[..., :1])], -1)
     m_c = (m_w - cam_pos) @ rot
     return (m_c - l_c).norm(dim=-1) / target_v.norm(dim=-1)
+
+
+def thesis_time_to_occlusion_accel(
+    target_xy, target_v, target_a, cam_pos, disc_centre, disc_height, disc_radius, rot_wc=None, border_dir=None
+) -> torch.Tensor:
+    """The thesis's Case 2 formula (section 3.5, eq. 3.6-3.18): first crossing of a straight shadow border line.
+
+    One disc per element (no ``K`` axis); everything broadcasts. Target ``M(t) = M + v t + a t^2 / 2`` on the
+    ground, world xy (``target_xy``, ``target_v``, ``target_a``, ``[..., 2]``; eq. 3.7; the thesis measures
+    them in the camera frame, eq. 3.6, we take them already rotated to the world frame, where eq. 3.8 lives).
+
+    1. Border points (eq. 3.2c, 3.14): ``Occ_{1,2} = O + r (u +- u_perp)`` at height ``h``, ``u = border_dir``
+       normalised, ``u_perp = (-u_y, u_x)``: the ends of the side of the disc's circumscribing square that
+       faces ``u``, a segment tangent to the rim at ``O + r u`` (the thesis's ``(x_Occ - r, y_Occ - r)`` is
+       such a corner: ``border_dir=(-1, 0)`` gives the literal ``Occ_1 = (x_Occ - r, y_Occ - r)``,
+       ``Occ_2 = (x_Occ - r, y_Occ + r)``). Default ``u``: from the shadow centre ``S`` to the target, so
+       that the line below is the tangent to the shadow disc at its point nearest the target.
+    2. Shadows (eq. 3.13-3.18b): ``^C Occ_i = R_WC^T (Occ_i - C)`` (``rot_wc``: ``R_WC``, default nadir
+       ``envs.camera.R_WC_DOWN``); ``beta = (R_WC ^C Occ_i)_xy``, ``alpha = (R_WC ^C Occ_i)_z``,
+       ``gamma = beta / alpha`` (eq. 3.18e-f), ``lambda_i = -z_c / alpha`` (eq. 3.15c) and
+       ``L_i = C_xy - z_c gamma`` (eq. 3.16, 3.18a-b).
+    3. Line ``(d)`` through ``L1, L2`` (eq. 3.18d): ``x + a y + b = 0`` with ``a = -(g1 - g1*) / (g2 - g2*)``,
+       ``b = [y_c (g1 - g1*) + x_c (g2* - g2) + z_c (g1* g2 - g1 g2*)] / (g2 - g2*)`` (``g = gamma``).
+    4. Eq. 3.8-3.9: ``0 = [x + a y + b] + t [v_x + a v_y] + t^2 [a_x + a a_y] / 2``; ``t_occ`` is its
+       smallest positive root (eq. 3.10, ``(-B +- sqrt(B^2 - 2 A c)) / A``), ``inf`` if it has none.
+
+    Typos fixed: eq. 3.14a ``x_Occ - r`` -> ``x_Occ1 - r``; eq. 3.14b ``lambda`` -> ``lambda_1`` and its
+    z-coefficient ``s phi c phi`` -> ``s psi s theta c phi - c psi s phi`` (entry (2, 3) of
+    ``R_WC = Rz(psi) Ry(theta) Rx(phi)``; we use the matrix itself, so eq. 3.14's trigonometry never enters);
+    "substituting it in 3.15b and 3.15c" -> 3.15a and 3.15b; eq. 3.16b and 3.18b ``y_L = ^W x_C - ...`` ->
+    ``^W y_C - ...``; the text after eq. 3.12 ``a = (x_occ2 - x_occ1) / (y_occ2 - y_occ1)`` -> the sign of
+    eq. 3.12 / 3.18k, ``(x_occ1 - x_occ2) / (y_occ2 - y_occ1)``; eq. 3.18g (and 3.18i, 3.18j) drop the minus of
+    eq. 3.18d's ``x - y [...]``: ``a = -(g1 - g1*) / (g2 - g2*)``; eq. 3.18j also has ``s theta c psi`` for
+    ``s phi s theta c psi`` and ``c phi s theta c phi`` for ``c phi s theta c psi``; eq. 3.18i needs
+    ``alpha = alpha*`` (true here: both points at height ``h``, ``alpha = h - z_c``); eq. 3.18l's ``z_c`` term
+    lacks ``1 / alpha`` (it reads length^3 against length^2); eq. 3.18m is garbled (denominator sign,
+    ``x_occ2 y_occ2``) and is not used ("3.18b represents b" means 3.18m / 3.18h); eq. 3.6's
+    ``^C M_dot = a`` is ``^C M_ddot = a``; the roots labelled "(2.101)" are the "3.10a" the text cites.
+    Numerics (same roots): eq. 3.8a is multiplied through by ``(g2 - g2*)``, so a line parallel to x (where
+    ``x + a y + b = 0`` cannot represent it, ``a`` -> inf) still works; the roots are taken in the
+    cancellation-free form (``_first_root_from_inside``), and ``A = 0`` (no acceleration, or acceleration
+    along the line) gives the linear root ``-c / B``.
+
+    Modelling assumptions (where it differs from :func:`time_to_occlusion`): the shadow is the half-plane
+    beyond the straight line ``(d)``, not the disc, so a target passing beside the shadow still crosses
+    the (infinite) line and gets a finite time where the exact one is ``inf``; the disc lies inside that
+    half-plane, so with a static camera the result never exceeds the exact one and equals it when the
+    target enters at the tangent point (e.g. heading straight at the shadow centre, with any acceleration
+    along that line); the camera is static (section 3.4's assumption, the line is where it is now: the UAV's
+    motion, which drags the shadow at ``-h / (z_c - h) v_c``, is ignored); the occluder is fixed and
+    horizontal. Not in the thesis: a target already on the shadow side of (or on) the line gets 0 (the
+    thesis's smallest positive root would then be the time it leaves the half-plane); with the default
+    ``u`` that is exactly when it is already in the shadow disc. No horizon (``inf`` only when the line is
+    never reached). Raises ``ValueError`` if a camera is at or below a disc.
+    """
+    dtype = torch.promote_types(target_xy.dtype, cam_pos.dtype)
+    rot = (R_WC_DOWN if rot_wc is None else torch.as_tensor(rot_wc)).to(dtype)
+    as_t = lambda x: torch.as_tensor(x).to(dtype)  # noqa: E731
+    target_xy, target_v, target_a, cam_pos = as_t(target_xy), as_t(target_v), as_t(target_a), as_t(cam_pos)
+    disc_centre, disc_height, disc_radius = as_t(disc_centre), as_t(disc_height), as_t(disc_radius)
+    shadow_centre, _ = disc_shadow(cam_pos, disc_centre, disc_height, disc_radius)  # checks z_c > h
+    u = target_xy - shadow_centre if border_dir is None else torch.as_tensor(border_dir, dtype=dtype)
+    u = u / u.norm(dim=-1, keepdim=True).clamp(min=1e-12)
+    u_perp = torch.stack([-u[..., 1], u[..., 0]], -1)
+    r = disc_radius.unsqueeze(-1)
+    cam_xy, z_c = cam_pos[..., :2], cam_pos[..., 2]
+
+    def gamma(occ_xy):  # eq. 3.14-3.16, 3.18e-f: gamma = beta / alpha of one border point
+        occ_w = torch.cat([occ_xy, disc_height.unsqueeze(-1).expand(occ_xy.shape[:-1] + (1,))], -1)
+        occ_c = (occ_w - cam_pos) @ rot  # ^C Occ = R_WC^T (Occ_W - C_W)
+        w = occ_c @ rot.T  # R_WC ^C Occ: (beta_1, beta_2, alpha)
+        return w[..., :2] / w[..., 2:]
+
+    g = gamma(disc_centre + r * (u + u_perp))
+    gs = gamma(disc_centre + r * (u - u_perp))
+    g1, g2, g1s, g2s = g[..., 0], g[..., 1], gs[..., 0], gs[..., 1]
+    # eq. 3.18d times (g2 - g2*): line_x x + line_y y + line_0 = 0
+    line_x = g2 - g2s
+    line_y = -(g1 - g1s)
+    line_0 = cam_xy[..., 1] * (g1 - g1s) + cam_xy[..., 0] * (g2s - g2) + z_c * (g1s * g2 - g1 * g2s)
+    side = lambda p: line_x * p[..., 0] + line_y * p[..., 1] + line_0  # noqa: E731
+    # orient so that the shadow side (that of the shadow centre) is negative
+    sign = torch.where(side(shadow_centre) > 0, -1.0, 1.0).to(dtype)
+    c = sign * side(target_xy)  # eq. 3.9b: [x + a y + b]
+    b_lin = sign * (line_x * target_v[..., 0] + line_y * target_v[..., 1])  # [v_x + a v_y]
+    a_quad = sign * (line_x * target_a[..., 0] + line_y * target_a[..., 1])  # [a_x + a a_y]
+    c, b_lin, a_quad = torch.broadcast_tensors(c, b_lin, a_quad)
+    # eq. 3.10: smallest positive root of (A/2) t^2 + B t + c = 0, from the free side (c > 0)
+    t = _first_root_from_inside(-a_quad / 2, -b_lin, -c)
+    return torch.where(c <= 0, torch.zeros_like(t), t)
 
 
 def _first_root_from_inside(qa, qb, qc) -> torch.Tensor:

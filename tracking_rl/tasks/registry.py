@@ -58,7 +58,8 @@ def occlusion_stages(task: DictConfig, base) -> list:
         return [
             TargetEstimateTransform(base.camera, base.cfg.dt, **kf),
             OcclusionStateTransform(base.camera, features=list(task.features), horizon_s=task.horizon_s,
-                                    target_extent_m=task.target_extent_m, depth_ref=task.depth_ref),
+                                    target_extent_m=task.target_extent_m, depth_ref=task.depth_ref,
+                                    formula=task.t_occ_formula, accel_case=kf.get("model") == "ca"),
             OcclusionRewardTransform(penalty=task.hidden_penalty, visible_threshold=task.visible_threshold),
         ]
     except TypeError as err:

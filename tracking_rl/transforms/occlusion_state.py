@@ -9,7 +9,10 @@
   :func:`tracking_rl.geometry.occlusion.time_to_occlusion`, from the Kalman position, velocity and acceleration
   and the UAV's own position and velocity) over the horizon ``H``, and the target's position relative to the
   shadow of the disc it meets first (nearest shadow if none), in shadow radii, clipped to ``+-REL_CLIP`` and
-  scaled to ``[-1, 1]``: which way to move so that the shadow misses it;
+  scaled to ``[-1, 1]``: which way to move so that the shadow misses it. ``formula="thesis"`` takes ``t_occ``
+  from the thesis's own formulas instead (eq. 3.5 for the constant-velocity filter, eq. 3.10 for the
+  constant-acceleration one; :func:`~tracking_rl.geometry.occlusion.thesis_time_to_occlusion_linear` and
+  ``..._accel``, chosen by ``accel_case``: the Kalman model is ``ca``), which ignore the UAV's motion and treat the shadow's border as a point or a straight line);
 * ``"t_exit"`` (1): the urgency of the time until the target leaves the field of view
   (:func:`~tracking_rl.geometry.occlusion.time_to_exit_fov`);
 * ``"depth"`` (1): ``log(D / depth_ref)`` with ``D = H_t F / P`` by triangle similarity (thesis ch. 5, Eq. 2;
@@ -29,12 +32,20 @@ from tensordict import TensorDictBase
 from torchrl.data import Unbounded
 
 from envs.camera import Camera, project
-from tracking_rl.geometry.occlusion import depth_from_box_height, disc_shadow, time_to_exit_fov, time_to_occlusion
+from tracking_rl.geometry.occlusion import (
+    depth_from_box_height,
+    disc_shadow,
+    thesis_time_to_occlusion_accel,
+    thesis_time_to_occlusion_linear,
+    time_to_exit_fov,
+    time_to_occlusion,
+)
 from tracking_rl.transforms.base import ChainTransform
 from tracking_rl.transforms.detections import ensure_group
 from tracking_rl.transforms.ibvs_state import select_target
 
 FEATURES = {"estimate": 3, "t_occ": 3, "t_exit": 1, "depth": 1}
+FORMULAS = ("exact", "thesis")
 REL_CLIP = 4.0
 
 
@@ -45,7 +56,8 @@ def urgency(t: torch.Tensor, horizon: float) -> torch.Tensor:
 
 class OcclusionStateTransform(ChainTransform):
     def __init__(self, camera: Camera, features=("estimate", "t_occ", "t_exit", "depth"), horizon_s: float = 5.0,
-                 target_extent_m: float = 2.8, depth_ref: float = 10.0, target_class: int = 0):
+                 target_extent_m: float = 2.8, depth_ref: float = 10.0, formula: str = "exact", accel_case: bool = False,
+                 target_class: int = 0):
         super().__init__(in_keys=["observation", ("estimate", "mean")], out_keys=["observation"])
         features = tuple(features)
         bad = [f for f in features if f not in FEATURES]
@@ -54,6 +66,9 @@ class OcclusionStateTransform(ChainTransform):
         if "t_exit" in features and (camera.roll_deg or camera.pitch_deg or camera.yaw_deg):
             raise ValueError("task.features: 't_exit' needs a downward camera with zero mounting angles "
                              f"(camera.roll_deg/pitch_deg/yaw_deg), got {camera.roll_deg}/{camera.pitch_deg}/{camera.yaw_deg}")
+        if formula not in FORMULAS:
+            raise ValueError(f"task.t_occ_formula: expected one of {FORMULAS}, got {formula!r}")
+        self.formula, self.accel_case = formula, bool(accel_case)
         if horizon_s <= 0 or target_extent_m <= 0 or depth_ref <= 0:
             raise ValueError("task.horizon_s, task.target_extent_m and task.depth_ref must be positive, got "
                              f"{horizon_s}, {target_extent_m}, {depth_ref}")
@@ -89,7 +104,15 @@ class OcclusionStateTransform(ChainTransform):
         b = pos.shape[0]
         if radius.shape[-1] == 0:
             return torch.full((b,), math.inf, device=pos.device), torch.zeros_like(pos)
-        t = time_to_occlusion(pos, vel, acc, cam, cam_v, centre, height, radius, horizon=self.horizon, reduce=False)
+        if self.formula == "exact":
+            t = time_to_occlusion(pos, vel, acc, cam, cam_v, centre, height, radius, horizon=self.horizon, reduce=False)
+        else:
+            p, v, a, c = pos.unsqueeze(-2), vel.unsqueeze(-2), acc.unsqueeze(-2), cam.unsqueeze(-2)
+            if self.accel_case:  # the thesis's Case 2 for a constant-acceleration estimate, Case 1 otherwise
+                t = thesis_time_to_occlusion_accel(p, v, a, c, centre, height, radius, rot_wc=self.R.to(pos))
+            else:
+                t = thesis_time_to_occlusion_linear(p, v, c, centre, height, radius, rot_wc=self.R.to(pos))
+            t = torch.nan_to_num(t, nan=math.inf)  # eq. 3.5 at zero speed: 0 / 0
         s_centre, s_radius = disc_shadow(cam.unsqueeze(-2), centre, height, radius)
         rel = (pos.unsqueeze(-2) - s_centre) / s_radius.unsqueeze(-1)  # [B, K, 2] in shadow radii
         dist = rel.norm(dim=-1)

@@ -1,0 +1,55 @@
+"""Scripted reference policies for the ``ibvs`` and ``occlusion`` tasks (continuous actions, no learning).
+
+Both read the simulator's ground truth (``("targets", "position" | "velocity")``), so they are *privileged*
+references that bracket a learned policy, not trackers: ``follow`` is the naive follower that keeps the camera
+right above the target (it loses sight whenever the target drives under a disc), ``dodge`` also offsets the
+camera so that the line of sight passes beside the discs. They output the ``[-1, 1]`` action of the DDPG family's
+chain (``NormalizedActionTransform``): ``v_xy = gain (goal - C_xy) + v_target``, clipped to ``v_max_xy``; altitude held.
+
+Dodge offset: a ground point ``p`` is hidden by a disc ``(O, h, r)`` seen from ``C = p + (Delta, z)`` iff
+``|p - O + (h / z) Delta| < r`` (the occlusion test of ``geometry.occlusion`` with ``k = z / (z - h)``, divided by
+``k``). For each disc the camera moves along ``p - O`` (away from the disc) by ``(r + margin - |p - O|) z / h``
+wherever that is positive, with ``p`` the target ``lookahead`` seconds ahead; the sum is limited to
+``max_offset * z`` per axis (the image's half-width at hfov 90 degrees is ``z``).
+"""
+from __future__ import annotations
+
+import torch
+from tensordict.nn import TensorDictModule
+from torch import nn
+
+POLICIES = ("follow", "dodge")
+
+
+class ScriptedPolicy(nn.Module):
+    def __init__(self, v_max_xy: float, dodge: bool, gain: float = 1.0, margin: float = 1.0, lookahead: float = 1.0,
+                 max_offset: float = 0.6):
+        super().__init__()
+        self.v_max, self.dodge, self.gain = float(v_max_xy), bool(dodge), float(gain)
+        self.margin, self.lookahead, self.max_offset = float(margin), float(lookahead), float(max_offset)
+
+    def forward(self, target_pos, target_vel, cam, disc_centre, disc_height, disc_radius):
+        p, v = target_pos[..., 0, :], target_vel[..., 0, :]
+        goal = p
+        if self.dodge and disc_radius.shape[-1]:
+            z = cam[..., 2:3]
+            rel = (p + v * self.lookahead).unsqueeze(-2) - disc_centre
+            dist = rel.norm(dim=-1)
+            need = (disc_radius + self.margin - dist).clamp(min=0.0) * z / disc_height
+            offset = (rel / dist.clamp(min=1e-6).unsqueeze(-1) * need.unsqueeze(-1)).sum(-2)
+            goal = p + torch.maximum(torch.minimum(offset, self.max_offset * z), -self.max_offset * z)
+        cmd = (self.gain * (goal - cam[..., :2]) + v) / self.v_max
+        return torch.cat([cmd.clamp(-1.0, 1.0), torch.zeros_like(cmd[..., :1])], -1)
+
+
+def scripted_policy(name: str, cfg) -> TensorDictModule:
+    """``follow`` or ``dodge`` for ``cfg`` (its ``env.uav.v_max_xy``); the DDPG family's action scaling is required."""
+    if name not in POLICIES:
+        raise ValueError(f"policy: expected one of {POLICIES} (or a checkpoint=...), got {name!r}")
+    if cfg.algo.family != "ddpg":
+        raise ValueError(f"policy={name}: scripted policies emit continuous actions; use a DDPG-family algo "
+                         f"(algo=td3), got algo={cfg.algo.name}")
+    module = ScriptedPolicy(cfg.env.uav.v_max_xy, dodge=name == "dodge")
+    keys = [("targets", "position"), ("targets", "velocity"), ("uav", "position"),
+            ("occluders", "centre"), ("occluders", "height"), ("occluders", "radius")]
+    return TensorDictModule(module, in_keys=keys, out_keys=["action"])
