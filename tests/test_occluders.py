@@ -162,3 +162,16 @@ def test_checkpoint_state_includes_the_discs():
     other.world.load_state_dict(state)
     assert torch.equal(other.world.occ_centre, env.world.occ_centre)
     assert torch.equal(other.world.occ_radius, env.world.occ_radius)
+
+
+def test_classical_detector_sees_neither_a_hidden_target_nor_the_disc(compose):
+    from tracking_rl.tasks import make_env
+
+    cfg = compose("task=ibvs", "scene=occluders", "algo=td3", "perception=classical",
+                  "scene.occluders.clear_at_reset=false", "scene.occluders.placement=uniform",
+                  "scene.occluders.spread=1.0", "scene.occluders.radius=[2.5,3.0]")
+    td = make_env(cfg, num_envs=64, seed=0).reset()
+    hidden = td["truth", "visible"][:, 0] < 0.02  # the big discs sit right over the target
+    assert hidden.sum() > 40
+    # rendered pixels only: no box where the target is hidden, and the dark disc tops are not taken for targets
+    assert td["detections", "valid"][hidden].sum(-1).float().mean() < 0.1

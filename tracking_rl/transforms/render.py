@@ -44,7 +44,7 @@ import cv2
 import numpy as np
 import torch
 from tensordict import TensorDictBase
-from torchrl.data import Bounded, Composite
+from torchrl.data import Bounded, Composite, Unbounded
 
 from envs.camera import Camera, footprint_corners, project
 from tracking_rl.transforms.base import ChainTransform
@@ -184,10 +184,12 @@ class RenderTransform(ChainTransform):
         dev = observation_spec.device
         t = observation_spec["targets", "size"].shape[-2]
         h, w = self.height, self.width
-        observation_spec["pixels"] = Bounded(0, 255, shape=(*b, 3, h, w), dtype=torch.uint8, device=dev)
+        # uint8 images: Unbounded (the dtype bounds them); a Bounded spec stores full-size low / high tensors, which
+        # made building the chain of 64 envs at 640x480 take two minutes
+        observation_spec["pixels"] = Unbounded(shape=(*b, 3, h, w), dtype=torch.uint8, device=dev)
         if "truth" not in observation_spec.keys():
             observation_spec["truth"] = Composite(shape=b, device=dev)
-        observation_spec["truth", "instance_map"] = Bounded(0, t, shape=(*b, h, w), dtype=torch.uint8, device=dev)
+        observation_spec["truth", "instance_map"] = Unbounded(shape=(*b, h, w), dtype=torch.uint8, device=dev)
         observation_spec["truth", "visible"] = Bounded(0.0, 1.0, shape=(*b, t), dtype=torch.float32, device=dev)
         return observation_spec
 
