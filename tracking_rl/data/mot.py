@@ -32,7 +32,14 @@ from typing import ClassVar
 import numpy as np
 
 from tracking_rl.data.errors import DataFormatError
-from tracking_rl.data.table import Layout, check_file, format_real, parse_number, read_table, write_table
+from tracking_rl.data.table import (
+    Layout,
+    check_file,
+    format_real,
+    parse_number,
+    read_table,
+    write_table,
+)
 from tracking_rl.data.tracks import Tracks
 
 _BOX = ("bb_left", "bb_top", "bb_width", "bb_height")

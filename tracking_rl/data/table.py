@@ -28,11 +28,12 @@ columns (scores, visibility, world coordinates) in the shortest form that reads 
 from __future__ import annotations
 
 import errno
+import itertools
 import math
 import re
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Sequence
 
 import numpy as np
 
@@ -72,7 +73,7 @@ class Layout:
         else:
             n = ", ".join(str(c) for c in counts[:0:-1]) + f" or {counts[0]}"
         names = ", ".join(self.columns[: counts[0]])
-        for lo, hi in zip(counts, counts[1:]):
+        for lo, hi in itertools.pairwise(counts):
             names += "[, " + ", ".join(self.columns[lo:hi])
         names += "]" * (len(counts) - 1)
         return f"{n} comma-separated columns ({names})"

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import ClassVar, Iterable
+from typing import ClassVar
 
 import numpy as np
 
@@ -90,22 +91,24 @@ class Tracks:
         """``{field: array}`` for every field of the schema."""
         return {name: getattr(self, name) for name in self.SCHEMA}
 
-    def select(self, index) -> "Tracks":
+    def select(self, index) -> Tracks:
         """The rows ``index`` picks (a boolean mask or integer indices), as the same class."""
         index = np.asarray(index)
+        if index.size == 0:
+            index = index.astype(np.int64)  # np.asarray([]) is float
         if index.dtype == bool and index.shape != (len(self),):
             raise ValueError(f"mask has shape {index.shape}, expected ({len(self)},)")
         return type(self)(**{name: arr[index] for name, arr in self.columns().items()})
 
-    def at_frame(self, frame: int) -> "Tracks":
+    def at_frame(self, frame: int) -> Tracks:
         """The rows of one (1-based) frame."""
         return self.select(self.frame == frame)
 
-    def with_categories(self, categories: Iterable[int]) -> "Tracks":
+    def with_categories(self, categories: Iterable[int]) -> Tracks:
         """The rows whose ``category`` is in ``categories``."""
         return self.select(np.isin(self.category, list(categories)))
 
-    def sorted(self) -> "Tracks":
+    def sorted(self) -> Tracks:
         """Rows ordered by frame, then id (stable)."""
         return self.select(np.lexsort((self.id, self.frame)))
 

@@ -26,15 +26,23 @@ exactly this rule is an assumption, not checked against its code.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import ClassVar, Mapping
+from typing import ClassVar
 
 import numpy as np
 
 from tracking_rl.data.errors import DataFormatError
 from tracking_rl.data.regions import DROP_THRESHOLD, in_regions
-from tracking_rl.data.table import Layout, check_file, read_lines, read_table, split_fields, write_table
+from tracking_rl.data.table import (
+    Layout,
+    check_file,
+    read_lines,
+    read_table,
+    split_fields,
+    write_table,
+)
 from tracking_rl.data.tracks import Tracks
 
 CAR, TRUCK, BUS = 1, 2, 3

@@ -28,9 +28,10 @@ VisDrone2018-MOT-toolkit ``evalMOT.m`` / ``eval/dropObjects.m``):
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import ClassVar, Iterable
+from typing import ClassVar
 
 import numpy as np
 
@@ -74,11 +75,11 @@ class VisDroneTracks(Tracks):
         """``xywh`` ``[K, 4]`` of the ignored regions of one (1-based) frame."""
         return ignored_regions(self, frame, categories)
 
-    def objects(self) -> "VisDroneTracks":
+    def objects(self) -> VisDroneTracks:
         """The rows that are not ignored regions (category not in :data:`IGNORE_REGION_CATEGORIES`)."""
         return self.select(~np.isin(self.category, list(IGNORE_REGION_CATEGORIES)))
 
-    def evaluated(self) -> "VisDroneTracks":
+    def evaluated(self) -> VisDroneTracks:
         """The rows of the scored categories (:data:`EVAL_CATEGORIES`)."""
         return self.with_categories(EVAL_CATEGORIES)
 
