@@ -134,8 +134,8 @@ class OcclusionStateTransform(ChainTransform):
         t_exit = torch.full((b,), math.inf, device=dev)
         depth = torch.zeros(b, device=dev)
         if "estimate" in self.features:
-            lost = ~td.get(("ibvs", "found")).squeeze(-1)
-            out += [self._image_error(pos, cam), lost.float().unsqueeze(-1)]
+            missing = ~td.get(("ibvs", "found")).squeeze(-1)
+            out += [self._image_error(pos, cam), missing.float().unsqueeze(-1)]
         if "t_occ" in self.features:
             t_occ, rel = self._t_occ(td, pos, vel, acc, cam, cam_v)
             out += [urgency(t_occ, self.horizon).unsqueeze(-1), rel]

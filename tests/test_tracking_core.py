@@ -1,0 +1,486 @@
+"""Tracker core: IoU / assignment, Kalman box motion, the policy-driven tracker and its ByteTrack policy."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from tracking_rl.data.tracks import Tracks
+from tracking_rl.tracking import (
+    MATCHED,
+    UNMATCHED_DETECTION,
+    UNMATCHED_TRACK,
+    ByteTrackPolicy,
+    ByteTrackTracker,
+    ConstantPolicy,
+    KalmanBoxMotion,
+    MatchedAction,
+    Tracker,
+    TrackerConfig,
+    TrackState,
+    UnmatchedDetectionAction,
+    UnmatchedTrackAction,
+    box_iou,
+    detections_from_tracks,
+    features as F,
+    linear_assignment,
+    mask_iou,
+    paired_mask_iou,
+    run_tracker,
+)
+
+W, H = 1280, 720
+t64 = lambda x: torch.tensor(x, dtype=torch.float64)  # noqa: E731
+
+
+# -------------------------------------------------------------------------------------------------
+# synthetic sequences
+# -------------------------------------------------------------------------------------------------
+def linear_boxes(start_xy, velocity, size, n_frames):
+    """xyxy ``[n_frames, 4]`` of a box whose top-left moves linearly from ``start_xy``."""
+    k = np.arange(n_frames)[:, None]
+    xy = np.asarray(start_xy, float) + k * np.asarray(velocity, float)
+    return np.concatenate([xy, xy + np.asarray(size, float)], axis=1)
+
+
+def grid_scene(n_targets=8, n_frames=50, noise=0.5, seed=0):
+    """Targets on a well separated grid, each moving linearly (|v| <= 2 px/frame). -> gt ``[F, n, 4]``."""
+    rng = np.random.default_rng(seed)
+    cols = 5
+    gt = []
+    for i in range(n_targets):
+        x0, y0 = 60 + 250 * (i % cols), 60 + 300 * (i // cols)
+        size = rng.uniform(30, 60, size=2)
+        vel = rng.uniform(-2, 2, size=2)
+        gt.append(linear_boxes((x0, y0), vel, size, n_frames))
+    gt = np.stack(gt, axis=1)
+    dets = gt + rng.normal(0, noise, gt.shape)
+    return gt, dets
+
+
+def shuffled_frames(dets, score=0.9, seed=1):
+    """Per frame ``(boxes, scores)`` in a random order, and the permutation (det row -> gt index)."""
+    rng = np.random.default_rng(seed)
+    frames, perms = [], []
+    for boxes in dets:
+        perm = rng.permutation(len(boxes))
+        frames.append((boxes[perm], np.full(len(boxes), score)))
+        perms.append(perm)
+    return frames, perms
+
+
+def step(tracker, boxes, scores=None, masks=None):
+    boxes = np.asarray(boxes, float).reshape(-1, 4)
+    scores = np.full(len(boxes), 0.9) if scores is None else np.asarray(scores, float)
+    return tracker.step(boxes, scores, masks)
+
+
+# -------------------------------------------------------------------------------------------------
+# IoU and assignment
+# -------------------------------------------------------------------------------------------------
+def test_box_iou_hand_values():
+    a = t64([[0, 0, 10, 10], [0, 0, 10, 10], [-10, -10, 10, 10]])
+    b = t64([[5, 5, 15, 15], [0, 0, 10, 10], [2, 2, 4, 4], [10, 0, 20, 10], [30, 30, 40, 40]])
+    iou = box_iou(a, b)
+    assert iou.shape == (3, 5)
+    assert iou[0, 0].item() == pytest.approx(25 / 175)
+    assert iou[0, 1].item() == 1.0
+    assert iou[0, 2].item() == pytest.approx(4 / 100)
+    assert iou[0, 3].item() == 0.0  # touching edges
+    assert iou[0, 4].item() == 0.0
+    # partly outside the image: pure geometry, no clipping
+    assert iou[2, 1].item() == pytest.approx(100 / 400)
+    assert iou[2, 0].item() == pytest.approx(25 / (400 + 100 - 25))
+
+
+def test_box_iou_empty_and_degenerate():
+    b = t64([[0, 0, 1, 1], [2, 2, 3, 3]])
+    assert box_iou(torch.zeros(0, 4, dtype=torch.float64), b).shape == (0, 2)
+    assert box_iou(b, torch.zeros(0, 4, dtype=torch.float64)).shape == (2, 0)
+    assert box_iou(torch.zeros(0, 4), torch.zeros(0, 4)).shape == (0, 0)
+    point = t64([[5, 5, 5, 5]])
+    assert box_iou(point, point).item() == 0.0  # zero area: IoU 0, not NaN
+
+
+def test_mask_iou_box_frame_masks():
+    full = torch.ones(1, 8, 8, dtype=torch.bool)
+    a, b = t64([[0, 0, 10, 10]]), t64([[5, 0, 15, 10]])
+    # full masks on a grid aligned with the boxes: exactly the box IoU
+    assert paired_mask_iou(a, full, b, full, resolution=30).item() == pytest.approx(1 / 3)
+    assert paired_mask_iou(a, full, b, full).item() == pytest.approx(1 / 3, abs=1 / 32)
+    left = torch.zeros(1, 8, 8, dtype=torch.bool)
+    left[:, :, :4] = True
+    right = ~left
+    assert paired_mask_iou(a, left, a, right).item() == 0.0
+    assert paired_mask_iou(a, left, a, left).item() == 1.0
+    # left half of [0, 10] is [0, 5]; right half of [5, 15] is [10, 15]: disjoint
+    assert paired_mask_iou(a, left, b, right).item() == 0.0
+    # masks of different resolutions, float masks thresholded at 0.5
+    assert paired_mask_iou(a, full, a, torch.ones(1, 28, 28) * 0.7).item() == 1.0
+    boxes_a = t64([[0, 0, 10, 10], [100, 100, 110, 110]])
+    m = mask_iou(boxes_a, full.expand(2, 8, 8), b, full)
+    assert m.shape == (2, 1) and m[1, 0].item() == 0.0 and m[0, 0].item() == pytest.approx(1 / 3, abs=1 / 32)
+    assert mask_iou(boxes_a[:0], full[:0], b, full).shape == (0, 1)
+
+
+def test_linear_assignment_hand_case_and_threshold():
+    cost = np.array([[4.0, 1, 3], [2, 0, 5], [3, 2, 2]])
+    m, ur, uc = linear_assignment(cost, threshold=10)
+    assert m.tolist() == [[0, 1], [1, 0], [2, 2]] and ur.numel() == 0 and uc.numel() == 0
+    # only (0,1)=1 and (1,1)=0 admissible: one match, the cheaper one
+    m, ur, uc = linear_assignment(torch.as_tensor(cost), threshold=1.5)
+    assert m.tolist() == [[1, 1]] and ur.tolist() == [0, 2] and uc.tolist() == [0, 2]
+    assert m.dtype == torch.int64
+    # equal to the threshold is admissible, above is never matched, even if that leaves everything unmatched
+    m, _, _ = linear_assignment(np.array([[0.5, 0.9]]), threshold=0.5)
+    assert m.tolist() == [[0, 0]]
+    m, ur, uc = linear_assignment(np.array([[0.6, 0.9]]), threshold=0.5)
+    assert m.numel() == 0 and ur.tolist() == [0] and uc.tolist() == [0, 1]
+    # rectangular, with a forbidden (inf) entry
+    m, ur, uc = linear_assignment(np.array([[0.1, np.inf, 0.3], [0.2, 0.1, 0.9]]), threshold=0.5)
+    assert m.tolist() == [[0, 0], [1, 1]] and uc.tolist() == [2]
+    with pytest.raises(ValueError, match="NaN"):
+        linear_assignment(np.array([[np.nan]]), threshold=1)
+
+
+def test_linear_assignment_empty():
+    m, ur, uc = linear_assignment(np.zeros((0, 3)), threshold=1)
+    assert m.shape == (0, 2) and ur.numel() == 0 and uc.tolist() == [0, 1, 2]
+    m, ur, uc = linear_assignment(torch.zeros(2, 0), threshold=1)
+    assert m.shape == (0, 2) and ur.tolist() == [0, 1] and uc.numel() == 0
+
+
+# -------------------------------------------------------------------------------------------------
+# Kalman motion
+# -------------------------------------------------------------------------------------------------
+def test_kalman_constant_velocity_and_coasting():
+    km = KalmanBoxMotion()
+    # two tracks at once: different sizes and velocities
+    z = lambda k: t64([[100 + 3.0 * k, 50 + 1.5 * k, 40, 60], [400 - 2.0 * k, 300, 80, 30 + 0.5 * k]])  # noqa
+    mean, cov = km.initiate(z(0))
+    assert mean.shape == (2, 8) and cov.shape == (2, 8, 8)
+    for k in range(1, 9):
+        mean, cov = km.predict(mean, cov)
+        mean, cov = km.update(mean, cov, z(k))
+    mean, cov = km.predict(mean, cov)
+    assert (mean[:, :4] - z(9)).abs().max().item() < 1.0
+    assert mean[0, 4].item() == pytest.approx(3.0, abs=0.3)
+    # updating a subset equals updating all rows and keeping that subset (rows are independent)
+    m_all, c_all = km.update(mean, cov, z(9))
+    m1, c1 = km.update(mean[1:], cov[1:], z(9)[1:])
+    assert torch.allclose(m1, m_all[1:]) and torch.allclose(c1, c_all[1:])
+    # coasting: the uncertainty and the position covariance grow every frame
+    u = [km.uncertainty(mean, cov)]
+    tr = [cov[:, 0, 0] + cov[:, 1, 1]]
+    for _ in range(5):
+        mean, cov = km.predict(mean, cov)
+        u.append(km.uncertainty(mean, cov))
+        tr.append(cov[:, 0, 0] + cov[:, 1, 1])
+    assert all((b > a).all() for a, b in zip(u, u[1:]))
+    assert all((b > a).all() for a, b in zip(tr, tr[1:]))
+    assert torch.allclose(cov, cov.transpose(1, 2))
+    # scale free: the same motion at twice the size has the same normalised uncertainty
+    m2, c2 = km.initiate(t64([[100, 100, 40, 60], [100, 100, 80, 120]]))
+    m2, c2 = km.predict(m2, c2)
+    u2 = km.uncertainty(m2, c2)
+    assert u2[0].item() == pytest.approx(u2[1].item())
+
+
+def test_kalman_freeze_size_on_lost():
+    km = KalmanBoxMotion()
+    mean = t64([[100, 100, 40, 60, 1, 1, -5, -5]])
+    cov = torch.eye(8, dtype=torch.float64)[None]
+    m_free, _ = km.predict(mean, cov)
+    m_frozen, _ = km.predict(mean, cov, freeze_size=torch.tensor([True]))
+    assert m_free[0, 2].item() == 35 and m_frozen[0, 2].item() == 40 and m_frozen[0, 0].item() == 101
+
+
+# -------------------------------------------------------------------------------------------------
+# tracker + ByteTrack
+# -------------------------------------------------------------------------------------------------
+def test_perfect_detections_one_id_per_target():
+    gt, dets = grid_scene(n_targets=8, n_frames=50, noise=0.5)
+    frames, perms = shuffled_frames(dets)
+    trk = ByteTrackTracker(W, H)
+    assert trk.two_stage
+    track_of_gt = {}
+    for k, ((boxes, scores), perm) in enumerate(zip(frames, perms)):
+        res = trk.step(boxes, scores)
+        assert res.frame == k + 1 and len(res) == 8 and len(set(res.ids.tolist())) == 8
+        for tid, d, box in zip(res.ids.tolist(), res.det_index.tolist(), res.boxes.numpy()):
+            g = int(perm[d])
+            assert track_of_gt.setdefault(g, tid) == tid  # never switches
+            assert np.abs(box - gt[k, g]).max() < 3.0
+    assert sorted(track_of_gt.values()) == list(range(1, 9))
+    # run_tracker gives the same as MOTChallenge rows (1-based frames, xywh)
+    out = run_tracker(ByteTrackTracker(W, H), frames)
+    assert isinstance(out, Tracks) and len(out) == 50 * 8
+    assert out.frames.tolist() == list(range(1, 51)) and out.ids.tolist() == list(range(1, 9))
+    f1 = out.at_frame(1)
+    g_of = {track_of_gt[g]: g for g in track_of_gt}
+    for tid, xywh in zip(f1.id, f1.xywh):
+        x1, y1, x2, y2 = gt[0, g_of[tid]]
+        assert np.allclose(xywh, [x1, y1, x2 - x1, y2 - y1], atol=2.0)
+    assert np.all(out.score == 0.9)
+
+
+def test_crossing_targets_keep_ids():
+    n = 60
+    a = linear_boxes((100, 300), (6, 0), (50, 80), n)
+    b = linear_boxes((500, 320), (-6, 0), (50, 80), n)
+    trk = ByteTrackTracker(W, H)
+    ids_a, ids_b = set(), set()
+    overlapped = False
+    for k in range(n):
+        overlapped |= box_iou(t64(a[k:k + 1]), t64(b[k:k + 1])).item() > 0.3
+        order = [1, 0] if k % 2 else [0, 1]  # detection order changes
+        res = step(trk, np.stack([a[k], b[k]])[order])
+        assert len(res) == 2
+        for tid, d in zip(res.ids.tolist(), res.det_index.tolist()):
+            (ids_a if order[d] == 0 else ids_b).add(tid)
+    assert overlapped and ids_a == {1} and ids_b == {2}
+
+
+def three_targets(n):
+    return [linear_boxes((100 + 300 * i, 200), (2, 1), (40, 60), n) for i in range(3)]
+
+
+def test_missed_target_coasts_and_keeps_id():
+    n = 40
+    targets = three_targets(n)
+    trk = ByteTrackTracker(W, H)  # max_time_lost = 30
+    seen = []
+    for k in range(n):
+        missing = 20 <= k < 25
+        boxes = [t[k] for i, t in enumerate(targets) if not (i == 0 and missing)]
+        res = step(trk, boxes)
+        assert len(res) == (2 if missing else 3)
+        if not missing:
+            seen.append(res.ids[res.det_index == 0].item())
+        else:
+            lost = trk.tracks.state[trk.tracks.id == 1]
+            assert lost.tolist() == [TrackState.LOST]
+    assert set(seen) == {1}
+
+
+def test_lost_track_terminated_after_max_time_lost():
+    trk = ByteTrackTracker(W, H, max_time_lost=5)
+    targets = three_targets(30)
+    for k in range(30):
+        boxes = [t[k] for i, t in enumerate(targets) if not (i == 0 and k >= 10)]  # target 0 last seen frame 10
+        res = step(trk, boxes)
+        frame = k + 1
+        alive = 1 in trk.tracks.id.tolist()
+        if frame <= 15:
+            assert alive, frame
+        else:
+            assert not alive, frame
+        if frame == 16:
+            rec = res.record[UNMATCHED_TRACK]
+            row = rec.track_id.tolist().index(1)
+            assert rec.actions[row].item() == UnmatchedTrackAction.TERMINATE
+            assert rec.features[row, F.TIME_SINCE_UPDATE].item() == 6
+    assert trk.tracks.id.tolist() == [2, 3]
+
+
+def test_reappearing_after_long_absence_gets_new_id():
+    trk = ByteTrackTracker(W, H, max_time_lost=5)
+    box = linear_boxes((300, 300), (1, 0), (50, 50), 45)
+    out = {}
+    for k in range(45):
+        res = step(trk, box[k:k + 1] if not 10 <= k < 30 else [])
+        out[k + 1] = res.ids.tolist()
+    assert all(out[f] == [1] for f in range(1, 11))
+    assert all(out[f] == [] for f in range(11, 31))
+    assert out[31] == []  # new track is tentative on its first frame
+    assert all(out[f] == [2] for f in range(32, 46))  # a new id, then kept
+
+
+def test_low_score_detection_matched_in_second_stage():
+    box = linear_boxes((300, 300), (2, 0), (50, 50), 15)
+    trk = ByteTrackTracker(W, H)
+    for k in range(10):
+        step(trk, box[k:k + 1], [0.9])
+    res = step(trk, box[10:11], [0.3])  # low_thresh 0.1 < 0.3 < high_thresh 0.5
+    assert res.ids.tolist() == [1] and res.scores.tolist() == [0.3]
+    rec = res.record[MATCHED]
+    assert len(rec) == 1 and rec.features[0, F.STAGE].item() == 2
+    assert rec.features[0, F.DET_SCORE].item() == pytest.approx(0.3)
+    # below low_thresh: never associated, the track coasts and the detection is rejected
+    res = step(trk, box[11:12], [0.05])
+    assert len(res) == 0 and len(res.record[MATCHED]) == 0
+    assert res.record[UNMATCHED_TRACK].actions.tolist() == [UnmatchedTrackAction.COAST]
+    assert res.record[UNMATCHED_DETECTION].actions.tolist() == [UnmatchedDetectionAction.REJECT]
+    res = step(trk, box[12:13], [0.9])
+    assert res.ids.tolist() == [1]
+    # a low-score detection of no track starts nothing
+    res = step(trk, [[900, 500, 950, 550]], [0.3])
+    assert res.record[UNMATCHED_DETECTION].actions.tolist() == [UnmatchedDetectionAction.REJECT]
+    assert trk.tracks.id.tolist() == [1]
+
+
+def test_empty_frames():
+    trk = ByteTrackTracker(W, H)
+    res = trk.step(np.zeros((0, 4)), np.zeros(0))
+    assert len(res) == 0 and res.boxes.shape == (0, 4)
+    for kind in (MATCHED, UNMATCHED_TRACK, UNMATCHED_DETECTION):
+        assert res.record[kind].features.shape == (0, F.NUM_FEATURES)
+    step(trk, [[10, 10, 50, 50], [100, 100, 150, 150]])
+    step(trk, [[10, 10, 50, 50], [100, 100, 150, 150]])
+    res = trk.step(torch.zeros(0, 4), torch.zeros(0))
+    assert len(res) == 0 and len(trk.tracks) == 2
+    assert res.record[UNMATCHED_TRACK].features[:, F.BOX_IOU].tolist() == [0.0, 0.0]
+    res = step(trk, [[10, 10, 50, 50], [100, 100, 150, 150]])
+    assert res.ids.tolist() == [1, 2]
+
+
+def test_300_detections():
+    rng = np.random.default_rng(3)
+    xy = rng.uniform(0, [1880, 1040], size=(300, 2))
+    wh = rng.uniform(10, 40, size=(300, 2))
+    scores = rng.uniform(0.6, 1.0, 300)
+    trk = ByteTrackTracker(1920, 1080)
+    for k in range(3):
+        boxes = np.concatenate([xy + k, xy + k + wh], axis=1)
+        res = trk.step(boxes, scores)
+        assert res.boxes.shape == (len(res), 4) and res.ids.shape == (len(res),)
+        assert len(res) == 300 and len(set(res.ids.tolist())) == 300
+    assert res.record[MATCHED].features.shape == (300, F.NUM_FEATURES)
+    assert len(trk.tracks) == 300
+
+
+def test_boxes_partly_outside_image():
+    box = linear_boxes((40, 300), (-4, 0), (60, 40), 30)  # leaves through the left border
+    trk = ByteTrackTracker(W, H)
+    for k in range(30):
+        res = step(trk, box[k:k + 1])
+        assert res.ids.tolist() == [1]
+        if k:
+            f = res.record[MATCHED].features[0]
+            assert f[F.BORDER_DIST].item() == pytest.approx(box[k, 0] / min(W, H))
+    assert box[-1, 0] < 0 and f[F.BORDER_DIST].item() < 0
+
+
+def test_custom_policy_rejecting_detections_starts_nothing():
+    class RejectAll:
+        calls = []
+
+        def decide(self, kind, features):
+            self.calls.append(kind)
+            return torch.full((features.shape[0],), UnmatchedDetectionAction.REJECT)
+
+    gt, dets = grid_scene(n_targets=5, n_frames=10)
+    policy = RejectAll()
+    trk = Tracker(W, H, policy)
+    out = run_tracker(trk, [(b, np.full(5, 0.9)) for b in dets])
+    assert len(out) == 0 and len(trk.tracks) == 0 and set(policy.calls) == {UNMATCHED_DETECTION}
+    # keep-everything policy in the same tracker class: tracks start and persist
+    out = run_tracker(Tracker(W, H, ConstantPolicy()), [(b, np.full(5, 0.9)) for b in dets])
+    assert out.ids.tolist() == [1, 2, 3, 4, 5] and len(out) == 50
+
+
+def test_policy_that_terminates_on_first_miss_and_ignores():
+    box = linear_boxes((300, 300), (2, 0), (50, 50), 10)
+    policy = ByteTrackPolicy(max_time_lost=0)
+    trk = Tracker(W, H, policy)
+    ids = [step(trk, box[k:k + 1] if k != 4 else []).ids.tolist() for k in range(10)]
+    assert ids[:4] == [[1]] * 4 and ids[4] == [] and ids[5] == [] and ids[6:] == [[2]] * 4
+    # IGNORE_DETECTION on every pair: the track coasts (asked about as unmatched) and the detection is dropped
+    trk = Tracker(W, H, ConstantPolicy(matched=MatchedAction.IGNORE_DETECTION))
+    step(trk, box[:1])
+    res = step(trk, box[1:2])
+    assert len(res) == 0 and res.record[MATCHED].actions.tolist() == [MatchedAction.IGNORE_DETECTION]
+    assert res.record[UNMATCHED_TRACK].track_id.tolist() == [1]
+    assert len(res.record[UNMATCHED_DETECTION]) == 0 and trk.tracks.state.tolist() == [TrackState.LOST]
+
+
+def test_bad_policy_and_inputs_raise():
+    class Bad:
+        def decide(self, kind, features):
+            return torch.full((features.shape[0],), 7)
+
+    with pytest.raises(ValueError, match="unmatched_detection"):
+        step(Tracker(W, H, Bad()), [[0, 0, 10, 10]])
+    trk = ByteTrackTracker(W, H)
+    with pytest.raises(ValueError, match="NaN"):
+        trk.step([[0, 0, np.nan, 10]], [0.9])
+    with pytest.raises(ValueError, match="x2 < x1"):
+        trk.step([[10, 0, 0, 10]], [0.9])
+    with pytest.raises(ValueError, match="scores"):
+        trk.step([[0, 0, 10, 10]], [0.9, 0.8])
+
+
+def test_decision_record_features():
+    box = linear_boxes((300, 300), (3, 1), (50, 70), 20)
+    other = np.array([[320, 330, 380, 400]])  # overlaps the target's first box (crowding)
+    trk = ByteTrackTracker(W, H)
+    res = step(trk, np.concatenate([box[:1], other]))
+    rec = res.record[UNMATCHED_DETECTION]
+    assert rec.actions.tolist() == [UnmatchedDetectionAction.START] * 2 and rec.track_id.tolist() == [1, 2]
+    assert rec.features[:, F.CROWDING].tolist() == [1.0, 1.0]
+    assert rec.features[:, F.MASK_IOU].tolist() == [-1.0, -1.0] and rec.features[:, F.HAS_MASK].sum() == 0
+    assert torch.isnan(rec.track_box).all()
+    step(trk, box[1:2])  # track 2 coasts once, then stays missing (LOST)
+    for k in range(2, 8):
+        res = step(trk, box[k:k + 1])
+        m = res.record[MATCHED]
+        assert m.track_id.tolist() == [1] and m.det_index.tolist() == [0]
+        expected = box_iou(t64(box[k:k + 1]), m.track_box).item()
+        assert m.features[0, F.BOX_IOU].item() == pytest.approx(expected) and expected > 0.8
+        assert m.features[0, F.TRACK_AGE].item() == k
+        assert m.features[0, F.HIT_STREAK].item() == k and m.features[0, F.HITS].item() == k
+        assert m.features[0, F.TIME_SINCE_UPDATE].item() == 1 and m.features[0, F.IS_TRACKED].item() == 1
+        assert m.features[0, F.STAGE].item() == 1
+        assert m.features[0, F.DET_SCORE].item() == pytest.approx(0.9)
+        u = res.record[UNMATCHED_TRACK]
+        assert u.track_id.tolist() == [2] and u.features[0, F.TIME_SINCE_UPDATE].item() == k
+        assert u.features[0, F.IS_LOST].item() == 1 and u.features[0, F.HIT_STREAK].item() == 0
+    # target 1 coasting: frames-since-seen counts up and uncertainty grows
+    tsu, unc = [], []
+    for k in range(8, 12):
+        res = step(trk, [])
+        u = res.record[UNMATCHED_TRACK]
+        row = u.track_id.tolist().index(1)
+        tsu.append(u.features[row, F.TIME_SINCE_UPDATE].item())
+        unc.append(u.features[row, F.UNCERTAINTY].item())
+    assert tsu == [1, 2, 3, 4] and all(b > a for a, b in zip(unc, unc[1:]))
+    res = step(trk, box[12:13])
+    assert res.ids.tolist() == [1] and res.record[MATCHED].features[0, F.TIME_SINCE_UPDATE].item() == 5
+    assert len(F.FEATURE_NAMES) == F.NUM_FEATURES == 16 and F.FEATURE_NAMES[F.BOX_IOU] == "BOX_IOU"
+
+
+def test_masks_feature_and_mask_cost():
+    box = linear_boxes((300, 300), (2, 0), (40, 40), 6)
+    full = torch.ones(1, 16, 16, dtype=torch.bool)
+    trk = Tracker(W, H, ByteTrackPolicy(), config=TrackerConfig(two_stage=True, match_iou=0.2, mask_weight=0.5,
+                                                                 fuse_score=True))
+    for k in range(6):
+        res = step(trk, box[k:k + 1], masks=full)
+        assert res.ids.tolist() == [1]
+    m = res.record[MATCHED]
+    assert m.features[0, F.HAS_MASK].item() == 1
+    iou = m.features[0, F.BOX_IOU].item()
+    assert m.features[0, F.MASK_IOU].item() == pytest.approx(iou, abs=2 / 32)
+    # a mask on the wrong half drops the mask IoU to 0 while the box IoU stays high
+    left = torch.zeros(1, 16, 16, dtype=torch.bool)
+    left[:, :, :8] = True
+    trk2 = Tracker(W, H, ByteTrackPolicy())
+    step(trk2, [[0, 0, 40, 40]], masks=left)
+    res = step(trk2, [[0, 0, 40, 40]], masks=~left)
+    assert res.record[MATCHED].features[0, F.MASK_IOU].item() == 0.0
+    assert res.record[MATCHED].features[0, F.BOX_IOU].item() == pytest.approx(1.0)
+
+
+def test_detections_from_tracks_round_trip():
+    dets = Tracks(frame=[1, 1, 3], id=[-1, -1, -1], xywh=[[0, 0, 10, 10], [50, 50, 10, 20], [1, 0, 10, 10]],
+                  score=[0.9, 0.8, 0.7])
+    frames = detections_from_tracks(dets)
+    assert len(frames) == 3 and frames[1][0].shape == (0, 4)
+    assert frames[0][0].tolist() == [[0, 0, 10, 10], [50, 50, 60, 70]] and frames[2][1].tolist() == [0.7]
+    records = []
+    out = run_tracker(Tracker(W, H, ConstantPolicy()), frames, records=records)
+    assert len(records) == 3 and [r.frame for r in records] == [1, 2, 3]
+    assert out.frame.tolist() == [1, 1, 3] and out.id.tolist() == [1, 2, 1]
+    assert np.allclose(out.xywh[:2], dets.xywh[:2])
+    assert math.isclose(out.score[2], 0.7)

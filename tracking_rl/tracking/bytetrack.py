@@ -1,0 +1,89 @@
+"""ByteTrack (Zhang et al., ECCV 2022) as a rule-based policy for :class:`~tracking_rl.tracking.tracker.Tracker`.
+
+The thresholds are named after ByteTrack's own (``track_thresh``, ``det_thresh``, ``match_thresh``,
+``track_buffer``) and default to its MOT17 settings; the association part (two stages, score fusion,
+tentative-track stage) is handed to the tracker as :attr:`ByteTrackPolicy.tracker_config`, and the
+life-cycle rules are :meth:`ByteTrackPolicy.decide`, read off the same feature rows an agent would see:
+
+* matched pair: always UPDATE (association already enforced the IoU minimums);
+* unmatched track: TERMINATE if TENTATIVE (ByteTrack drops an unconfirmed track at its first miss) or if
+  ``TIME_SINCE_UPDATE > max_time_lost`` (ByteTrack: ``frame_id - end_frame > max_time_lost``), else COAST;
+* unmatched detection: START if ``DET_SCORE >= new_track_thresh`` (ByteTrack's ``det_thresh``), else
+  REJECT (this also discards the low-score detections left after the second stage).
+
+Not reproduced: ByteTrack's removal of TRACKED/LOST duplicates (IoU > 0.85) and its frame-rate scaling of
+the buffer (pass ``max_time_lost`` already scaled). ``min_hits`` = 2 is ByteTrack's rule "activated on the
+second match, or at once on frame 1".
+"""
+
+from __future__ import annotations
+
+import torch
+
+from tracking_rl.tracking import features as F
+from tracking_rl.tracking.policy import (
+    MATCHED,
+    UNMATCHED_DETECTION,
+    UNMATCHED_TRACK,
+    MatchedAction,
+    UnmatchedDetectionAction,
+    UnmatchedTrackAction,
+)
+from tracking_rl.tracking.tracker import Tracker, TrackerConfig
+
+
+class ByteTrackPolicy:
+    """ByteTrack's thresholds and life-cycle rules.
+
+    * ``high_thresh`` (0.5, ByteTrack ``track_thresh``): first-stage detections have score ``>=`` this;
+    * ``low_thresh`` (0.1): second-stage detections have ``low_thresh < score < high_thresh``;
+    * ``match_iou`` (0.2 = 1 - ``match_thresh`` 0.8): minimum (score-fused) IoU in the first stage;
+    * ``second_match_iou`` (0.5) and ``tentative_match_iou`` (0.3): minimum IoU in stages 2 and 3;
+    * ``new_track_thresh`` (0.6, ByteTrack ``det_thresh = track_thresh + 0.1``): score to start a track;
+    * ``max_time_lost`` (30 frames, ``track_buffer`` at 30 fps): terminate a track unseen for longer;
+    * ``min_hits`` (2): updates to confirm a tentative track; ``fuse_score`` (True): IoU times score.
+    """
+
+    two_stage = True
+
+    def __init__(self, *, high_thresh: float = 0.5, low_thresh: float = 0.1, match_iou: float = 0.2,
+                 second_match_iou: float = 0.5, tentative_match_iou: float = 0.3, new_track_thresh: float = 0.6,
+                 max_time_lost: int = 30, min_hits: int = 2, fuse_score: bool = True):
+        if int(max_time_lost) != max_time_lost or max_time_lost < 0:
+            raise ValueError(f"ByteTrackPolicy.max_time_lost: expected an integer >= 0, got {max_time_lost!r}")
+        if not 0.0 <= float(new_track_thresh) <= 1.0:
+            raise ValueError(f"ByteTrackPolicy.new_track_thresh: expected a number in [0, 1], "
+                             f"got {new_track_thresh!r}")
+        self.high_thresh, self.low_thresh = float(high_thresh), float(low_thresh)
+        self.match_iou, self.second_match_iou = float(match_iou), float(second_match_iou)
+        self.tentative_match_iou, self.new_track_thresh = float(tentative_match_iou), float(new_track_thresh)
+        self.max_time_lost, self.min_hits, self.fuse_score = int(max_time_lost), int(min_hits), bool(fuse_score)
+        self.tracker_config = TrackerConfig(
+            match_iou=self.match_iou, two_stage=True, high_score=self.high_thresh, low_score=self.low_thresh,
+            second_match_iou=self.second_match_iou, tentative_match_iou=self.tentative_match_iou,
+            fuse_score=self.fuse_score, min_hits=self.min_hits, activate_first_frame=True)
+
+    def decide(self, kind: str, features: torch.Tensor) -> torch.Tensor:
+        n = features.shape[0]
+        long = dict(dtype=torch.int64, device=features.device)
+        if kind == MATCHED:
+            return torch.full((n,), int(MatchedAction.UPDATE), **long)
+        if kind == UNMATCHED_TRACK:
+            drop = (features[:, F.IS_TENTATIVE] > 0) | (features[:, F.TIME_SINCE_UPDATE] > self.max_time_lost)
+            return torch.where(drop, int(UnmatchedTrackAction.TERMINATE), int(UnmatchedTrackAction.COAST)).to(
+                torch.int64)
+        if kind == UNMATCHED_DETECTION:
+            start = features[:, F.DET_SCORE] >= self.new_track_thresh
+            return torch.where(start, int(UnmatchedDetectionAction.START),
+                               int(UnmatchedDetectionAction.REJECT)).to(torch.int64)
+        raise ValueError(f"ByteTrackPolicy.decide: unknown decision kind {kind!r}")
+
+
+class ByteTrackTracker(Tracker):
+    """``Tracker`` driven by a :class:`ByteTrackPolicy` built from ``thresholds`` (its keyword arguments)."""
+
+    def __init__(self, width: float, height: float, *, motion=None, dtype: torch.dtype = torch.float64,
+                 device="cpu", **thresholds):
+        policy = ByteTrackPolicy(**thresholds)
+        super().__init__(width, height, policy, config=policy.tracker_config, motion=motion, dtype=dtype,
+                         device=device)

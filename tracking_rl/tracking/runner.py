@@ -1,0 +1,71 @@
+"""Run a tracker over a sequence and collect MOTChallenge-style results as :class:`Tracks`."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+
+import numpy as np
+import torch
+
+from tracking_rl.data.tracks import Tracks
+from tracking_rl.tracking.boxes import xyxy_to_xywh
+
+
+def _unpack(item, k: int):
+    if isinstance(item, Mapping):
+        missing = {"boxes", "scores"} - set(item)
+        if missing:
+            raise ValueError(f"run_tracker: frame {k + 1} lacks the key(s) {sorted(missing)} "
+                             "(expected 'boxes' (xyxy), 'scores', optional 'masks')")
+        return item["boxes"], item["scores"], item.get("masks")
+    if isinstance(item, (tuple, list)) and len(item) in (2, 3):
+        return item[0], item[1], item[2] if len(item) == 3 else None
+    raise ValueError(f"run_tracker: frame {k + 1} is {type(item).__name__}; expected (boxes_xyxy, scores"
+                     "[, masks]) or a mapping with 'boxes', 'scores'[, 'masks']")
+
+
+def run_tracker(tracker, detections_per_frame: Iterable, *, reset: bool = True,
+                records: list | None = None) -> Tracks:
+    """Feed ``detections_per_frame`` (item ``k`` = frame ``k + 1``: ``(boxes_xyxy [N, 4], scores [N][,
+    masks])`` or ``{"boxes", "scores"[, "masks"]}``) to ``tracker.step`` and return its output rows.
+
+    Result: a :class:`Tracks` with 1-based ``frame`` (the tracker's frame counter; the tracker is reset
+    first unless ``reset=False``), ``id``, ``xywh`` (the output boxes), ``score``; rows by frame, then id.
+    ``records``, if given, receives each frame's :class:`~tracking_rl.tracking.tracker.DecisionRecord`.
+    """
+    if reset:
+        tracker.reset()
+    frames, ids, boxes, scores = [], [], [], []
+    for k, item in enumerate(detections_per_frame):
+        res = tracker.step(*_unpack(item, k))
+        if records is not None:
+            records.append(res.record)
+        frames.append(np.full(len(res), res.frame, np.int64))
+        ids.append(res.ids.cpu().numpy())
+        boxes.append(xyxy_to_xywh(res.boxes).to(torch.float64).cpu().numpy())
+        scores.append(res.scores.to(torch.float64).cpu().numpy())
+    if not frames:
+        return Tracks.empty()
+    return Tracks(frame=np.concatenate(frames), id=np.concatenate(ids), xywh=np.concatenate(boxes).reshape(-1, 4),
+                  score=np.concatenate(scores))
+
+
+def detections_from_tracks(detections: Tracks, num_frames: int | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
+    """A detection file's rows (``Tracks``, xywh, 1-based frames) as ``run_tracker`` input: one
+    ``(boxes_xyxy [N, 4], scores [N])`` per frame ``1 .. num_frames`` (default: the last frame present)."""
+    if len(detections) and detections.frame.min() < 1:
+        raise ValueError(f"detections_from_tracks: frame numbers are 1-based, found {detections.frame.min()}")
+    last = int(detections.frame.max()) if len(detections) else 0
+    num_frames = last if num_frames is None else int(num_frames)
+    if num_frames < last:
+        raise ValueError(f"detections_from_tracks: num_frames={num_frames} but detections reach frame {last}")
+    if len(detections) and (detections.score < 0).any():
+        raise ValueError("detections_from_tracks: a score is missing (-1); detections need a confidence")
+    xyxy = detections.xyxy
+    order = np.argsort(detections.frame, kind="stable")
+    bounds = np.searchsorted(detections.frame[order], np.arange(1, num_frames + 2))
+    out = []
+    for f in range(num_frames):
+        rows = order[bounds[f]:bounds[f + 1]]
+        out.append((xyxy[rows], detections.score[rows]))
+    return out
