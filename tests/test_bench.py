@@ -49,6 +49,10 @@ def test_quick_report_has_every_key(quick_report, capsys):
     for size, row in report["occlusion"].items():
         assert _positive(row["wrapped_steps_per_s"]) and _positive(row["chain_cost"]), size
 
+    assert set(report["tracking"]) == {"10", "30", "100"}
+    for n, row in report["tracking"].items():
+        assert _positive(row["frames_per_s"]) and row["ms_per_frame"] == pytest.approx(1000.0 / row["frames_per_s"])
+
     render = report["render"]
     assert render["num_targets"] == 10
     for key in ("128x128", "640x480"):

@@ -13,6 +13,9 @@ Prints one JSON object to stdout (``--out FILE`` also writes it):
 * ``train``: one short ``tracking_rl.train.train`` run per algorithm (``dddqn``, DQN family; ``td3``, DDPG
   family) in a temporary directory: frames/s of the whole run (collection, updates, final evaluation, plots,
   checkpoints) and gradient updates/s (time spent inside ``agent.update``);
+* ``tracking``: frames/s of the rule-based ``ByteTrackTracker`` (``tracking_rl.tracking``: Kalman prediction,
+  association, decisions, updates) on synthetic sequences of 10, 30 and 100 boxes moving at constant velocity
+  with 1 px jitter in a 1920 x 1080 image, and its cost per frame in ms;
 * ``machine``: versions, torch threads, CPU count.
 
 Every timing warms up first and then runs for at least ``--min-time`` seconds (1 s; ``--quick``: a smoke
@@ -36,6 +39,7 @@ DEFAULT_SIZES = (1, 64, 1024)
 RENDER_SIZES = ((128, 128), (640, 480))
 RENDER_TARGETS = 10
 TRAIN_ALGOS = ("dddqn", "td3")
+TRACK_TARGETS = (10, 30, 100)
 
 
 def compose(overrides: Sequence[str] = ()):
@@ -103,6 +107,44 @@ def bench_env(num_envs: int, min_time: float, overrides: Sequence[str] = ()) -> 
         "raw_batched_steps": r["calls"],
         "wrapped_batched_steps": w["calls"],
     }
+
+
+# ---------------------------------------------------------------------------------------------- tracker
+def synthetic_detections(num_targets: int, frames: int, width: int = 1920, height: int = 1080, seed: int = 0):
+    """Per-frame ``(boxes_xyxy, scores)`` of ``num_targets`` boxes (20-60 px) moving at constant velocity
+    (up to 4 px/frame) with 1 px jitter; float64 tensors."""
+    g = torch.Generator().manual_seed(seed)
+    size = 20 + 40 * torch.rand(num_targets, 2, generator=g, dtype=torch.float64)
+    start = torch.rand(num_targets, 2, generator=g, dtype=torch.float64) * torch.tensor([width, height]) * 0.8
+    vel = (torch.rand(num_targets, 2, generator=g, dtype=torch.float64) - 0.5) * 8
+    out = []
+    for k in range(frames):
+        c = start + vel * k + torch.randn(num_targets, 2, generator=g, dtype=torch.float64)
+        boxes = torch.cat([c - size / 2, c + size / 2], -1)
+        out.append((boxes, 0.6 + 0.4 * torch.rand(num_targets, generator=g, dtype=torch.float64)))
+    return out
+
+
+def bench_tracking(min_time: float, quick: bool) -> dict:
+    from tracking_rl.tracking import ByteTrackTracker
+
+    frames = 30 if quick else 200
+    report = {}
+    for n in TRACK_TARGETS:
+        dets = synthetic_detections(n, frames)
+        tracker = ByteTrackTracker(1920, 1080)
+        state = {"k": 0}
+
+        def step():
+            if state["k"] == len(dets):
+                tracker.reset()
+                state["k"] = 0
+            tracker.step(*dets[state["k"]])
+            state["k"] += 1
+
+        r = _rate(step, 1, min_time)
+        report[str(n)] = {"frames_per_s": r["per_s"], "ms_per_frame": 1000.0 / r["per_s"]}
+    return report
 
 
 # ---------------------------------------------------------------------------------------------- renderer
@@ -250,7 +292,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
                    help="env batch sizes, e.g. --sizes 1 64 1024 or --sizes 1,64 (default 1 64 1024)")
     p.add_argument("--min-time", type=float, default=None, help="seconds per timing (default 1.0; --quick 0.05)")
     p.add_argument("--threads", type=int, default=1, help="torch intra-op threads (default 1, as the configs)")
-    p.add_argument("--skip", nargs="*", default=[], choices=["env", "occlusion", "render", "train"],
+    p.add_argument("--skip", nargs="*", default=[], choices=["env", "occlusion", "tracking", "render", "train"],
                    help="sections to skip")
     p.add_argument("--out", type=Path, default=None, help="also write the JSON here")
     args = p.parse_args(argv)
@@ -281,6 +323,8 @@ def run(args: argparse.Namespace) -> dict:
         # the occlusion task's chain: + 3 discs in the world, Kalman estimate, exact t_occ, t_exit, depth
         occ = ["task=occlusion", "scene=occluders"]
         report["occlusion"] = {str(n): bench_env(n, args.min_time, occ) for n in args.sizes}
+    if "tracking" not in args.skip:
+        report["tracking"] = bench_tracking(args.min_time, args.quick)
     if "render" not in args.skip:
         report["render"] = bench_render_sizes(args.min_time, args.quick)
     if "train" not in args.skip:
