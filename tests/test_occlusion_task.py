@@ -141,6 +141,7 @@ def test_ablation_experiment_sweeps_and_writes_its_table(tmp_path):
     for r in rows:
         assert r["runs"] == "1" and 0.0 <= float(r["visible_fraction_mean"]) <= 1.0
     assert "visible_fraction" in (tmp_path / "report.md").read_text()
+    assert (tmp_path / "report.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_reward_transform_rejects_bad_settings():

@@ -61,6 +61,7 @@ def test_report_tabulates_a_sweep_over_seeds(tmp_path):
         vals = [json.loads(p.read_text())["mean_return"] for p in tmp_path.glob(f"*_{name}_seed*/eval.json")]
         assert abs(float(r["mean_return_mean"]) - sum(vals) / 2) < 1e-6
     assert "± " in (tmp_path / "report.md").read_text()
+    assert (tmp_path / "report.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_slurm_launcher_config_composes_for_clusters():

@@ -50,3 +50,28 @@ def plot_returns(frames: list[float], returns: list[float], path: Path, title: s
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_report(rows: list[dict], group_by: list[str], metrics: list[str], path: Path) -> Path | None:
+    """One bar chart per metric of a sweep report: each group's mean with its std over seeds as error bars."""
+    metrics = [m for m in metrics if any(f"{m}_mean" in r for r in rows)]
+    if not rows or not metrics:
+        return None
+    import textwrap
+
+    varying = [k for k in group_by if len({str(x.get(k)) for x in rows}) > 1]  # label groups by what differs
+    labels = [textwrap.fill(" ".join(str(r.get(k)) for k in varying), 16) or "all" for r in rows]
+    fig, axes = plt.subplots(1, len(metrics), figsize=(2.2 + 2.0 * len(metrics) * max(1, len(rows)) / 2, 3.6),
+                             squeeze=False)
+    for ax, m in zip(axes[0], metrics):
+        mean = [r.get(f"{m}_mean", float("nan")) for r in rows]
+        std = [r.get(f"{m}_std", 0.0) for r in rows]
+        ax.bar(range(len(rows)), mean, yerr=std, capsize=4, color="C0", alpha=0.8)
+        ax.set_xticks(range(len(rows)), labels, fontsize=6)
+        ax.set_title(m, fontsize=8)
+        ax.grid(axis="y", alpha=0.3)
+    fig.suptitle(f"mean ± std over {', '.join(str(r['runs']) for r in rows)} runs", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

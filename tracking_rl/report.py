@@ -2,8 +2,8 @@
 
 Also a Hydra callback (``ReportCallback``) that writes the same files when a multirun ends.
 Collects every ``eval.json`` under ``report.dir`` with its job's resolved config, groups the runs by the
-``report.group_by`` config keys (seeds pooled), and writes ``report.csv`` and ``report.md`` (mean, std and
-count per metric) into ``report.dir``; the table also goes to the log.
+``report.group_by`` config keys (seeds pooled), and writes ``report.csv``, ``report.md`` (mean, std and
+count per metric) and ``report.png`` (a bar per group and metric) into ``report.dir``; the table also goes to the log.
 """
 from __future__ import annotations
 
@@ -90,6 +90,9 @@ def write_report(root: Path, group_by: list[str], metrics: list[str]) -> list[di
         w.writeheader()
         w.writerows(rows)
     (root / "report.md").write_text(to_markdown(rows, group_by, metrics))
+    from tracking_rl.plots import plot_report
+
+    plot_report(rows, group_by, metrics, root / "report.png")
     return rows
 
 
