@@ -3,7 +3,8 @@
 ``s_t = [e_x, e_y, e_a, de_x, de_y, de_a]`` from the tracked target's detection: the most confident valid
 detection of class ``target_class`` (the seed keeps "the target object with the highest probability").
 When no such detection exists the errors are held at their last value and the rates are zero;
-``("ibvs", "found")`` says which.
+``("ibvs", "found")`` says which, and ``("ibvs", "box")`` is the selected detection's fused box (later stages
+read it rather than selecting again).
 """
 from __future__ import annotations
 
@@ -48,7 +49,7 @@ def backward_rate(error: torch.Tensor, prev_error: torch.Tensor, dt: float) -> t
 
 class IBVSStateTransform(ChainTransform):
     """Writes ``observation`` ``[6]`` (eq. 8), ``("ibvs", "error")`` ``[3]``, ``("ibvs", "rate")`` ``[3]``,
-    ``("ibvs", "found")`` ``[1]``."""
+    ``("ibvs", "found")`` ``[1]``, ``("ibvs", "box")`` ``[4]`` (xyxy; meaningless where not found)."""
 
     def __init__(self, width: int, height: int, dt: float, desired_area_frac: float = 0.02, target_class: int = 0):
         super().__init__(in_keys=[("detections", "fused_boxes")], out_keys=["observation"])
@@ -65,6 +66,7 @@ class IBVSStateTransform(ChainTransform):
         group["error"] = Unbounded(shape=(*b, 3), device=dev)
         group["rate"] = Unbounded(shape=(*b, 3), device=dev)
         group["found"] = Categorical(2, shape=(*b, 1), dtype=torch.bool, device=dev)
+        group["box"] = Unbounded(shape=(*b, 4), device=dev)
         return observation_spec
 
     def compute(self, td: TensorDictBase, prev_td: TensorDictBase | None) -> TensorDictBase:
@@ -84,5 +86,6 @@ class IBVSStateTransform(ChainTransform):
         td.set(("ibvs", "error"), error)
         td.set(("ibvs", "rate"), rate)
         td.set(("ibvs", "found"), f)
+        td.set(("ibvs", "box"), box)
         td.set("observation", torch.cat([error, rate], dim=-1))
         return td

@@ -42,7 +42,6 @@ from tracking_rl.geometry.occlusion import (
 )
 from tracking_rl.transforms.base import ChainTransform
 from tracking_rl.transforms.detections import ensure_group
-from tracking_rl.transforms.ibvs_state import select_target
 
 FEATURES = {"estimate": 3, "t_occ": 3, "t_exit": 1, "depth": 1}
 FORMULAS = ("exact", "thesis")
@@ -56,8 +55,7 @@ def urgency(t: torch.Tensor, horizon: float) -> torch.Tensor:
 
 class OcclusionStateTransform(ChainTransform):
     def __init__(self, camera: Camera, features=("estimate", "t_occ", "t_exit", "depth"), horizon_s: float = 5.0,
-                 target_extent_m: float = 2.8, depth_ref: float = 10.0, formula: str = "exact", accel_case: bool = False,
-                 target_class: int = 0):
+                 target_extent_m: float = 2.8, depth_ref: float = 10.0, formula: str = "exact", accel_case: bool = False):
         super().__init__(in_keys=["observation", ("estimate", "mean")], out_keys=["observation"])
         features = tuple(features)
         bad = [f for f in features if f not in FEATURES]
@@ -74,7 +72,7 @@ class OcclusionStateTransform(ChainTransform):
                              f"{horizon_s}, {target_extent_m}, {depth_ref}")
         order = [f for f in FEATURES if f in features]  # a fixed order: the observation layout never depends on it
         self.features, self.camera, self.horizon = tuple(order), camera, float(horizon_s)
-        self.target_extent, self.depth_ref, self.target_class = float(target_extent_m), float(depth_ref), target_class
+        self.target_extent, self.depth_ref = float(target_extent_m), float(depth_ref)
         self.R, self.K = camera.rotation(), camera.intrinsics()
 
     @property
@@ -143,16 +141,14 @@ class OcclusionStateTransform(ChainTransform):
             t_exit = time_to_exit_fov(pos, vel, acc, cam, cam_v, self.camera, horizon=self.horizon)
             out.append(urgency(t_exit, self.horizon).unsqueeze(-1))
         if "depth" in self.features:
-            det = td.get("detections")
-            idx, found = select_target(det.get("confidence"), det.get("labels"), det.get("valid"), self.target_class)
-            box = det.get("fused_boxes").gather(-2, idx.view(-1, 1, 1).expand(-1, 1, 4)).squeeze(-2)
+            box, found = td.get(("ibvs", "box")), td.get(("ibvs", "found")).squeeze(-1)
             p = (box[..., 3] - box[..., 1]).clamp(min=1.0)
             depth = torch.where(found, depth_from_box_height(p, self.target_extent, self.camera.focal_y), depth)
             out.append(torch.where(found, torch.log(depth.clamp(min=1e-3) / self.depth_ref), depth).unsqueeze(-1))
         obs = torch.cat([o.to(torch.float32) for o in out], -1)
         obs[:, 6:] = torch.where(ready.unsqueeze(-1), obs[:, 6:], torch.zeros_like(obs[:, 6:]))
         td.set("observation", obs)
-        group = {"t_occ": t_occ, "t_exit": t_exit, "depth": depth}
-        for key, value in group.items():
-            td.set(("occlusion", key), value.to(torch.float32).clamp(max=self.horizon if key != "depth" else math.inf).unsqueeze(-1))
+        for key, value in (("t_occ", t_occ.clamp(max=self.horizon)), ("t_exit", t_exit.clamp(max=self.horizon)),
+                           ("depth", depth)):
+            td.set(("occlusion", key), value.to(torch.float32).unsqueeze(-1))
         return td

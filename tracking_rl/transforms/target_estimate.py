@@ -1,7 +1,7 @@
 """``TargetEstimateTransform``: a batched Kalman filter over the tracked target's back-projected detections.
 
-Each step the tracked target's detection (the most confident valid one of ``target_class``, as the IBVS state
-picks it) is back-projected to the ground from the camera pose (``geometry.occlusion.ground_point_from_box``)
+Each step the tracked target's detection (``("ibvs", "box" | "found")``, as the IBVS state picks it) is
+back-projected to the ground from the camera pose (``geometry.occlusion.ground_point_from_box``)
 and fed to a constant-velocity or constant-acceleration Kalman filter (``tracking_rl.estimation.kalman``); with
 no detection (missed, hidden by an occluder) the filter only predicts. The measurement noise is
 ``meas_std_px`` pixels at the target's depth: ``sigma = meas_std_px * z_c / f``.
@@ -22,13 +22,13 @@ from tracking_rl.estimation import kalman
 from tracking_rl.geometry.occlusion import ground_point_from_box
 from tracking_rl.transforms.base import ChainTransform
 from tracking_rl.transforms.detections import ensure_group
-from tracking_rl.transforms.ibvs_state import select_target
 
 
 class TargetEstimateTransform(ChainTransform):
     def __init__(self, camera: Camera, dt: float, model: str = "cv", accel_std: float = 0.5,
-                 meas_std_px: float = 1.5, init_vel_std: float = 2.0, init_acc_std: float = 1.0, target_class: int = 0):
-        super().__init__(in_keys=[("detections", "fused_boxes"), ("uav", "position")], out_keys=[("estimate", "mean")])
+                 meas_std_px: float = 1.5, init_vel_std: float = 2.0, init_acc_std: float = 1.0):
+        super().__init__(in_keys=[("ibvs", "box"), ("ibvs", "found"), ("uav", "position")],
+                         out_keys=[("estimate", "mean")])
         self.n = kalman.state_dim(model)
         if meas_std_px <= 0:
             raise ValueError(f"task.kalman.meas_std_px: expected a positive pixel std, got {meas_std_px}")
@@ -37,7 +37,6 @@ class TargetEstimateTransform(ChainTransform):
         self.Q = kalman.process_noise(model, dt, accel_std)
         self.H = kalman.measurement_matrix(model)
         self.meas_std_px, self.init_vel_std, self.init_acc_std = float(meas_std_px), float(init_vel_std), float(init_acc_std)
-        self.target_class = target_class
 
     def transform_observation_spec(self, observation_spec):
         b, dev, n = observation_spec.shape, observation_spec.device, self.n
@@ -51,9 +50,7 @@ class TargetEstimateTransform(ChainTransform):
 
     def measurement(self, td: TensorDictBase):
         """Ground position ``[B, 2]`` of the tracked target's detection, whether there is one, and its std (m)."""
-        det = td.get("detections")
-        idx, found = select_target(det.get("confidence"), det.get("labels"), det.get("valid"), self.target_class)
-        box = det.get("fused_boxes").gather(-2, idx.view(-1, 1, 1).expand(-1, 1, 4)).squeeze(-2)
+        box, found = td.get(("ibvs", "box")), td.get(("ibvs", "found")).squeeze(-1)
         cam = td.get(("uav", "position"))
         ground = ground_point_from_box(box, cam, self.camera)[..., :2]
         found = found & torch.isfinite(ground).all(-1)
