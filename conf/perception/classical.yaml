@@ -7,3 +7,7 @@ render:
   brightness_jitter: 0.2
   noise_std: 4.0
   target_texture: true
+fuse:
+  mode: box             # box | weighted | product (tracking_rl/transforms/fuse.py)
+  weight: 0.5
+  mask_threshold: 0.2

@@ -9,3 +9,7 @@ fp_size: [0.05, 0.2]
 tp_score: [0.8, 1.0]
 fp_score: [0.2, 0.6]
 cls_score: [0.9, 1.0]
+fuse:
+  mode: box             # box | weighted | product (tracking_rl/transforms/fuse.py)
+  weight: 0.5
+  mask_threshold: 0.2

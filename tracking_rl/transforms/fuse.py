@@ -1,8 +1,21 @@
-"""``FuseTransform``: mask-tight boxes and the detection confidence ``C = P(class) * P(object)``.
+"""``FuseTransform``: boxes ``Y`` and masks ``S`` fused into mask-tight boxes and one confidence per detection.
 
-Writes ``("detections", "fused_boxes")`` (each box shrunk to the extent of its mask, when a segmenter wrote
-``("detections", "masks")``; the detector's box otherwise, and where a mask is empty) and
-``("detections", "confidence")``.
+Seed ``nisd_yolov8_nis_dddqn_uav_mot`` sec. 3.1.2 combines the detector's output ``Y`` with the segmentation map
+``S`` "by weighted averaging or element-wise multiplication" and says no more. Our precise form, per detection
+``i`` with box confidence ``C_i = P(class) * P(object)`` (eq. 9) and soft mask ``S_i(p)`` in ``[0, 1]`` over its
+box grid (``("detections", "mask_prob")``; a bool ``"masks"`` counts as 0/1):
+
+* the box as a map: ``Y_i(p) = C_i`` on the box;
+* the fused map ``F_i(p)``: ``mode="weighted"``: ``w C_i + (1 - w) S_i(p)``; ``mode="product"``:
+  ``C_i S_i(p)``; ``mode="box"``: ``C_i`` (the masks only tighten the box);
+* the object's pixels ``O_i = {p : S_i(p) >= mask_threshold}``; the fused box is ``O_i``'s extent
+  (``mask_tight_boxes``) and the fused confidence the mean of ``F_i`` over ``O_i`` (``fused_confidence``), so
+  ``weighted`` gives ``w C_i + (1 - w) mean_O S_i`` and ``product`` ``C_i mean_O S_i``. A detection whose mask is
+  empty gets confidence 0 under ``weighted`` and ``product`` (the segmenter sees no object there) and keeps its
+  box; under ``box`` it keeps ``C_i``.
+
+Without masks (the oracle detector, a detector without a mask head) every mode gives the box and ``C_i``.
+Writes ``("detections", "fused_boxes")`` and ``("detections", "confidence")``.
 """
 from __future__ import annotations
 
@@ -42,8 +55,47 @@ def mask_tight_boxes(boxes: torch.Tensor, masks: torch.Tensor) -> torch.Tensor:
     return torch.where(cols.any(-1, keepdim=True), tight, boxes)
 
 
+FUSE_MODES = ("box", "weighted", "product")
+
+
+def fused_confidence(conf: torch.Tensor, mask_prob: torch.Tensor, mode: str, weight: float = 0.5,
+                     mask_threshold: float = 0.5) -> torch.Tensor:
+    """Fused confidence ``[...]`` of detections with confidence ``conf [...]`` and soft masks ``mask_prob
+    [..., M, M]`` (module doc): the mean of the fused map over the mask's object cells, 0 for an empty mask
+    (``mode="box"``: ``conf`` unchanged)."""
+    if mode not in FUSE_MODES:
+        raise ValueError(f"perception.fuse.mode: expected one of {FUSE_MODES}, got {mode!r}")
+    if mode == "box":
+        return conf
+    obj = mask_prob >= mask_threshold
+    n = obj.flatten(-2).sum(-1)
+    mean_s = (mask_prob * obj).flatten(-2).sum(-1) / n.clamp(min=1)
+    fused = weight * conf + (1.0 - weight) * mean_s if mode == "weighted" else conf * mean_s
+    return torch.where(n > 0, fused, torch.zeros_like(fused))
+
+
+def fuse_detections(boxes: torch.Tensor, conf: torch.Tensor, mask_prob: torch.Tensor | None, mode: str = "box",
+                    weight: float = 0.5, mask_threshold: float = 0.5) -> tuple[torch.Tensor, torch.Tensor]:
+    """``(fused_boxes, fused_confidence)`` of boxes ``[..., 4]`` with confidence ``[...]`` and soft masks
+    ``[..., M, M]`` (or ``None``: the boxes and confidences unchanged)."""
+    if mask_prob is None:
+        return boxes.clone(), conf
+    mask_prob = mask_prob.float()
+    return (mask_tight_boxes(boxes, mask_prob >= mask_threshold),
+            fused_confidence(conf, mask_prob, mode, weight, mask_threshold))
+
+
 class FuseTransform(ChainTransform):
-    def __init__(self):
+    """``mode`` / ``weight`` / ``mask_threshold``: see the module doc (``perception.fuse`` in the configs)."""
+
+    def __init__(self, mode: str = "box", weight: float = 0.5, mask_threshold: float = 0.5):
+        if mode not in FUSE_MODES:
+            raise ValueError(f"perception.fuse.mode: expected one of {FUSE_MODES}, got {mode!r}")
+        if not 0.0 <= float(weight) <= 1.0:
+            raise ValueError(f"perception.fuse.weight: expected a weight in [0, 1], got {weight!r}")
+        if not 0.0 < float(mask_threshold) <= 1.0:
+            raise ValueError(f"perception.fuse.mask_threshold: expected a value in (0, 1], got {mask_threshold!r}")
+        self.mode, self.weight, self.mask_threshold = mode, float(weight), float(mask_threshold)
         super().__init__(
             in_keys=[("detections", "boxes"), ("detections", "obj_prob"), ("detections", "cls_prob")],
             out_keys=[("detections", "fused_boxes"), ("detections", "confidence")],
@@ -59,8 +111,11 @@ class FuseTransform(ChainTransform):
     def compute(self, td: TensorDictBase, prev_td=None) -> TensorDictBase:
         det = td.get("detections")
         boxes = det.get("boxes")
-        masks = det.get("masks", None)
-        fused = mask_tight_boxes(boxes, masks) if masks is not None else boxes.clone()
+        prob = det.get("mask_prob", None)
+        if prob is None:
+            prob = det.get("masks", None)
+        conf = detection_confidence(det.get("cls_prob"), det.get("obj_prob"))
+        fused, conf = fuse_detections(boxes, conf, prob, self.mode, self.weight, self.mask_threshold)
         det.set("fused_boxes", fused)
-        det.set("confidence", detection_confidence(det.get("cls_prob"), det.get("obj_prob")))
+        det.set("confidence", conf)
         return td
