@@ -60,6 +60,13 @@ def test_quick_report_has_every_key(quick_report, capsys):
         # the renderer is optional: a missing/failing one is reported as null with a note
         assert _positive(render[key]) or (render[key] is None and render.get("note"))
 
+    perc = report["perception"]
+    assert perc["batch"] == 8 and perc["weights"] == "shipped"
+    for n in ("threads_1", "threads_2"):
+        for part in ("detect_masks", "detect_only"):
+            row = perc[n][part]
+            assert _positive(row["frames_per_s_128x128"]) and _positive(row["latency_ms_640x480"]), (n, part)
+
     assert set(report["train"]) == {"dddqn", "td3"}
     assert report["train"]["dddqn"]["family"] == "dqn" and report["train"]["td3"]["family"] == "ddpg"
     for algo, row in report["train"].items():
@@ -74,10 +81,10 @@ def test_stdout_is_one_json_object():
     """As a command: the whole of stdout parses as one object, even with training (and TorchRL's log) in it."""
     import subprocess
 
-    proc = subprocess.run([sys.executable, "-m", "tracking_rl.bench", "--quick", "--sizes", "2", "--skip", "render"],
+    proc = subprocess.run([sys.executable, "-m", "tracking_rl.bench", "--quick", "--sizes", "2", "--skip", "render", "perception"],
                           capture_output=True, text=True, check=True, cwd=Path(__file__).resolve().parents[1])
     printed = json.loads(proc.stdout)
-    assert printed["env"].keys() == {"2"} and "render" not in printed and set(printed["train"]) == {"dddqn", "td3"}
+    assert printed["env"].keys() == {"2"} and "render" not in printed and "perception" not in printed and set(printed["train"]) == {"dddqn", "td3"}
 
 
 def test_missing_renderer_reports_null_with_note(monkeypatch):

@@ -16,6 +16,9 @@ Prints one JSON object to stdout (``--out FILE`` also writes it):
 * ``tracking``: frames/s of the rule-based ``ByteTrackTracker`` (``tracking_rl.tracking``: Kalman prediction,
   association, decisions, updates) on synthetic sequences of 10, 30 and 100 boxes moving at constant velocity
   with 1 px jitter in a 1920 x 1080 image, and its cost per frame in ms;
+* ``perception``: the shipped nano detector (``perception=nano``) on rendered frames, detector + masks
+  (RoIAlign, NMS, the box grid) and detector alone: frames/s at batch 64 on 128x128 frames and batch-1 latency in
+  ms on 640x480 frames (resized to the model's 128x96 inside), each with 1 and with 2 torch threads;
 * ``machine``: versions, torch threads, CPU count.
 
 Every timing warms up first and then runs for at least ``--min-time`` seconds (1 s; ``--quick``: a smoke
@@ -144,6 +147,28 @@ def bench_tracking(min_time: float, quick: bool) -> dict:
 
         r = _rate(step, 1, min_time)
         report[str(n)] = {"frames_per_s": r["per_s"], "ms_per_frame": 1000.0 / r["per_s"]}
+    return report
+
+
+# ---------------------------------------------------------------------------------------------- perception
+def bench_perception(min_time: float, quick: bool, threads: int) -> dict:
+    from tracking_rl.perception.dataset import render_dataset
+    from tracking_rl.perception.nano_predictor import NanoPredictor
+
+    batch = 8 if quick else 64
+    small = render_dataset(batch, 128, 128, seed=7, targets=(4, 10)).images
+    large = render_dataset(1, 640, 480, seed=8, targets=(4, 10)).images
+    report = {"batch": batch, "weights": "shipped"}
+    for n in sorted({1, 2}):
+        torch.set_num_threads(n)
+        row = {}
+        for name, segment in (("detect_masks", True), ("detect_only", False)):
+            pred = NanoPredictor.load(segment=segment)
+            r = _rate(lambda: pred(small), batch, min_time)
+            one = _rate(lambda: pred(large), 1, min_time)
+            row[name] = {"frames_per_s_128x128": r["per_s"], "latency_ms_640x480": 1000.0 / one["per_s"]}
+        report[f"threads_{n}"] = row
+    torch.set_num_threads(threads)
     return report
 
 
@@ -292,7 +317,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
                    help="env batch sizes, e.g. --sizes 1 64 1024 or --sizes 1,64 (default 1 64 1024)")
     p.add_argument("--min-time", type=float, default=None, help="seconds per timing (default 1.0; --quick 0.05)")
     p.add_argument("--threads", type=int, default=1, help="torch intra-op threads (default 1, as the configs)")
-    p.add_argument("--skip", nargs="*", default=[], choices=["env", "occlusion", "tracking", "render", "train"],
+    p.add_argument("--skip", nargs="*", default=[], choices=["env", "occlusion", "tracking", "perception", "render", "train"],
                    help="sections to skip")
     p.add_argument("--out", type=Path, default=None, help="also write the JSON here")
     args = p.parse_args(argv)
@@ -325,6 +350,8 @@ def run(args: argparse.Namespace) -> dict:
         report["occlusion"] = {str(n): bench_env(n, args.min_time, occ) for n in args.sizes}
     if "tracking" not in args.skip:
         report["tracking"] = bench_tracking(args.min_time, args.quick)
+    if "perception" not in args.skip:
+        report["perception"] = bench_perception(args.min_time, args.quick, args.threads)
     if "render" not in args.skip:
         report["render"] = bench_render_sizes(args.min_time, args.quick)
     if "train" not in args.skip:

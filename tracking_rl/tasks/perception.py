@@ -1,17 +1,54 @@
-"""Perception chains chosen by ``perception.backend``: world -> detections (-> masks) -> fused detections."""
+"""Perception chains chosen by ``perception.backend``: world -> detections (-> masks) -> fused detections.
+
+* ``oracle``: detections from the projected ground truth (no pixels);
+* ``classical``: Render -> OpenCV detector -> classical masks;
+* ``nano``: Render -> the shipped (or ``perception.weights``) nano detector with its mask head;
+* ``ultralytics``: Render -> the user's own YOLOv8 detect / segment weights (``perception.weights``; the optional
+  ``tracking-rl[ultralytics]`` extra).
+
+Every chain ends with ``FuseTransform(**perception.fuse)`` (``mode``, ``weight``, ``mask_threshold``).
+"""
 from __future__ import annotations
 
 from omegaconf import DictConfig, OmegaConf
 
+from envs.config import ConfigError
 from tracking_rl.transforms.fuse import FuseTransform
 from tracking_rl.transforms.oracle_detect import OracleDetectTransform
 
-BACKENDS = ("oracle", "classical")
+BACKENDS = ("oracle", "classical", "nano", "ultralytics")
+_CHAIN_KEYS = ("backend", "segment", "render", "fuse")
 
 
-def _options(cfg: DictConfig, drop=("backend", "segment", "render")) -> dict:
+def _options(cfg: DictConfig, drop=_CHAIN_KEYS) -> dict:
     opts = OmegaConf.to_container(cfg, resolve=True)
     return {k: (tuple(v) if isinstance(v, list) else v) for k, v in opts.items() if k not in drop}
+
+
+def _render(cfg: DictConfig, base_env):
+    from tracking_rl.transforms.render import RenderTransform
+
+    render = OmegaConf.to_container(cfg.get("render", {}), resolve=True)
+    return RenderTransform(base_env.camera, base_env.world.R, base_env.world.K, **render)
+
+
+def make_predictor(cfg: DictConfig):
+    """The learned predictor of ``perception=nano|ultralytics`` (``tracking_rl.perception.predictor``)."""
+    opts = _options(cfg)
+    weights = opts.pop("weights", None)
+    try:
+        if cfg.backend == "nano":
+            from tracking_rl.perception.nano_predictor import NanoPredictor
+
+            return NanoPredictor.load(weights, segment=bool(cfg.get("segment", True)), **opts)
+        from tracking_rl.perception.ultralytics_adapter import UltralyticsPredictor
+
+        if weights is None:
+            raise ConfigError("perception.weights: perception=ultralytics needs the path of your own YOLOv8 .pt "
+                              "weights (nothing is downloaded), e.g. perception.weights=/path/yolov8n-seg.pt")
+        return UltralyticsPredictor(weights, segment=bool(cfg.get("segment", True)), **opts)
+    except TypeError as err:
+        raise ConfigError(f"perception ({cfg.backend}): {err}") from err
 
 
 def perception_transforms(cfg: DictConfig, base_env) -> list:
@@ -26,17 +63,21 @@ def perception_transforms(cfg: DictConfig, base_env) -> list:
             raise ValueError(f"perception (oracle): {err}") from err
     elif backend == "classical":
         from tracking_rl.transforms.classical_detect import ClassicalDetectTransform
-        from tracking_rl.transforms.render import RenderTransform
 
-        render = OmegaConf.to_container(cfg.get("render", {}), resolve=True)
-        stages = [
-            RenderTransform(cam, base_env.world.R, base_env.world.K, **render),
-            ClassicalDetectTransform(**_options(cfg)),
-        ]
+        stages = [_render(cfg, base_env), ClassicalDetectTransform(**_options(cfg))]
         if cfg.get("segment", True):
             from tracking_rl.transforms.segment import SegmentTransform
 
             stages.append(SegmentTransform())
+    elif backend in ("nano", "ultralytics"):
+        from tracking_rl.transforms.learned_detect import LearnedDetectTransform
+
+        stages = [_render(cfg, base_env), LearnedDetectTransform(make_predictor(cfg), segment=cfg.get("segment", True))]
     else:
         raise ValueError(f"perception.backend: expected one of {BACKENDS}, got {backend!r}")
-    return stages + [FuseTransform()]
+    fuse = cfg.get("fuse")  # absent from configs saved before fusion modes existed: the default, box
+    fuse = OmegaConf.to_container(fuse, resolve=True) if fuse is not None else {}
+    try:
+        return stages + [FuseTransform(**fuse)]
+    except TypeError as err:
+        raise ConfigError(f"perception.fuse: {err}") from err
