@@ -22,6 +22,9 @@ train:
   warmup_steps: 200
   grad_clip: 10.0
   flip: true
+  blur:                  # Gaussian blur of a share of the frames (defocus, motion), which the renderer does not draw
+    prob: 0.3
+    sigma: [0.5, 1.5]    # std range, pixels
   log_every: 100         # steps between progress lines
   box_gain: 5.0
   mask_gain: 2.0

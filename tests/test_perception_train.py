@@ -40,3 +40,19 @@ def test_tiny_training_writes_curves_and_weights_and_is_reproducible(tmp_path):
     _, other = run(tmp_path / "c", "seed=1")
     c = torch.load(other, weights_only=True)["state_dict"]
     assert not all(torch.equal(a[k], c[k]) for k in a)
+
+
+def test_blur_augmentation_is_seeded_and_optional():
+    from tracking_rl.perception.dataset import render_dataset
+    from tracking_rl.perception.train import blur_batch
+
+    images = render_dataset(4, 64, 64, seed=5, targets=(2, 3), occluders=0).images
+    same = blur_batch(images, 0.0, (1.0, 1.0), torch.Generator().manual_seed(0))
+    assert torch.equal(same, images)
+    a = blur_batch(images, 1.0, (1.0, 2.0), torch.Generator().manual_seed(0))
+    b = blur_batch(images, 1.0, (1.0, 2.0), torch.Generator().manual_seed(0))
+    assert torch.equal(a, b) and not torch.equal(a, images)
+    # blur smooths: the mean absolute difference between neighbouring pixels drops
+    def roughness(x):
+        return (x[..., 1:].float() - x[..., :-1].float()).abs().mean()
+    assert roughness(a) < 0.8 * roughness(images)

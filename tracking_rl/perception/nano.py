@@ -15,7 +15,7 @@ Architecture (``width`` = channel multiplier ``c``; the shipped model uses ``c =
 An instance's mask logit is ``sum_k coef_k * proto_k`` (YOLACT eq. 1); inside the box it is sampled on the box
 grid by RoIAlign (``torchvision.ops.roi_align``), so masks come out as ``M x M`` cells spanning each box, the
 chain's convention. Detections: ``score = sigmoid(obj) * max_c sigmoid(cls_c)``, then class-aware NMS
-(``torchvision.ops.batched_nms``) over the whole batch in one call.
+(``torchvision.ops.nms`` over the whole batch in one call, each image and class shifted apart).
 
 The model runs at a fixed *scale*: ``NanoPredictor`` resizes a frame to the width the model was trained at
 (``input_width``, aspect kept, the height rounded to a multiple of 16) and maps boxes back, so 640x480 frames
@@ -129,12 +129,12 @@ def postprocess(model: NanoDetSeg, head: torch.Tensor, protos: torch.Tensor, *, 
 
     Cells with ``score = sigmoid(obj) * max_c sigmoid(cls_c) > conf`` (at most ``pre_nms`` per image, best first)
     are decoded, clipped to ``image_size`` = ``(H, W)`` of the network input, and suppressed by class-aware NMS at
-    IoU ``iou`` (one ``batched_nms`` call for the batch: the group of a box is ``image * C + class``); each image
+    IoU ``iou`` (one ``nms`` call for the batch: the group of a box is ``image * C + class``); each image
     keeps its best ``max_det``. ``obj_prob = sigmoid(obj)``, ``cls_prob = sigmoid(cls)`` of the arg-max class.
     Masks: ``sigmoid(coef . RoIAlign(protos, box))`` on the ``mask_size`` box grid (one bilinear sample per cell:
     the prototypes are at stride 2, so a 28-cell grid over a box samples them more densely than they vary).
     """
-    from torchvision.ops import batched_nms, roi_align
+    from torchvision.ops import nms, roi_align
 
     b, _, gh, gw = head.shape
     dev = head.device
@@ -155,7 +155,11 @@ def postprocess(model: NanoDetSeg, head: torch.Tensor, protos: torch.Tensor, *, 
                              boxes[:, 2].clamp(0, w), boxes[:, 3].clamp(0, h)], -1)
     s = top[keep]
     lab = labels[img, cell]
-    kept = batched_nms(boxes, s, img * model.num_classes + lab, iou)  # sorted by decreasing score
+    # class-aware NMS over the whole batch in one call: each (image, class) group is shifted to its own region
+    # (the coordinate trick of torchvision's batched_nms, which loops over the groups on CPU for this many boxes)
+    group = (img * model.num_classes + lab).to(boxes.dtype)
+    shift = group * (boxes.max() + 1.0) if boxes.numel() else group
+    kept = nms(boxes + shift[:, None], s, iou)  # sorted by decreasing score
     kept = kept[torch.argsort(img[kept], stable=True)]  # by image, best first within each
     ki = img[kept]
     first = torch.searchsorted(ki, torch.arange(b, device=dev))

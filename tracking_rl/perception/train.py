@@ -6,8 +6,8 @@
 1. Renders ``data.train_frames`` labelled frames per image size in ``data.sizes`` (``render_dataset``: seeded,
    domain-randomised textures, lighting, noise, scale (altitude), crowding, occluders) and ``data.val_frames``
    validation frames from the seed ``seed + 1000``;
-2. trains ``NanoDetSeg`` (``perception/loss.py``) with AdamW, a linear warm-up and a cosine decay, random flips;
-   batches alternate between the image sizes;
+2. trains ``NanoDetSeg`` (``perception/loss.py``) with AdamW, a linear warm-up and a cosine decay, random flips
+   and random Gaussian blur (``train.blur``); batches alternate between the image sizes;
 3. after each epoch, validation box mAP@0.5 / @0.5:0.95 and mask IoU (``metrics.perception_metrics``), logged with the
    losses to ``metrics.csv`` and drawn to ``curves.png``;
 4. writes the weights (``weights.save_weights``) to ``out`` (default ``<run dir>/nano.pt``), with the training
@@ -50,6 +50,22 @@ def flip_batch(images: torch.Tensor, targets: list[dict], gen: torch.Generator) 
             boxes[:, [1, 3]] = h - boxes[:, [3, 1]]
         out.append({"boxes": boxes, "labels": t["labels"], "masks": masks})
     return images, out
+
+
+def blur_batch(images: torch.Tensor, prob: float, sigma: tuple[float, float], gen: torch.Generator) -> torch.Tensor:
+    """Gaussian blur (``cv2.GaussianBlur``, std drawn uniformly in ``sigma`` px) of each frame with probability
+    ``prob``: camera defocus and motion blur, which the renderer does not draw. Boxes and masks are unchanged."""
+    import cv2
+
+    draw = torch.rand(images.shape[0], generator=gen) < prob
+    stds = sigma[0] + (sigma[1] - sigma[0]) * torch.rand(images.shape[0], generator=gen)
+    if not draw.any():
+        return images
+    out = images.clone()
+    for i in torch.nonzero(draw).flatten().tolist():
+        hwc = images[i].permute(1, 2, 0).contiguous().numpy()
+        out[i] = torch.from_numpy(cv2.GaussianBlur(hwc, (0, 0), float(stds[i]))).permute(2, 0, 1)
+    return out
 
 
 def render_sets(cfg: DictConfig, seed: int, frames: int):
@@ -115,6 +131,8 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
         for images, targets in batches(train_sets, int(tc.batch_size), gen):
             if tc.flip:
                 images, targets = flip_batch(images, targets, gen)
+            if float(tc.blur.prob) > 0:
+                images = blur_batch(images, float(tc.blur.prob), tuple(tc.blur.sigma), gen)
             x = images.float().div_(255.0).contiguous(memory_format=torch.channels_last)
             head, protos = model(x)
             loss, parts = detection_loss(model, head, protos, targets, box_gain=float(tc.box_gain),
