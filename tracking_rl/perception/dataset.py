@@ -139,21 +139,10 @@ class PerceptionDataset(Dataset):
         when it cannot be read as a ``torch.save`` file or is not a dataset of format ``FORMAT`` version
         ``VERSION`` with every expected key; both messages name the path.
         """
-        path = Path(path)
-        if not path.is_file():
-            raise FileNotFoundError(f"PerceptionDataset.load: no dataset file at {str(path)!r}")
-        try:
-            state = torch.load(path, map_location="cpu", weights_only=True)
-        except Exception as err:  # unpickling / zip errors: a corrupt or foreign file
-            raise DatasetFormatError(f"PerceptionDataset.load: {str(path)!r} is not a readable torch.save file ({err})") from err
-        if not isinstance(state, dict) or state.get("format") != FORMAT:
-            raise DatasetFormatError(f"PerceptionDataset.load: {str(path)!r} is not a {FORMAT} file")
-        if state.get("version") != VERSION:
-            raise DatasetFormatError(
-                f"PerceptionDataset.load: {str(path)!r} has version {state.get('version')!r}, expected {VERSION}")
-        missing = [k for k in _KEYS if k not in state]
-        if missing:
-            raise DatasetFormatError(f"PerceptionDataset.load: {str(path)!r} lacks the keys {missing}")
+        from tracking_rl.perception.files import load_checked
+
+        state = load_checked(path, fmt=FORMAT, version=VERSION, keys=_KEYS, who="PerceptionDataset.load",
+                             kind="dataset file", error=DatasetFormatError)
         try:
             return cls(**{k: state[k] for k in _KEYS if k not in ("format", "version")})
         except (ValueError, AttributeError, TypeError) as err:

@@ -13,6 +13,7 @@ from typing import Any
 
 import torch
 
+from tracking_rl.perception.files import load_checked
 from tracking_rl.perception.nano import NanoDetSeg
 
 FORMAT = "tracking_rl.perception.nano"
@@ -44,21 +45,8 @@ def load_weights(path: str | Path | None = None) -> tuple[NanoDetSeg, int, dict[
     not fit the architecture it declares; each message names the path and what was expected.
     """
     path = Path(SHIPPED_WEIGHTS if path is None else path)
-    if not path.is_file():
-        raise FileNotFoundError(f"nano weights: no file at {str(path)!r} (expected a {FORMAT} weights file, "
-                                f"written by python -m tracking_rl.perception.train)")
-    try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:
-        raise WeightsError(f"nano weights: {str(path)!r} is not a readable torch.save file ({type(err).__name__}: "
-                           f"{str(err)[:200]}); expected a {FORMAT} weights file") from err
-    if not isinstance(state, dict) or state.get("format") != FORMAT:
-        raise WeightsError(f"nano weights: {str(path)!r} is not a {FORMAT} weights file")
-    if state.get("version") != VERSION:
-        raise WeightsError(f"nano weights: {str(path)!r} has version {state.get('version')!r}, expected {VERSION}")
-    missing = [k for k in _KEYS if k not in state]
-    if missing:
-        raise WeightsError(f"nano weights: {str(path)!r} lacks the keys {missing}")
+    state = load_checked(path, fmt=FORMAT, version=VERSION, keys=_KEYS, who="nano weights", kind="weights file",
+                         error=WeightsError, hint=", written by python -m tracking_rl.perception.train")
     try:
         model = NanoDetSeg(**state["arch"])
         model.load_state_dict(state["state_dict"])

@@ -25,11 +25,16 @@ def _options(cfg: DictConfig, drop=_CHAIN_KEYS) -> dict:
     return {k: (tuple(v) if isinstance(v, list) else v) for k, v in opts.items() if k not in drop}
 
 
+def _section(cfg: DictConfig, key: str) -> dict:
+    """``perception.<key>`` as a plain dict; ``{}`` when absent (configs saved before the key existed)."""
+    node = cfg.get(key)
+    return OmegaConf.to_container(node, resolve=True) if node is not None else {}
+
+
 def _render(cfg: DictConfig, base_env):
     from tracking_rl.transforms.render import RenderTransform
 
-    render = OmegaConf.to_container(cfg.get("render", {}), resolve=True)
-    return RenderTransform(base_env.camera, base_env.world.R, base_env.world.K, **render)
+    return RenderTransform(base_env.camera, base_env.world.R, base_env.world.K, **_section(cfg, "render"))
 
 
 def make_predictor(cfg: DictConfig):
@@ -75,9 +80,7 @@ def perception_transforms(cfg: DictConfig, base_env) -> list:
         stages = [_render(cfg, base_env), LearnedDetectTransform(make_predictor(cfg), segment=cfg.get("segment", True))]
     else:
         raise ValueError(f"perception.backend: expected one of {BACKENDS}, got {backend!r}")
-    fuse = cfg.get("fuse")  # absent from configs saved before fusion modes existed: the default, box
-    fuse = OmegaConf.to_container(fuse, resolve=True) if fuse is not None else {}
     try:
-        return stages + [FuseTransform(**fuse)]
+        return stages + [FuseTransform(**_section(cfg, "fuse"))]
     except TypeError as err:
         raise ConfigError(f"perception.fuse: {err}") from err
