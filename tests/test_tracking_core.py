@@ -22,16 +22,18 @@ from tracking_rl.tracking import (
     UnmatchedDetectionAction,
     UnmatchedTrackAction,
     box_iou,
+    box_iou_np,
     detections_from_tracks,
-    features as F,
     linear_assignment,
+    linear_assignment_np,
     mask_iou,
     paired_mask_iou,
     run_tracker,
 )
+from tracking_rl.tracking import features as F
 
 W, H = 1280, 720
-t64 = lambda x: torch.tensor(x, dtype=torch.float64)  # noqa: E731
+t64 = lambda x: torch.tensor(x, dtype=torch.float64)
 
 
 # -------------------------------------------------------------------------------------------------
@@ -157,7 +159,7 @@ def test_linear_assignment_empty():
 def test_kalman_constant_velocity_and_coasting():
     km = KalmanBoxMotion()
     # two tracks at once: different sizes and velocities
-    z = lambda k: t64([[100 + 3.0 * k, 50 + 1.5 * k, 40, 60], [400 - 2.0 * k, 300, 80, 30 + 0.5 * k]])  # noqa
+    z = lambda k: t64([[100 + 3.0 * k, 50 + 1.5 * k, 40, 60], [400 - 2.0 * k, 300, 80, 30 + 0.5 * k]])
     mean, cov = km.initiate(z(0))
     assert mean.shape == (2, 8) and cov.shape == (2, 8, 8)
     for k in range(1, 9):
@@ -484,3 +486,311 @@ def test_detections_from_tracks_round_trip():
     assert out.frame.tolist() == [1, 1, 3] and out.id.tolist() == [1, 2, 1]
     assert np.allclose(out.xywh[:2], dets.xywh[:2])
     assert math.isclose(out.score[2], 0.7)
+
+
+# -------------------------------------------------------------------------------------------------
+# numpy forms of the primitives
+# -------------------------------------------------------------------------------------------------
+def test_box_iou_np_equals_box_iou_dense_and_sparse():
+    rng = np.random.default_rng(5)
+    for n, m in ((3, 4), (10, 12), (60, 50), (0, 3)):  # 60 x 50 pairs take the sparse path
+        a = rng.uniform(0, 400, (n, 4))
+        a[:, 2:] = a[:, :2] + rng.uniform(-5, 60, (n, 2)).clip(0)  # some zero-size boxes
+        b = rng.uniform(0, 400, (m, 4))
+        b[:, 2:] = b[:, :2] + rng.uniform(-5, 60, (m, 2)).clip(0)
+        b[:min(n, m, 3)] = a[:min(n, m, 3)]
+        expected = box_iou(torch.from_numpy(a), torch.from_numpy(b)).numpy()
+        assert np.array_equal(box_iou_np(a, b), expected)
+
+
+def test_linear_assignment_components_match_the_full_problem():
+    """The solver sees only the rows that compete for columns; the matching is the full problem's."""
+    from scipy.optimize import linear_sum_assignment
+
+    rng = np.random.default_rng(2)
+    for _ in range(50):
+        n, m = rng.integers(1, 12, size=2)
+        cost = rng.uniform(0, 1, (n, m))
+        cost[rng.uniform(size=(n, m)) < 0.7] = np.inf  # sparse: many lone pairs
+        matches, ur, uc = linear_assignment_np(cost, threshold=0.8)
+        allowed = cost <= 0.8
+        r, c = linear_sum_assignment(np.where(allowed, cost, 1e6))
+        keep = allowed[r, c]
+        assert len(matches) == keep.sum()
+        assert cost[matches[:, 0], matches[:, 1]].sum() == pytest.approx(cost[r[keep], c[keep]].sum())
+        assert np.all(np.diff(matches[:, 0]) > 0) and len(set(matches[:, 1])) == len(matches)
+        assert sorted([*matches[:, 0], *ur]) == list(range(n)) and sorted([*matches[:, 1], *uc]) == list(range(m))
+
+
+# -------------------------------------------------------------------------------------------------
+# Tracker.decisions: the frame as a generator
+# -------------------------------------------------------------------------------------------------
+class MixedPolicy:
+    """Every action of every kind occurs, as a function of exact feature values (integers, scores)."""
+
+    tracker_config = ByteTrackPolicy().tracker_config
+
+    def decide(self, kind, features):
+        if kind == MATCHED:
+            out = (features[:, F.DET_SCORE] * 1000).floor() % 5 == 0              # IGNORE_DETECTION
+        elif kind == UNMATCHED_TRACK:
+            out = (features[:, F.TRACK_AGE] % 4 == 3) | (features[:, F.TIME_SINCE_UPDATE] > 4)  # TERMINATE
+        else:
+            out = features[:, F.DET_SCORE] < 0.55                                   # REJECT
+        return out.to(torch.int64)
+
+
+def noisy_frames(n_targets=12, n_frames=40, seed=4):
+    """Grid targets with misses, low scores and a false positive now and then; ``(boxes, scores)`` per frame."""
+    rng = np.random.default_rng(seed)
+    _, dets = grid_scene(n_targets=n_targets, n_frames=n_frames, noise=1.0, seed=seed)
+    frames = []
+    for k, boxes in enumerate(dets):
+        keep = rng.uniform(size=len(boxes)) > 0.15
+        boxes, scores = boxes[keep], rng.uniform(0.3, 1.0, keep.sum())
+        if k % 3 == 0:
+            xy = rng.uniform(0, [W - 60, H - 60])
+            boxes = np.concatenate([boxes, [[*xy, *(xy + 40)]]])
+            scores = np.concatenate([scores, [rng.uniform(0.4, 0.9)]])
+        if k in (10, 11):
+            boxes, scores = boxes[:0], scores[:0]  # empty frames in the middle
+        frames.append((boxes, scores))
+    return frames
+
+
+def assert_same_result(a, b):
+    assert a.frame == b.frame
+    for name in ("ids", "boxes", "scores", "det_index"):
+        assert torch.equal(getattr(a, name), getattr(b, name)), name
+    for kind in (MATCHED, UNMATCHED_TRACK, UNMATCHED_DETECTION):
+        da, db = a.record[kind], b.record[kind]
+        for name in ("features", "actions", "track_id", "det_index"):
+            assert torch.equal(getattr(da, name), getattr(db, name)), (kind, name)
+        assert torch.equal(da.track_box.isnan(), db.track_box.isnan())
+        assert torch.equal(da.track_box.nan_to_num(), db.track_box.nan_to_num())
+
+
+def test_decisions_generator_gives_the_same_frames_as_step():
+    policy = MixedPolicy()
+    by_step, by_gen = Tracker(W, H, policy), Tracker(W, H, policy)
+    seen = {kind: 0 for kind in (MATCHED, UNMATCHED_TRACK, UNMATCHED_DETECTION)}
+    for boxes, scores in noisy_frames():
+        expected = by_step.step(boxes, scores)
+        gen = by_gen.decisions(boxes, scores)
+        kinds, actions = [], None
+        while True:
+            try:
+                pending = next(gen) if actions is None else gen.send(actions)
+            except StopIteration as done:
+                result = done.value
+                break
+            kinds.append(pending.kind)
+            n = len(pending)
+            assert n > 0 and pending.features.shape == (n, F.NUM_FEATURES)
+            assert pending.track_id.dtype == pending.det_index.dtype == torch.int64
+            assert pending.track_id.shape == pending.det_index.shape == (n,)
+            if pending.kind == MATCHED:
+                assert (pending.track_id > 0).all() and (pending.det_index >= 0).all()
+            elif pending.kind == UNMATCHED_TRACK:
+                assert (pending.track_id > 0).all() and (pending.det_index == -1).all()
+                assert set(pending.track_id.tolist()) <= set(by_gen.tracks.id.tolist())
+            else:
+                assert (pending.track_id == -1).all() and (pending.det_index >= 0).all()
+            actions = policy.decide(pending.kind, pending.features).numpy()  # numpy actions are fine too
+            seen[pending.kind] += int((actions == 1).sum())
+        # the non-empty kinds, in the tracker's order
+        nonempty = [k for k in (MATCHED, UNMATCHED_TRACK, UNMATCHED_DETECTION) if len(expected.record[k])]
+        assert kinds == nonempty
+        assert_same_result(result, expected)
+        assert torch.equal(by_gen.tracks.id, by_step.tracks.id) and by_gen.next_id == by_step.next_id
+    assert all(seen.values()), seen  # IGNORE_DETECTION, TERMINATE and REJECT all happened
+
+
+def test_decisions_empty_frame_yields_nothing():
+    trk = ByteTrackTracker(W, H)
+    gen = trk.decisions(np.zeros((0, 4)), np.zeros(0))
+    with pytest.raises(StopIteration) as done:
+        next(gen)
+    res = done.value.value
+    assert res.frame == 1 and trk.frame_id == 1 and len(res) == 0 and len(res.record[MATCHED]) == 0
+    assert step(trk, [], []).frame == 2  # the same through step
+    # with tracks but no detections: only the unmatched tracks are asked about
+    trk = ByteTrackTracker(W, H)
+    step(trk, [[10, 10, 50, 50]])
+    gen = trk.decisions([], [])
+    pending = next(gen)
+    assert pending.kind == UNMATCHED_TRACK and pending.track_id.tolist() == [1] and pending.det_index.tolist() == [-1]
+    with pytest.raises(StopIteration) as done:
+        gen.send(torch.tensor([UnmatchedTrackAction.COAST]))
+    assert done.value.value.frame == 2 and trk.tracks.state.tolist() == [TrackState.LOST]
+
+
+def test_decisions_bad_answers_and_abandoned_frames():
+    trk = ByteTrackTracker(W, H)
+    step(trk, [[10, 10, 50, 50]])
+    before = (trk.frame_id, trk.next_id, trk.tracks.mean.clone())
+    # inputs are checked when the generator is made
+    with pytest.raises(ValueError, match="NaN"):
+        trk.decisions([[0, 0, np.nan, 1]], [0.9])
+    gen = trk.decisions([[11, 10, 51, 50]], [0.9])
+    assert next(gen).kind == MATCHED
+    with pytest.raises(ValueError, match="matched"):
+        gen.send(torch.tensor([5]))
+    gen = trk.decisions([[11, 10, 51, 50]], [0.9])
+    next(gen)
+    with pytest.raises(ValueError, match=r"generator\.send"):
+        next(gen)
+    # a frame dropped half-way leaves the tracker as it was
+    gen = trk.decisions([[11, 10, 51, 50]], [0.9])
+    next(gen)
+    gen.close()
+    assert (trk.frame_id, trk.next_id) == before[:2] and torch.equal(trk.tracks.mean, before[2])
+    # a frame answered after the tracker moved on is refused
+    stale = trk.decisions([[11, 10, 51, 50]], [0.9])
+    next(stale)
+    res = step(trk, [[12, 10, 52, 50]])
+    assert res.ids.tolist() == [1] and res.frame == 2
+    with pytest.raises(RuntimeError, match="moved on"):
+        stale.send([MatchedAction.UPDATE])
+    assert trk.frame_id == 2
+
+
+# -------------------------------------------------------------------------------------------------
+# defined behaviours
+# -------------------------------------------------------------------------------------------------
+def test_empty_frame_mid_sequence_tracks_coast_then_resume():
+    boxes = [[10, 10, 50, 50], [300, 100, 360, 170]]
+    trk = ByteTrackTracker(W, H)
+    for _ in range(3):
+        step(trk, boxes)
+    res = step(trk, [])
+    assert len(res) == 0 and res.record[MATCHED].features.shape == (0, F.NUM_FEATURES)
+    u = res.record[UNMATCHED_TRACK]
+    assert u.track_id.tolist() == [1, 2] and u.actions.tolist() == [UnmatchedTrackAction.COAST] * 2
+    assert u.features[:, F.CROWDING].tolist() == [0.0, 0.0] and u.features[:, F.DET_SCORE].tolist() == [0.0, 0.0]
+    assert trk.tracks.state.tolist() == [TrackState.LOST] * 2 and len(res.record[UNMATCHED_DETECTION]) == 0
+    res = step(trk, boxes)
+    assert res.ids.tolist() == [1, 2] and trk.tracks.state.tolist() == [TrackState.TRACKED] * 2
+    assert res.record[MATCHED].features[:, F.TIME_SINCE_UPDATE].tolist() == [2.0, 2.0]
+
+
+def test_500_moving_detections():
+    rng = np.random.default_rng(7)
+    n = 500
+    xy = rng.uniform(0, [1880, 1040], size=(n, 2))
+    wh = rng.uniform(15, 40, size=(n, 2))
+    vel = rng.uniform(-2, 2, size=(n, 2))
+    trk = ByteTrackTracker(1920, 1080)
+    for k in range(6):
+        c = xy + k * vel + rng.normal(0, 0.5, (n, 2))
+        boxes = np.concatenate([c, c + wh], axis=1)
+        scores = rng.uniform(0.6, 1.0, n)
+        res = trk.step(boxes, scores)
+        ids = res.ids.tolist()
+        assert len(set(ids)) == len(ids) and len(set(res.det_index.tolist())) == len(ids)
+        assert len(res) > 0.9 * n  # a few overlapping pairs may swap or miss, not more
+        assert torch.isfinite(res.boxes).all()
+        # each output box (Kalman posterior) is near the detection it took
+        det = torch.as_tensor(boxes)[res.det_index]
+        assert (res.boxes - det).abs().max().item() < 5.0
+        assert (box_iou(res.boxes, det).diagonal() > 0.7).all()
+    assert res.record[MATCHED].features.shape[0] >= 0.9 * n and len(trk.tracks) < 1.1 * n
+
+
+@pytest.mark.parametrize("missed", [1, 3, 5])
+def test_target_missed_up_to_max_time_lost_keeps_its_id(missed):
+    """Missed for ``missed <= max_time_lost`` frames: the LOST track is matched again (ByteTrack's first
+    stage takes LOST tracks), same id; the Kalman prediction carries it along while it is missed."""
+    trk = ByteTrackTracker(W, H, max_time_lost=5)
+    box = linear_boxes((300, 300), (3, 1), (50, 50), 30)
+    other = linear_boxes((800, 200), (-2, 0), (60, 40), 30)
+    for k in range(30):
+        gone = 10 <= k < 10 + missed
+        res = step(trk, np.stack([other[k]]) if gone else np.stack([other[k], box[k]]))
+        ids = dict(zip(res.det_index.tolist(), res.ids.tolist()))
+        if gone:  # the target (id 2) is LOST, the other one (id 1) goes on
+            assert ids == {0: 1} and trk.tracks.state[trk.tracks.id == 2].tolist() == [TrackState.LOST]
+        else:
+            assert ids == {0: 1, 1: 2}, k
+    assert trk.next_id == 3
+
+
+def test_target_missed_longer_than_max_time_lost_gets_a_new_id():
+    trk = ByteTrackTracker(W, H, max_time_lost=5)
+    box = linear_boxes((300, 300), (0, 0), (50, 50), 30)  # static: it would match again if kept
+    out = []
+    for k in range(30):
+        res = step(trk, [] if 10 <= k < 16 else box[k:k + 1])
+        out.append(res.ids.tolist())
+        if k == 15:  # 6th missed frame: TIME_SINCE_UPDATE 6 > 5
+            assert res.record[UNMATCHED_TRACK].actions.tolist() == [UnmatchedTrackAction.TERMINATE]
+    assert out[9] == [1] and out[16] == [] and out[17:] == [[2]] * 13  # new id, tentative on its first frame
+
+
+def test_box_wholly_outside_the_image_is_tracked_as_given():
+    """Boxes are never clipped: a box wholly outside the image is associated and tracked like any other;
+    its BORDER_DIST is below -w / min(W, H) (here the box's right edge is 20 px left of the image)."""
+    box = linear_boxes((-100, 300), (-2, 0), (80, 40), 10)  # x2 from -20 to -38
+    trk = ByteTrackTracker(W, H)
+    for k in range(10):
+        res = step(trk, box[k:k + 1])
+        assert res.ids.tolist() == [1]
+        rec = res.record[MATCHED] if k else res.record[UNMATCHED_DETECTION]
+        assert rec.features[0, F.BORDER_DIST].item() == pytest.approx(box[k, 0] / min(W, H))
+        assert rec.features[0, F.BORDER_DIST].item() < -80 / min(W, H)
+        assert (res.boxes - torch.as_tensor(box[k])).abs().max().item() < 2.0
+    # the track coasting further out keeps a negative border distance as an unmatched track
+    res = step(trk, [])
+    assert res.record[UNMATCHED_TRACK].features[0, F.BORDER_DIST].item() < -80 / min(W, H)
+
+
+def test_degenerate_boxes_do_not_break_the_filter():
+    """Zero-width / zero-height boxes are accepted; with match_iou 0 they are even matched (IoU 0 is then
+    enough) and the Kalman update stays finite (the noise model floors the size at MIN_NOISE_SIZE)."""
+    trk = Tracker(W, H, ConstantPolicy(), config=TrackerConfig(match_iou=0.0, min_hits=1))
+    for k in range(5):
+        res = step(trk, [[100 + k, 100, 100 + k, 140], [300, 200 + k, 340, 200 + k]])
+        assert res.ids.tolist() == [1, 2] and torch.isfinite(res.boxes).all()
+        assert torch.isfinite(trk.tracks.cov).all()
+
+
+def test_malformed_inputs_name_the_problem():
+    trk = ByteTrackTracker(W, H)
+    with pytest.raises(ValueError, match=r"boxes_xyxy row 1 holds NaN"):
+        trk.step([[0, 0, 10, 10], [0, np.nan, 10, 10]], [0.9, 0.9])
+    with pytest.raises(ValueError, match=r"boxes_xyxy row 0 holds NaN or inf"):
+        trk.step([[0, 0, np.inf, 10]], [0.9])
+    with pytest.raises(ValueError, match=r"scores hold NaN or inf \(row 1"):
+        trk.step([[0, 0, 10, 10], [20, 0, 30, 10]], [0.9, np.nan])
+    with pytest.raises(ValueError, match=r"box row 1 has x2 < x1 or y2 < y1"):
+        trk.step([[0, 0, 10, 10], [0, 10, 10, 0]], [0.9, 0.9])
+    with pytest.raises(ValueError, match=r"boxes_xyxy has shape \(4,\)"):
+        trk.step([0, 0, 10, 10], [0.9])
+    with pytest.raises(ValueError, match=r"scores has shape \(2,\), expected \(1,\)"):
+        trk.step([[0, 0, 10, 10]], [0.9, 0.8])
+    with pytest.raises(ValueError, match="boxes_xyxy is not an array of numbers"):
+        trk.step([["a", 0, 10, 10]], [0.9])
+    with pytest.raises(ValueError, match=r"masks has shape \(2, 8, 8\), expected \[1, M, M\]"):
+        trk.step([[0, 0, 10, 10]], [0.9], torch.ones(2, 8, 8, dtype=torch.bool))
+    assert trk.frame_id == 0  # nothing was processed
+    trk.step([[0, 0, 10, 10]], [0.9], torch.ones(1, 8, 8, dtype=torch.bool))
+    with pytest.raises(ValueError, match="same mask size"):
+        trk.step([[0, 0, 10, 10]], [0.9], torch.ones(1, 16, 16, dtype=torch.bool))
+
+
+def test_float32_tracker_and_tracks_snapshot():
+    frames = noisy_frames(n_frames=15)
+    a, b = Tracker(W, H, MixedPolicy()), Tracker(W, H, MixedPolicy(), dtype=torch.float32)
+    for boxes, scores in frames:
+        ra, rb = a.step(boxes, scores), b.step(boxes, scores)
+        assert torch.equal(ra.ids, rb.ids) and rb.boxes.dtype == torch.float32
+        assert rb.record[MATCHED].features.dtype == torch.float32
+        assert torch.allclose(ra.boxes.float(), rb.boxes)
+    table = a.tracks
+    assert table.mean.dtype == torch.float64 and b.tracks.cov.dtype == torch.float32
+    # the table is a snapshot; assigning one replaces the tracker's tracks
+    ids = table.id.clone()
+    a.step(*frames[0])
+    assert torch.equal(table.id, ids)
+    a.tracks = table.select(table.id == table.id[0])
+    assert a.tracks.id.tolist() == [ids[0].item()]

@@ -13,9 +13,14 @@ Prints one JSON object to stdout (``--out FILE`` also writes it):
 * ``train``: one short ``tracking_rl.train.train`` run per algorithm (``dddqn``, DQN family; ``td3``, DDPG
   family) in a temporary directory: frames/s of the whole run (collection, updates, final evaluation, plots,
   checkpoints) and gradient updates/s (time spent inside ``agent.update``);
-* ``tracking``: frames/s of the rule-based ``ByteTrackTracker`` (``tracking_rl.tracking``: Kalman prediction,
-  association, decisions, updates) on synthetic sequences of 10, 30 and 100 boxes moving at constant velocity
-  with 1 px jitter in a 1920 x 1080 image, and its cost per frame in ms;
+* ``tracking``: per target count (10, 30, 100), a whole ``tracking_rl.tracking.Tracker.step`` (Kalman
+  prediction, ByteTrack's three-stage association, features, the policy's decisions, updates) on synthetic
+  sequences (``synthetic_detections``: boxes moving in a 1920 x 1080 image with jitter, 10 % misses, low
+  scores and false positives, so every decision kind occurs), with ``bytetrack`` (ByteTrack's rules) and
+  ``q_agent`` (``tracking_rl.mot.policy.QPolicy`` over the DDDQN network ``q_net(19, 2, [128, 128],
+  dueling=True)``, fitted to ByteTrack's decisions first, see ``cloned_q_policy``): frames/s, ms per frame,
+  the part of it inside ``policy.decide`` and the rest, mean decisions and tracks per frame; the row's own
+  ``frames_per_s`` / ``ms_per_frame`` are ByteTrack's;
 * ``perception``: the shipped nano detector (``perception=nano``) on rendered frames, detector + masks
   (RoIAlign, NMS, the box grid) and detector alone: frames/s at batch 64 on 128x128 frames and batch-1 latency in
   ms on 640x480 frames (resized to the model's 128x96 inside), each with 1 and with 2 torch threads;
@@ -113,40 +118,180 @@ def bench_env(num_envs: int, min_time: float, overrides: Sequence[str] = ()) -> 
 
 
 # ---------------------------------------------------------------------------------------------- tracker
-def synthetic_detections(num_targets: int, frames: int, width: int = 1920, height: int = 1080, seed: int = 0):
-    """Per-frame ``(boxes_xyxy, scores)`` of ``num_targets`` boxes (20-60 px) moving at constant velocity
-    (up to 4 px/frame) with 1 px jitter; float64 tensors."""
+def synthetic_detections(num_targets: int, frames: int, width: int = 1920, height: int = 1080, seed: int = 0,
+                         miss: float = 0.1, clutter: float = 0.05, jitter: float = 1.0):
+    """Per-frame ``(boxes_xyxy, scores)`` (float64 tensors, rows in random order) of ``num_targets`` boxes
+    (20-60 px) moving at constant velocity (up to 4 px/frame, bouncing off the image border), with a
+    detector's noise: centre jitter of ``jitter`` px and size jitter of 2 % (std), each target missed with
+    probability ``miss`` per frame, scores 0.35-1 (so some go to ByteTrack's low-score stage), and on
+    average ``clutter * num_targets`` false positives per frame (random boxes, scores 0.1-0.7). Every
+    decision kind occurs: matched pairs, coasting tracks, new and rejected detections."""
     g = torch.Generator().manual_seed(seed)
-    size = 20 + 40 * torch.rand(num_targets, 2, generator=g, dtype=torch.float64)
-    start = torch.rand(num_targets, 2, generator=g, dtype=torch.float64) * torch.tensor([width, height]) * 0.8
-    vel = (torch.rand(num_targets, 2, generator=g, dtype=torch.float64) - 0.5) * 8
+
+    def rand(*shape):
+        return torch.rand(*shape, generator=g, dtype=torch.float64)
+
+    extent = torch.tensor([width, height], dtype=torch.float64)
+    size = 20 + 40 * rand(num_targets, 2)
+    span = extent - size                                           # centre range: size / 2 .. extent - size / 2
+    start = rand(num_targets, 2) * span
+    vel = (rand(num_targets, 2) - 0.5) * 8
     out = []
     for k in range(frames):
-        c = start + vel * k + torch.randn(num_targets, 2, generator=g, dtype=torch.float64)
-        boxes = torch.cat([c - size / 2, c + size / 2], -1)
-        out.append((boxes, 0.6 + 0.4 * torch.rand(num_targets, generator=g, dtype=torch.float64)))
+        u = (start + vel * k) % (2 * span)
+        centre = size / 2 + torch.where(u > span, 2 * span - u, u)  # reflected at the borders
+        centre = centre + jitter * torch.randn(num_targets, 2, generator=g, dtype=torch.float64)
+        wh = size * (1 + 0.02 * torch.randn(num_targets, 2, generator=g, dtype=torch.float64))
+        seen = rand(num_targets) >= miss
+        boxes = torch.cat([centre - wh / 2, centre + wh / 2], -1)[seen]
+        scores = 0.35 + 0.65 * rand(int(seen.sum()))
+        n_false = int(torch.poisson(torch.tensor(clutter * num_targets, dtype=torch.float64), generator=g))
+        if n_false:
+            xy, fwh = rand(n_false, 2) * (extent - 60), 20 + 40 * rand(n_false, 2)
+            boxes = torch.cat([boxes, torch.cat([xy, xy + fwh], -1)])
+            scores = torch.cat([scores, 0.1 + 0.6 * rand(n_false)])
+        order = torch.randperm(boxes.shape[0], generator=g)
+        out.append((boxes[order], scores[order]))
     return out
 
 
+class _TimedPolicy:
+    """A policy whose ``decide`` calls are timed (seconds in ``self.seconds``), for the agent's share."""
+
+    def __init__(self, policy):
+        self.policy, self.seconds = policy, 0.0
+        self.tracker_config = getattr(policy, "tracker_config", None)
+
+    def decide(self, kind, features):
+        t0 = time.perf_counter()
+        out = self.policy.decide(kind, features)
+        self.seconds += time.perf_counter() - t0
+        return out
+
+
+class _StandInQPolicy:
+    """Stand-in for ``tracking_rl.mot.policy.QPolicy`` (used only if that module is missing): the 16
+    features and a one-hot of the kind as float32, the Q network under ``inference_mode``, arg-max."""
+
+    def __init__(self, net):
+        self.net = net
+
+    @staticmethod
+    def encode(kind, features):
+        from tracking_rl.tracking.policy import DECISION_KINDS
+
+        x = torch.zeros(features.shape[0], features.shape[1] + len(DECISION_KINDS))
+        x[:, :features.shape[1]] = features
+        x[:, features.shape[1] + DECISION_KINDS.index(kind)] = 1.0
+        return x
+
+    def decide(self, kind, features):
+        with torch.inference_mode():
+            return self.net(self.encode(kind, features)).argmax(1)
+
+
+def cloned_q_policy(sequences, steps: int, seed: int = 0):
+    """``(policy, name)``: ``QPolicy`` (``tracking_rl.mot.policy``; a stand-in if it is missing) over the
+    DDDQN network the agents use (``q_net(19, 2, [128, 128], dueling=True)``: trunk 19-128-128, V and A
+    heads), float32, fitted for ``steps`` Adam steps to ByteTrack's decisions on ``sequences`` (behaviour
+    cloning, the arg-max of Q as the class), so that its track table is as large as a sensible agent's; an
+    untrained network tends to keep or drop everything, which would time a different table."""
+    from tracking_rl.agents.networks import q_net
+    from tracking_rl.tracking import ByteTrackTracker, run_tracker
+    from tracking_rl.tracking.policy import DECISION_KINDS
+
+    try:
+        from tracking_rl.mot.policy import OBS_DIM, QPolicy, encode
+        name = "tracking_rl.mot.policy.QPolicy"
+    except ImportError:
+        QPolicy, encode, OBS_DIM, name = _StandInQPolicy, _StandInQPolicy.encode, 19, "stand-in (bench.py)"
+    records = []
+    for dets in sequences:
+        run_tracker(ByteTrackTracker(1920, 1080), dets, records=records)
+    data = {}
+    for kind in DECISION_KINDS:
+        x = torch.cat([encode(kind, r[kind].features) for r in records])
+        y = torch.cat([r[kind].actions for r in records])
+        data[kind] = (x, y)
+    g = torch.Generator().manual_seed(seed)
+    torch.manual_seed(seed)
+    net = q_net(OBS_DIM, 2, [128, 128], True)
+    opt = torch.optim.Adam(net.parameters(), lr=3e-3)
+    for _ in range(steps):  # a third of each batch from each kind (they are far from balanced)
+        batch = [(x[i], y[i]) for x, y in data.values() if len(y)
+                 for i in [torch.randint(len(y), (128,), generator=g)]]
+        loss = torch.nn.functional.cross_entropy(net(torch.cat([b[0] for b in batch])),
+                                                 torch.cat([b[1] for b in batch]))
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    net.eval()
+    return QPolicy(net), name
+
+
+def _play(tracker, dets):
+    """Mean per frame over one pass of ``dets``: decisions per kind, tracks in the table, rows of output."""
+    from tracking_rl.tracking.policy import DECISION_KINDS
+
+    tracker.reset()
+    counts = dict.fromkeys(DECISION_KINDS, 0)
+    tracks = 0
+    records = []
+    for boxes, scores in dets:
+        res = tracker.step(boxes, scores)
+        records.append(res.record)
+        for kind in DECISION_KINDS:
+            counts[kind] += len(res.record[kind])
+        tracks += len(tracker.tracks)
+    tracker.reset()
+    return {kind: c / len(dets) for kind, c in counts.items()}, tracks / len(dets), records
+
+
 def bench_tracking(min_time: float, quick: bool) -> dict:
-    from tracking_rl.tracking import ByteTrackTracker
+    """Per target count: a whole ``Tracker.step`` (prediction, association, features, the policy's
+    decisions, updates) with ByteTrack's rules and with the Q-network agent, on :func:`synthetic_detections`."""
+    from tracking_rl.tracking import ByteTrackPolicy, Tracker
+    from tracking_rl.tracking.policy import DECISION_KINDS
 
     frames = 30 if quick else 200
+    sequences = {n: synthetic_detections(n, frames, seed=n) for n in TRACK_TARGETS}
+    agent, agent_name = cloned_q_policy(list(sequences.values()), steps=30 if quick else 300)
+    rules = ByteTrackPolicy()
     report = {}
-    for n in TRACK_TARGETS:
-        dets = synthetic_detections(n, frames)
-        tracker = ByteTrackTracker(1920, 1080)
-        state = {"k": 0}
+    for n, dets in sequences.items():
+        row = {"detections_per_frame": sum(len(s) for _, s in dets) / len(dets)}
+        for key, policy in (("bytetrack", rules), ("q_agent", agent)):
+            timed = _TimedPolicy(policy)
+            tracker = Tracker(1920, 1080, timed, config=rules.tracker_config)
+            decisions, tracks, records = _play(tracker, dets)
+            state = {"k": 0}
 
-        def step():
-            if state["k"] == len(dets):
-                tracker.reset()
-                state["k"] = 0
-            tracker.step(*dets[state["k"]])
-            state["k"] += 1
+            def step(tracker=tracker, dets=dets, state=state):
+                if state["k"] == len(dets):
+                    tracker.reset()
+                    state["k"] = 0
+                tracker.step(*dets[state["k"]])
+                state["k"] += 1
 
-        r = _rate(step, 1, min_time)
-        report[str(n)] = {"frames_per_s": r["per_s"], "ms_per_frame": 1000.0 / r["per_s"]}
+            timed.seconds = 0.0
+            r = _rate(step, 1, min_time)
+            calls = r["calls"]
+            out = {"frames_per_s": r["per_s"], "ms_per_frame": 1000.0 / r["per_s"],
+                   "decide_ms_per_frame": 1000.0 * timed.seconds / calls,
+                   "tracker_ms_per_frame": 1000.0 * (r["seconds"] - timed.seconds) / calls,
+                   "tracks_per_frame": tracks, "decisions_per_frame": decisions}
+            if key == "q_agent":
+                same = total = 0
+                for rec in records:
+                    for kind in DECISION_KINDS:
+                        if len(rec[kind]):
+                            same += int((rules.decide(kind, rec[kind].features) == rec[kind].actions).sum())
+                            total += len(rec[kind])
+                out["policy"] = agent_name
+                out["agrees_with_bytetrack"] = same / max(total, 1)
+            row[key] = out
+        row["frames_per_s"], row["ms_per_frame"] = row["bytetrack"]["frames_per_s"], row["bytetrack"]["ms_per_frame"]
+        report[str(n)] = row
     return report
 
 

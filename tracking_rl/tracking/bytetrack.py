@@ -18,6 +18,7 @@ second match, or at once on frame 1".
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
 from tracking_rl.tracking import features as F
@@ -41,14 +42,16 @@ class ByteTrackPolicy:
     * ``second_match_iou`` (0.5) and ``tentative_match_iou`` (0.3): minimum IoU in stages 2 and 3;
     * ``new_track_thresh`` (0.6, ByteTrack ``det_thresh = track_thresh + 0.1``): score to start a track;
     * ``max_time_lost`` (30 frames, ``track_buffer`` at 30 fps): terminate a track unseen for longer;
-    * ``min_hits`` (2): updates to confirm a tentative track; ``fuse_score`` (True): IoU times score.
+    * ``min_hits`` (2): updates to confirm a tentative track; ``fuse_score`` (True): IoU times score;
+    * ``report_lost`` (False, ByteTrack's behaviour): also output the lost tracks at their predicted boxes
+      while they coast (not ByteTrack: a variant for comparison with a learned policy that reports them).
     """
 
     two_stage = True
 
     def __init__(self, *, high_thresh: float = 0.5, low_thresh: float = 0.1, match_iou: float = 0.2,
                  second_match_iou: float = 0.5, tentative_match_iou: float = 0.3, new_track_thresh: float = 0.6,
-                 max_time_lost: int = 30, min_hits: int = 2, fuse_score: bool = True):
+                 max_time_lost: int = 30, min_hits: int = 2, fuse_score: bool = True, report_lost: bool = False):
         if int(max_time_lost) != max_time_lost or max_time_lost < 0:
             raise ValueError(f"ByteTrackPolicy.max_time_lost: expected an integer >= 0, got {max_time_lost!r}")
         if not 0.0 <= float(new_track_thresh) <= 1.0:
@@ -61,22 +64,23 @@ class ByteTrackPolicy:
         self.tracker_config = TrackerConfig(
             match_iou=self.match_iou, two_stage=True, high_score=self.high_thresh, low_score=self.low_thresh,
             second_match_iou=self.second_match_iou, tentative_match_iou=self.tentative_match_iou,
-            fuse_score=self.fuse_score, min_hits=self.min_hits, activate_first_frame=True)
+            fuse_score=self.fuse_score, min_hits=self.min_hits, activate_first_frame=True,
+            report_lost=bool(report_lost))
 
     def decide(self, kind: str, features: torch.Tensor) -> torch.Tensor:
-        n = features.shape[0]
-        long = dict(dtype=torch.int64, device=features.device)
+        device = features.device if isinstance(features, torch.Tensor) else torch.device("cpu")
+        f = features.detach().cpu().numpy() if isinstance(features, torch.Tensor) else np.asarray(features)
         if kind == MATCHED:
-            return torch.full((n,), int(MatchedAction.UPDATE), **long)
-        if kind == UNMATCHED_TRACK:
-            drop = (features[:, F.IS_TENTATIVE] > 0) | (features[:, F.TIME_SINCE_UPDATE] > self.max_time_lost)
-            return torch.where(drop, int(UnmatchedTrackAction.TERMINATE), int(UnmatchedTrackAction.COAST)).to(
-                torch.int64)
-        if kind == UNMATCHED_DETECTION:
-            start = features[:, F.DET_SCORE] >= self.new_track_thresh
-            return torch.where(start, int(UnmatchedDetectionAction.START),
-                               int(UnmatchedDetectionAction.REJECT)).to(torch.int64)
-        raise ValueError(f"ByteTrackPolicy.decide: unknown decision kind {kind!r}")
+            actions = np.full(f.shape[0], int(MatchedAction.UPDATE))
+        elif kind == UNMATCHED_TRACK:
+            drop = (f[:, F.IS_TENTATIVE] > 0) | (f[:, F.TIME_SINCE_UPDATE] > self.max_time_lost)
+            actions = np.where(drop, int(UnmatchedTrackAction.TERMINATE), int(UnmatchedTrackAction.COAST))
+        elif kind == UNMATCHED_DETECTION:
+            start = f[:, F.DET_SCORE] >= self.new_track_thresh
+            actions = np.where(start, int(UnmatchedDetectionAction.START), int(UnmatchedDetectionAction.REJECT))
+        else:
+            raise ValueError(f"ByteTrackPolicy.decide: unknown decision kind {kind!r}")
+        return torch.from_numpy(actions.astype(np.int64)).to(device)
 
 
 class ByteTrackTracker(Tracker):

@@ -29,13 +29,20 @@ detection's box when there is one, else the track's predicted box.
   15  ``STAGE``              matched: association stage (1 = first / only stage, 2 = ByteTrack low-score
                              stage, 3 = tentative tracks); 0 otherwise
 ====  =====================  ==================================================================================
+
+The helpers below work on numpy float64 arrays (the tracker's per-frame form; a torch CPU tensor is
+accepted as input too). The tracker builds the columns of every track (:data:`TRACK_COLUMNS`,
+:func:`track_rows`) and of every detection (:data:`DETECTION_COLUMNS`, :func:`detection_rows`) once per
+frame; a decision's row is its track's row plus its detection's row (the two sets of columns are disjoint),
+then the columns of the pair or of the lone object (``BOX_IOU``, ``STAGE``, ...) and :func:`set_defaults`.
 """
 
 from __future__ import annotations
 
-import torch
+import numpy as np
 
-from tracking_rl.tracking.association import box_iou
+from tracking_rl.tracking.association import box_iou_np
+from tracking_rl.tracking.state import TrackState
 
 FEATURE_NAMES = ("DET_SCORE", "BOX_IOU", "MASK_IOU", "HAS_MASK", "TRACK_AGE", "TIME_SINCE_UPDATE",
                  "HIT_STREAK", "HITS", "UNCERTAINTY", "BORDER_DIST", "CROWDING", "BOX_SIZE", "IS_TENTATIVE",
@@ -45,46 +52,70 @@ FEATURE_NAMES = ("DET_SCORE", "BOX_IOU", "MASK_IOU", "HAS_MASK", "TRACK_AGE", "T
 NUM_FEATURES = len(FEATURE_NAMES)
 DEFAULTS = {MASK_IOU: -1.0}
 CROWD_IOU = 0.1
+#: columns that belong to the track (:func:`track_rows`) and to the detection (:func:`detection_rows`)
+TRACK_COLUMNS = (TRACK_AGE, TIME_SINCE_UPDATE, HIT_STREAK, HITS, UNCERTAINTY, IS_TENTATIVE, IS_TRACKED, IS_LOST)
+DETECTION_COLUMNS = (DET_SCORE, BORDER_DIST, CROWDING, BOX_SIZE)
+#: the one-hot column of each :class:`TrackState` value (``_STATE_COLUMN[state]``)
+_STATE_COLUMN = np.full(max(TrackState) + 1, NUM_FEATURES, np.int64)   # REMOVED: an invalid column
+_STATE_COLUMN[[TrackState.TENTATIVE, TrackState.TRACKED, TrackState.LOST]] = IS_TENTATIVE, IS_TRACKED, IS_LOST
+_DEFAULT_COLUMNS, _DEFAULT_VALUES = np.array(list(DEFAULTS)), np.array(list(DEFAULTS.values()))
 
 
-def border_distance(boxes: torch.Tensor, width: float, height: float) -> torch.Tensor:
-    """``[N]``: ``min(x1, y1, W - x2, H - y2) / min(W, H)`` (negative for a box partly outside)."""
-    d = torch.stack([boxes[:, 0], boxes[:, 1], width - boxes[:, 2], height - boxes[:, 3]], dim=-1)
-    return d.amin(-1) / min(width, height)
+def set_defaults(rows: np.ndarray) -> np.ndarray:
+    """Write :data:`DEFAULTS` into ``rows [n, NUM_FEATURES]`` (in place; returned for chaining)."""
+    rows[:, _DEFAULT_COLUMNS] = _DEFAULT_VALUES
+    return rows
 
 
-def box_size(boxes: torch.Tensor, width: float, height: float) -> torch.Tensor:
-    """``[N]``: ``sqrt(w h / (W H))``."""
-    wh = (boxes[:, 2:] - boxes[:, :2]).clamp_min(0)
-    return (wh[:, 0] * wh[:, 1] / (width * height)).sqrt()
-
-
-def crowding(iou_with_detections: torch.Tensor, exclude: torch.Tensor | None = None,
-             threshold: float = CROWD_IOU) -> torch.Tensor:
-    """``[N]`` count of detections with IoU > ``threshold`` per row of ``iou [N, D]``, not counting column
-    ``exclude[k]`` of row ``k`` (the row's own detection; ``-1`` = none)."""
-    over = iou_with_detections > threshold
-    if exclude is not None and over.shape[0]:
-        own = exclude >= 0
-        rows = torch.arange(over.shape[0], device=over.device)[own]
-        over = over.clone()
-        over[rows, exclude[own]] = False
-    return over.sum(-1).to(iou_with_detections.dtype)
-
-
-def assemble(n: int, columns: dict[int, torch.Tensor | float], dtype=torch.float64, device="cpu") -> torch.Tensor:
-    """``[n, NUM_FEATURES]``: the given ``{column index: values [n] or scalar}``, :data:`DEFAULTS` (else 0)
-    elsewhere."""
-    out = torch.zeros(n, NUM_FEATURES, dtype=dtype, device=device)
-    for col, value in DEFAULTS.items():
-        out[:, col] = value
-    for col, value in columns.items():
-        out[:, col] = torch.as_tensor(value, dtype=dtype, device=device) if isinstance(value, torch.Tensor) \
-            else float(value)
+def track_rows(age, time_since_update, hit_streak, hits, uncertainty, state) -> np.ndarray:
+    """``[T, NUM_FEATURES]``: each track's :data:`TRACK_COLUMNS` (``state``: :class:`TrackState` values of
+    live tracks), 0 elsewhere."""
+    out = np.zeros((len(state), NUM_FEATURES))
+    out[:, TRACK_AGE] = age
+    out[:, TIME_SINCE_UPDATE] = time_since_update
+    out[:, HIT_STREAK] = hit_streak
+    out[:, HITS] = hits
+    out[:, UNCERTAINTY] = uncertainty
+    out[np.arange(len(state)), _STATE_COLUMN[state]] = 1.0
     return out
 
 
-def detection_crowding(det_boxes: torch.Tensor, threshold: float = CROWD_IOU) -> torch.Tensor:
-    """``[N]``: for each detection, the number of *other* detections with IoU > ``threshold``."""
-    iou = box_iou(det_boxes, det_boxes)
-    return crowding(iou, torch.arange(det_boxes.shape[0], device=det_boxes.device), threshold)
+def detection_rows(boxes: np.ndarray, scores: np.ndarray, width: float, height: float,
+                   det_iou: np.ndarray | None = None) -> np.ndarray:
+    """``[N, NUM_FEATURES]``: each detection's :data:`DETECTION_COLUMNS`, 0 elsewhere (``det_iou``: the
+    detections' IoU with each other, ``[N, N]``, if already computed)."""
+    out = np.zeros((len(scores), NUM_FEATURES))
+    out[:, DET_SCORE] = scores
+    out[:, BORDER_DIST] = border_distance(boxes, width, height)
+    out[:, CROWDING] = detection_crowding(boxes, iou=det_iou)
+    out[:, BOX_SIZE] = box_size(boxes, width, height)
+    return out
+
+
+def border_distance(boxes: np.ndarray, width: float, height: float) -> np.ndarray:
+    """``[N]``: ``min(x1, y1, W - x2, H - y2) / min(W, H)`` (negative for a box partly outside)."""
+    boxes = np.asarray(boxes, dtype=np.float64)
+    d = np.minimum(np.minimum(boxes[:, 0], boxes[:, 1]), np.minimum(width - boxes[:, 2], height - boxes[:, 3]))
+    return d / min(width, height)
+
+
+def box_size(boxes: np.ndarray, width: float, height: float) -> np.ndarray:
+    """``[N]``: ``sqrt(w h / (W H))``."""
+    boxes = np.asarray(boxes, dtype=np.float64)
+    wh = np.maximum(boxes[:, 2:] - boxes[:, :2], 0)
+    return np.sqrt(wh[:, 0] * wh[:, 1] / (width * height))
+
+
+def crowding(iou_with_detections: np.ndarray, threshold: float = CROWD_IOU) -> np.ndarray:
+    """``[N]`` count of detections with IoU > ``threshold`` per row of ``iou [N, D]``."""
+    return (np.asarray(iou_with_detections) > threshold).sum(-1).astype(np.float64)
+
+
+def detection_crowding(det_boxes: np.ndarray, threshold: float = CROWD_IOU,
+                       iou: np.ndarray | None = None) -> np.ndarray:
+    """``[N]``: for each detection, the number of *other* detections with IoU > ``threshold`` (``iou``:
+    their IoU with each other, ``[N, N]``, if already computed)."""
+    if iou is None:
+        iou = box_iou_np(np.asarray(det_boxes, dtype=np.float64), np.asarray(det_boxes, dtype=np.float64))
+    over = iou > threshold
+    return (over.sum(-1) - over.diagonal()).astype(np.float64)   # not counting itself

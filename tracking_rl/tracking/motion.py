@@ -1,4 +1,4 @@
-"""Batched constant-velocity Kalman filter for bounding boxes (SORT / ByteTrack style), pure torch.
+"""Batched constant-velocity Kalman filter for bounding boxes (SORT / ByteTrack style).
 
 State (``n = 8``), one row per track::
 
@@ -15,16 +15,23 @@ Noise (ByteTrack's weights; ``s = [w, h, w, h]`` of the current state, ``wp = 1/
 * process noise ``Q = diag([wp s, wv s])^2`` (per frame, ``s`` from the state before the prediction);
 * measurement noise ``R = diag(wp s)^2``.
 
+(``|w|``, ``|h|`` are floored at :data:`MIN_NOISE_SIZE` px inside ``s`` only, so a zero-size box still has
+a positive-definite covariance.)
+
 Equations: ``x' = F x``, ``P' = F P F^T + Q`` with ``F = [[I, dt I], [0, I]]``; update with the measurement
 ``z = [cx, cy, w, h]`` (``H = [I 0]``): ``S = P_zz + R``, ``K = P H^T S^-1``, ``x += K (z - H x)``,
 ``P -= K S K^T`` (then symmetrised).
 
 Every method takes a batch ``mean [T, 8]``, ``cov [T, 8, 8]`` and works on all rows at once (the tracker
-indexes the subset to update); no Python loop over tracks.
+indexes the subset to update); no Python loop over tracks. The arithmetic is numpy float64: the ``*_np``
+methods take and return numpy arrays (what :class:`~tracking_rl.tracking.tracker.Tracker` calls: at a few
+to a few hundred tracks a numpy op costs ~1 us where a CPU torch op costs ~5-10 us); the methods without the
+suffix are the same on torch tensors (converted at the boundary; results in the input's dtype and device).
 """
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
 from tracking_rl.tracking.boxes import cxcywh_to_xyxy
@@ -34,10 +41,29 @@ STATE_DIM = 8
 MEASUREMENT_DIM = 4
 STD_WEIGHT_POSITION = 1.0 / 20
 STD_WEIGHT_VELOCITY = 1.0 / 160
+#: smallest box side (px) the noise model uses: keeps S = P_zz + R invertible for degenerate boxes
+MIN_NOISE_SIZE = 1e-3
+_EYE8, _EYE4 = np.eye(STATE_DIM), np.eye(MEASUREMENT_DIM)
+_DIAG4 = np.arange(MEASUREMENT_DIM)
+_OFF_I, _OFF_J = np.nonzero(~np.eye(MEASUREMENT_DIM, dtype=bool))     # off-diagonal of a 4 x 4 matrix
+_SIZE_OF_STATE = np.array([W, H, W, H, W, H, W, H])                    # the size that scales each component
+_SIZE_OF_MEASUREMENT = _SIZE_OF_STATE[:MEASUREMENT_DIM]
+_KEEP_SIZE_FIXED = np.array([1.0] * VW + [0.0, 0.0])                   # zeroes vw, vh
+
+
+def _np(x) -> np.ndarray:
+    if isinstance(x, torch.Tensor):
+        return x.detach().cpu().to(torch.float64).numpy()
+    return np.asarray(x, dtype=np.float64)
+
+
+def _torch(x: np.ndarray, like: torch.Tensor) -> torch.Tensor:
+    return torch.from_numpy(x).to(dtype=like.dtype, device=like.device)
 
 
 class KalmanBoxMotion:
-    """Constant-velocity box motion model; see the module docstring for the state and the noise."""
+    """Constant-velocity box motion model; see the module docstring for the state and the noise (the
+    weights and ``dt`` are fixed at construction)."""
 
     def __init__(self, std_weight_position: float = STD_WEIGHT_POSITION,
                  std_weight_velocity: float = STD_WEIGHT_VELOCITY, dt: float = 1.0):
@@ -48,68 +74,65 @@ class KalmanBoxMotion:
         self.std_weight_position = float(std_weight_position)
         self.std_weight_velocity = float(std_weight_velocity)
         self.dt = float(dt)
+        self._f = np.eye(STATE_DIM)                                          # F = [[I, dt I], [0, I]]
+        self._f[:MEASUREMENT_DIM, MEASUREMENT_DIM:] = self.dt * np.eye(MEASUREMENT_DIM)
+        self._ft = self._f.T.copy()
+        # per-component standard-deviation weights (x-like components scale with w, y-like with h)
+        self._initial_weights = self._weights(2, 10)
+        self._process_weights = self._weights(1, 1)
 
-    # ------------------------------------------------------------------------------------------
-    @staticmethod
-    def _size_scale(wh: torch.Tensor) -> torch.Tensor:
-        """``[T, 2]`` (w, h) -> ``[T, 4]`` (w, h, w, h), absolute values (noise is a scale)."""
-        wh = wh.abs()
-        return torch.cat([wh, wh], dim=-1)
+    # ------------------------------------------------------------------------------ numpy (the tracker's)
+    def _noise_std(self, mean: np.ndarray, columns: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """``weights * max(|s|, MIN_NOISE_SIZE)`` with ``s = mean[:, columns]`` (``w`` or ``h`` per column)."""
+        return weights * np.maximum(np.abs(mean[:, columns]), MIN_NOISE_SIZE)
 
-    def _transition(self, like: torch.Tensor) -> torch.Tensor:
-        f = torch.eye(STATE_DIM, dtype=like.dtype, device=like.device)
-        f[:MEASUREMENT_DIM, MEASUREMENT_DIM:] = self.dt * torch.eye(MEASUREMENT_DIM, dtype=like.dtype,
-                                                                     device=like.device)
-        return f
+    def _weights(self, position: float, velocity: float) -> np.ndarray:
+        return np.array([position * self.std_weight_position] * MEASUREMENT_DIM
+                        + [velocity * self.std_weight_velocity] * MEASUREMENT_DIM)
 
-    def initiate(self, measurement: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def initiate_np(self, measurement: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Measurements ``cxcywh [T, 4]`` -> ``mean [T, 8]`` (zero velocity), ``cov [T, 8, 8]``."""
-        s = self._size_scale(measurement[:, 2:4])
-        mean = torch.cat([measurement, torch.zeros_like(measurement)], dim=-1)
-        std = torch.cat([2 * self.std_weight_position * s, 10 * self.std_weight_velocity * s], dim=-1)
-        return mean, torch.diag_embed(std.square())
+        mean = np.concatenate([measurement, np.zeros_like(measurement)], axis=-1)
+        std = self._noise_std(measurement, _SIZE_OF_STATE, self._initial_weights)
+        return mean, (std * std)[:, :, None] * _EYE8
 
-    def predict(self, mean: torch.Tensor, cov: torch.Tensor,
-                freeze_size: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
-        """One step ahead for every row. ``freeze_size`` (bool ``[T]``): rows whose size velocities
-        ``vw, vh`` are zeroed first (ByteTrack does this for lost tracks, so a coasting box does not
-        shrink to nothing)."""
+    def predict_np(self, mean: np.ndarray, cov: np.ndarray,
+                   freeze_size: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """One step ahead for every row (new arrays). ``freeze_size`` (bool ``[T]``): rows whose size
+        velocities ``vw, vh`` are zeroed first (ByteTrack does this for lost tracks, so a coasting box does
+        not shrink to nothing)."""
         if freeze_size is not None:
-            keep = (~freeze_size).to(mean.dtype)[:, None]
-            mean = torch.cat([mean[:, :VW], mean[:, VW:] * keep], dim=-1)
-        s = self._size_scale(mean[:, W:H + 1])
-        q = torch.diag_embed(torch.cat([self.std_weight_position * s, self.std_weight_velocity * s],
-                                       dim=-1).square())
-        f = self._transition(mean)
-        mean = mean @ f.T
-        cov = f @ cov @ f.T + q
-        return mean, cov
+            mean = np.where(freeze_size[:, None], mean * _KEEP_SIZE_FIXED, mean)
+        q = self._noise_std(mean, _SIZE_OF_STATE, self._process_weights)
+        return mean @ self._ft, self._f @ cov @ self._ft + (q * q)[:, :, None] * _EYE8
 
-    def project(self, mean: torch.Tensor, cov: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def project_np(self, mean: np.ndarray, cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Predicted measurement ``[T, 4]`` and its covariance ``S = H P H^T + R`` ``[T, 4, 4]``."""
-        r = torch.diag_embed((self.std_weight_position * self._size_scale(mean[:, W:H + 1])).square())
-        return mean[:, :MEASUREMENT_DIM], cov[:, :MEASUREMENT_DIM, :MEASUREMENT_DIM] + r
+        r = self._noise_std(mean, _SIZE_OF_MEASUREMENT, self.std_weight_position)
+        return mean[:, :MEASUREMENT_DIM], cov[:, :MEASUREMENT_DIM, :MEASUREMENT_DIM] + (r * r)[:, :, None] * _EYE4
 
-    def update(self, mean: torch.Tensor, cov: torch.Tensor,
-               measurement: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Correct every row with its measurement ``cxcywh [T, 4]`` (pass the matched subset)."""
+    def update_np(self, mean: np.ndarray, cov: np.ndarray,
+                  measurement: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Correct every row with its measurement ``cxcywh [T, 4]`` (pass the matched subset); new arrays."""
         if mean.shape[0] == 0:
             return mean, cov
-        z_pred, s = self.project(mean, cov)
-        pht = cov[:, :, :MEASUREMENT_DIM]                                  # P H^T [T, 8, 4]
-        gain = torch.linalg.solve(s, pht.transpose(1, 2)).transpose(1, 2)  # K = P H^T S^-1 (S symmetric)
+        z_pred, s = self.project_np(mean, cov)
+        pht = cov[:, :, :MEASUREMENT_DIM]                                         # P H^T [T, 8, 4]
+        if s[:, _OFF_I, _OFF_J].any():
+            gain = np.linalg.solve(s, pht.transpose(0, 2, 1)).transpose(0, 2, 1)  # K = P H^T S^-1 (S symmetric)
+        else:  # the usual case: the model never couples two measured components, so S is diagonal
+            gain = pht / s[:, None, _DIAG4, _DIAG4]
         mean = mean + (gain @ (measurement - z_pred)[:, :, None])[:, :, 0]
-        cov = cov - gain @ s @ gain.transpose(1, 2)
-        return mean, (cov + cov.transpose(1, 2)) / 2
+        cov = cov - gain @ pht.transpose(0, 2, 1)                                 # K S K^T = K H P
+        return mean, (cov + cov.transpose(0, 2, 1)) / 2
 
-    # ------------------------------------------------------------------------------------------
     @staticmethod
-    def boxes_xyxy(mean: torch.Tensor) -> torch.Tensor:
+    def boxes_xyxy_np(mean: np.ndarray) -> np.ndarray:
         """The state's box ``[T, 4]`` as ``x1, y1, x2, y2``."""
         return cxcywh_to_xyxy(mean[:, :MEASUREMENT_DIM])
 
     @staticmethod
-    def uncertainty(mean: torch.Tensor, cov: torch.Tensor) -> torch.Tensor:
+    def uncertainty_np(mean: np.ndarray, cov: np.ndarray) -> np.ndarray:
         """Position uncertainty per track ``[T]``: ``sqrt(P_cx,cx + P_cy,cy) / sqrt(w h)``.
 
         The standard deviation of the centre (root of the trace of the position block) in units of the
@@ -117,5 +140,39 @@ class KalmanBoxMotion:
         (Only the normaliser is kept away from zero, for degenerate boxes.)
         """
         trace = cov[:, CX, CX] + cov[:, CY, CY]
-        size = (mean[:, W].abs() * mean[:, H].abs()).sqrt().clamp_min(1e-6)
-        return trace.sqrt() / size
+        size = np.maximum(np.sqrt(np.abs(mean[:, W]) * np.abs(mean[:, H])), 1e-6)
+        return np.sqrt(trace) / size
+
+    # ------------------------------------------------------------------------------ torch wrappers
+    def initiate(self, measurement: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """:meth:`initiate_np` on tensors."""
+        mean, cov = self.initiate_np(_np(measurement))
+        return _torch(mean, measurement), _torch(cov, measurement)
+
+    def predict(self, mean: torch.Tensor, cov: torch.Tensor,
+                freeze_size: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """:meth:`predict_np` on tensors."""
+        freeze = None if freeze_size is None else np.asarray(torch.as_tensor(freeze_size).cpu(), dtype=bool)
+        m, c = self.predict_np(_np(mean), _np(cov), freeze)
+        return _torch(m, mean), _torch(c, cov)
+
+    def project(self, mean: torch.Tensor, cov: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """:meth:`project_np` on tensors."""
+        z, s = self.project_np(_np(mean), _np(cov))
+        return _torch(z.copy(), mean), _torch(s, cov)
+
+    def update(self, mean: torch.Tensor, cov: torch.Tensor,
+               measurement: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """:meth:`update_np` on tensors."""
+        m, c = self.update_np(_np(mean), _np(cov), _np(measurement))
+        return _torch(m, mean), _torch(c, cov)
+
+    @staticmethod
+    def boxes_xyxy(mean: torch.Tensor) -> torch.Tensor:
+        """The state's box ``[T, 4]`` as ``x1, y1, x2, y2``."""
+        return cxcywh_to_xyxy(mean[:, :MEASUREMENT_DIM])
+
+    @staticmethod
+    def uncertainty(mean: torch.Tensor, cov: torch.Tensor) -> torch.Tensor:
+        """:meth:`uncertainty_np` on tensors."""
+        return _torch(KalmanBoxMotion.uncertainty_np(_np(mean), _np(cov)), mean)

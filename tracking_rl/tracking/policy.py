@@ -28,6 +28,7 @@ from __future__ import annotations
 import enum
 from typing import Protocol, runtime_checkable
 
+import numpy as np
 import torch
 
 MATCHED = "matched"
@@ -77,6 +78,12 @@ def check_actions(kind: str, actions, n: int, device) -> torch.Tensor:
     """``actions`` as int64 ``[n]`` on ``device``; ValueError naming ``kind`` if the shape or a value is wrong."""
     if kind not in ACTIONS:
         raise ValueError(f"unknown decision kind {kind!r}, expected one of {DECISION_KINDS}")
+    if isinstance(actions, np.ndarray) and actions.dtype.kind in "iu" and actions.shape == (n,):
+        # the common numpy answer, checked in numpy (a few microseconds instead of a dozen torch calls)
+        if n and (actions.min() < 0 or actions.max() >= NUM_ACTIONS):
+            names = ", ".join(f"{m.name}={m.value}" for m in ACTIONS[kind])
+            raise ValueError(f"policy.decide({kind!r}) returned an action outside {{{names}}}")
+        return torch.from_numpy(actions.astype(np.int64, copy=False)).to(device)
     a = torch.as_tensor(actions, device=device)
     if a.dtype.is_floating_point or a.dtype.is_complex:
         raise ValueError(f"policy.decide({kind!r}) returned {a.dtype} actions, expected integers")

@@ -1,32 +1,55 @@
 """``Tracker``: a batched multi-object tracker whose life-cycle decisions are delegated to a policy.
 
-Per frame, :meth:`Tracker.step` does (all tracks and detections as tensors, no per-track Python loop):
+Per frame, :meth:`Tracker.step` does (all tracks and detections at once, no per-track Python loop):
 
 a. predict every live track with the Kalman model (:mod:`~tracking_rl.tracking.motion`; lost tracks have
    their size velocities zeroed first, as ByteTrack does);
 b. associate predicted boxes with detections (:class:`TrackerConfig`: one stage over everything, or
    ByteTrack's three stages) into matched pairs, unmatched tracks and unmatched detections;
 c. build one feature row per candidate decision (:mod:`~tracking_rl.tracking.features`);
-d. ask ``policy.decide(kind, features)`` for the actions (:mod:`~tracking_rl.tracking.policy`);
+d. ask ``policy.decide(kind, features)`` for the actions (:mod:`~tracking_rl.tracking.policy`), one call per
+   non-empty kind, in the order matched, unmatched_track, unmatched_detection;
 e. apply them: UPDATE (Kalman update, hits, confirmation), COAST (TRACKED -> LOST), TERMINATE (drop),
    START (new track, new id), REJECT / IGNORE_DETECTION (detection discarded);
 f. return a :class:`FrameResult`: the TRACKED tracks updated on this frame (id, filtered box, score, the
    detection they took) and the frame's :class:`DecisionRecord` (features, actions, ids), from which an RL
    task builds transitions and rewards.
 
+:meth:`Tracker.decisions` is the same frame as a generator: instead of calling the policy in (d) it yields
+a :class:`PendingDecision` per non-empty kind and takes the actions from ``generator.send(actions)``; its
+return value (``StopIteration.value``) is the :class:`FrameResult`. :meth:`Tracker.step` is
+:func:`answer_decisions` of that generator with ``policy.decide``: one code path. The tracker's state
+changes only when a frame's last decision is answered, so a generator dropped half-way leaves the tracker
+as it was.
+
+Inputs and outputs are torch tensors (``dtype``, ``device`` of the tracker); inside a frame the small
+per-frame arithmetic runs on numpy float64 arrays (:class:`~tracking_rl.tracking.state.TrackArrays`), where
+an op on a few hundred numbers costs ~1 us instead of a CPU torch op's ~5-10 us.
+
 Defined behaviours: ids start at 1 and are never reused, so a target that comes back after its track was
 terminated gets a new id; tentative tracks are not reported; a track's output box is the Kalman posterior
-(not the raw detection).
+(not the raw detection). Boxes are taken as given, never clipped to the image: a box partly or wholly
+outside the image is associated and tracked like any other (IoU is pure geometry); its ``BORDER_DIST``
+feature is negative (below ``-w / min(W, H)`` for a box wholly outside), which a policy may act on.
+Degenerate boxes (``x2 == x1`` or ``y2 == y1``) have IoU 0 with everything. Inputs with NaN / inf, boxes
+with ``x2 < x1`` or ``y2 < y1``, and mismatched shapes raise ``ValueError`` naming the argument and row.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Generator
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 
 from tracking_rl.tracking import features as F
-from tracking_rl.tracking.association import box_iou, linear_assignment, mask_iou, paired_mask_iou
+from tracking_rl.tracking.association import (
+    assign,
+    box_iou_np,
+    mask_iou,
+    paired_mask_iou,
+)
 from tracking_rl.tracking.boxes import xyxy_to_cxcywh, xyxy_to_xywh
 from tracking_rl.tracking.motion import KalmanBoxMotion
 from tracking_rl.tracking.policy import (
@@ -38,7 +61,11 @@ from tracking_rl.tracking.policy import (
     UnmatchedTrackAction,
     check_actions,
 )
-from tracking_rl.tracking.state import TrackState, TrackTable
+from tracking_rl.tracking.state import TrackArrays, TrackState, TrackTable
+
+TENTATIVE, TRACKED, LOST = int(TrackState.TENTATIVE), int(TrackState.TRACKED), int(TrackState.LOST)
+UPDATE, COAST = int(MatchedAction.UPDATE), int(UnmatchedTrackAction.COAST)
+TERMINATE, START = int(UnmatchedTrackAction.TERMINATE), int(UnmatchedDetectionAction.START)
 
 
 @dataclass(frozen=True)
@@ -59,6 +86,9 @@ class TrackerConfig:
 
     Confirmation: a TENTATIVE track becomes TRACKED when an update brings ``hits`` to ``min_hits``; new
     tracks start TRACKED when ``min_hits <= 1`` or, with ``activate_first_frame``, on frame 1.
+
+    Output: the TRACKED tracks updated on the frame; with ``report_lost``, also the LOST tracks the policy
+    coasted on it, at their predicted box ("coast on the prediction"; ByteTrack never reports a lost track).
     """
 
     match_iou: float = 0.3
@@ -72,6 +102,7 @@ class TrackerConfig:
     min_hits: int = 2
     activate_first_frame: bool = True
     mask_iou_resolution: int = 32
+    report_lost: bool = False
 
     def __post_init__(self):
         for name in ("match_iou", "high_score", "low_score", "second_match_iou", "tentative_match_iou",
@@ -144,10 +175,61 @@ class FrameResult:
         return self.ids.shape[0]
 
 
+@dataclass
+class PendingDecision:
+    """One kind's batch of decisions waiting for its actions (``n >= 1`` rows), yielded by
+    :meth:`Tracker.decisions`.
+
+    ``features [n, NUM_FEATURES]`` (the tracker's dtype); ``track_id`` int64 ``[n]``: the track's id (-1 for
+    an unmatched detection); ``det_index`` int64 ``[n]``: row of this frame's detections (-1 for an
+    unmatched track); ``track_box`` float64 numpy ``[n, 4]``: the track's predicted xyxy box (NaN for an
+    unmatched detection), for whoever scores the decisions. Answer with ``generator.send(actions)``,
+    ``actions`` int64 ``[n]`` (tensor or array).
+    """
+
+    kind: str
+    features: torch.Tensor
+    track_id: torch.Tensor
+    det_index: torch.Tensor
+    track_box: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return self.features.shape[0]
+
+
+FrameGenerator = Generator[PendingDecision, object, FrameResult]
+
+
+def answer_decisions(frame: FrameGenerator, decide: Callable[[str, torch.Tensor], object]) -> FrameResult:
+    """Run a :meth:`Tracker.decisions` generator to its end, answering each batch with
+    ``decide(kind, features)``; returns the frame's :class:`FrameResult`."""
+    try:
+        pending = next(frame)
+    except StopIteration as done:
+        return done.value
+    while True:
+        actions = decide(pending.kind, pending.features)
+        try:
+            pending = frame.send(actions)
+        except StopIteration as done:
+            return done.value
+
+
+def _as_float_array(x, name: str) -> np.ndarray:
+    """A float64 numpy copy of ``x`` (a copy, so a caller reusing its buffer cannot change a pending frame)."""
+    try:
+        if isinstance(x, torch.Tensor):
+            return x.detach().cpu().numpy().astype(np.float64)
+        return np.array(x, dtype=np.float64)
+    except (TypeError, ValueError, RuntimeError) as err:
+        raise ValueError(f"Tracker: {name} is not an array of numbers ({err})") from err
+
+
 class Tracker:
     """Multi-object tracker over ``width x height`` images; ``policy`` makes every life-cycle decision.
 
     ``config`` defaults to ``policy.tracker_config`` when the policy has one, else :class:`TrackerConfig()`.
+    ``dtype`` / ``device``: those of the output tensors (features, boxes, scores, the :attr:`tracks` table).
     """
 
     def __init__(self, width: float, height: float, policy, config: TrackerConfig | None = None,
@@ -163,13 +245,32 @@ class Tracker:
                                                          or TrackerConfig())
         self.motion = motion if motion is not None else KalmanBoxMotion()
         self.dtype, self.device = dtype, torch.device(device)
+        self._on_cpu = self.device.type == "cpu"
+        self._native = self._on_cpu and dtype == torch.float64   # outputs are the numpy arrays themselves
+        self._version = 0
         self.reset()
 
     def reset(self) -> None:
         """Forget every track; the next frame is frame 1 and the next id is 1."""
-        self.tracks = TrackTable.empty(self.dtype, self.device)
+        self._tracks = TrackArrays.empty()
+        self._table: TrackTable | None = None
         self.frame_id = 0
         self.next_id = 1
+        self._version += 1
+
+    @property
+    def tracks(self) -> TrackTable:
+        """The live tracks as a :class:`TrackTable` (a copy, made on first access after a frame; assign a
+        table to this attribute to replace the tracker's tracks)."""
+        if self._table is None:
+            self._table = self._tracks.to_table(self.dtype, self.device)
+        return self._table
+
+    @tracks.setter
+    def tracks(self, table: TrackTable) -> None:
+        self._tracks = TrackArrays.from_table(table)
+        self._table = None
+        self._version += 1
 
     @property
     def two_stage(self) -> bool:
@@ -177,207 +278,249 @@ class Tracker:
 
     # ------------------------------------------------------------------------------------------
     def _check_inputs(self, boxes, scores, masks):
-        boxes = torch.as_tensor(boxes, dtype=self.dtype, device=self.device)
-        if boxes.numel() == 0:
+        """Validated numpy copies: ``boxes [N, 4]`` and ``scores [N]`` float64, ``masks`` bool ``[N, M, M]``."""
+        where = f"Tracker (frame {self.frame_id + 1})"
+        boxes = _as_float_array(boxes, "boxes_xyxy")
+        if boxes.size == 0:
             boxes = boxes.reshape(0, 4)
         if boxes.ndim != 2 or boxes.shape[1] != 4:
-            raise ValueError(f"Tracker.step: boxes_xyxy has shape {tuple(boxes.shape)}, expected [N, 4]")
+            raise ValueError(f"{where}: boxes_xyxy has shape {tuple(boxes.shape)}, expected [N, 4]")
         n = boxes.shape[0]
-        scores = torch.as_tensor(scores, dtype=self.dtype, device=self.device)
-        if scores.numel() == 0 and n == 0:
+        scores = _as_float_array(scores, "scores")
+        if scores.size == 0 and n == 0:
             scores = scores.reshape(0)
         if scores.shape != (n,):
-            raise ValueError(f"Tracker.step: scores has shape {tuple(scores.shape)}, expected ({n},)")
-        if not torch.isfinite(boxes).all():
-            raise ValueError(f"Tracker.step (frame {self.frame_id + 1}): boxes_xyxy holds NaN or inf")
-        if not torch.isfinite(scores).all():
-            raise ValueError(f"Tracker.step (frame {self.frame_id + 1}): scores hold NaN or inf")
-        if ((boxes[:, 2] < boxes[:, 0]) | (boxes[:, 3] < boxes[:, 1])).any():
-            raise ValueError(f"Tracker.step (frame {self.frame_id + 1}): a box has x2 < x1 or y2 < y1 "
+            raise ValueError(f"{where}: scores has shape {tuple(scores.shape)}, expected ({n},) "
+                             "(one per box)")
+        if not np.isfinite(boxes).all():
+            i = int((~np.isfinite(boxes)).any(1).argmax())
+            raise ValueError(f"{where}: boxes_xyxy row {i} holds NaN or inf: {boxes[i].tolist()}")
+        if not np.isfinite(scores).all():
+            i = int((~np.isfinite(scores)).argmax())
+            raise ValueError(f"{where}: scores hold NaN or inf (row {i}: {scores[i]})")
+        if (boxes[:, 2:] < boxes[:, :2]).any():
+            i = int((boxes[:, 2:] < boxes[:, :2]).any(1).argmax())
+            raise ValueError(f"{where}: box row {i} has x2 < x1 or y2 < y1: {boxes[i].tolist()} "
                              "(expected x1, y1, x2, y2)")
         if masks is not None:
-            masks = torch.as_tensor(masks, device=self.device)
+            masks = masks.detach().cpu().numpy() if isinstance(masks, torch.Tensor) else np.asarray(masks)
             if masks.ndim != 3 or masks.shape[0] != n:
-                raise ValueError(f"Tracker.step: masks has shape {tuple(masks.shape)}, expected [{n}, M, M]")
-            masks = masks if masks.dtype == torch.bool else masks >= 0.5
+                raise ValueError(f"{where}: masks has shape {tuple(masks.shape)}, expected [{n}, M, M]")
+            masks = masks.copy() if masks.dtype == bool else masks >= 0.5
+            known = self._tracks.mask
+            if known is not None and known.shape[1:] != masks.shape[1:]:
+                raise ValueError(f"{where}: masks are {tuple(masks.shape[1:])}, earlier frames' were "
+                                 f"{tuple(known.shape[1:])}: every frame must use the same mask size")
         return boxes, scores, masks
 
-    def _decide(self, kind: str, features: torch.Tensor) -> torch.Tensor:
+    def _real(self, x: np.ndarray) -> torch.Tensor:
+        """A fresh float64 numpy array as an output tensor (no copy for float64 on the CPU)."""
+        x = torch.from_numpy(x)
+        return x if self._native else x.to(dtype=self.dtype, device=self.device)
+
+    def _long(self, x: np.ndarray) -> torch.Tensor:
+        """A fresh int64 numpy array as an output tensor."""
+        x = torch.from_numpy(x)
+        return x if self._on_cpu else x.to(device=self.device)
+
+    def _ask(self, kind: str, features: np.ndarray, track_id: np.ndarray, det_index: np.ndarray,
+             track_box: np.ndarray):
+        """Sub-generator of one kind: yields its :class:`PendingDecision` unless it has no rows; returns
+        ``(pending, actions int64 tensor, actions numpy)``."""
+        pending = PendingDecision(kind, self._real(features), self._long(track_id), self._long(det_index),
+                                  track_box)
         n = features.shape[0]
         if n == 0:
-            return torch.zeros(0, dtype=torch.int64, device=self.device)
-        return check_actions(kind, self.policy.decide(kind, features), n, self.device)
+            return pending, torch.zeros(0, dtype=torch.int64, device=self.device), np.zeros(0, np.int64)
+        actions = yield pending
+        if actions is None:
+            raise ValueError(f"Tracker.decisions: no actions for the {n} {kind!r} decision(s); answer a "
+                             "pending decision with generator.send(actions), not next(generator)")
+        actions = check_actions(kind, actions, n, self.device)
+        return pending, actions, actions.cpu().numpy()
 
     @staticmethod
-    def _match(sim: torch.Tensor, rows: torch.Tensor, cols: torch.Tensor, minimum: float):
-        """Optimal assignment of track indices ``rows`` to detection indices ``cols`` on ``sim``."""
-        if rows.numel() == 0 or cols.numel() == 0:
-            empty = rows[:0]
-            return empty, cols[:0], rows, cols
-        m, ur, uc = linear_assignment(1.0 - sim[rows][:, cols], 1.0 - minimum)
-        m, ur, uc = m.to(rows.device), ur.to(rows.device), uc.to(rows.device)
-        return rows[m[:, 0]], cols[m[:, 1]], rows[ur], cols[uc]
+    def _match(sim: np.ndarray, rows: np.ndarray, cols: np.ndarray, minimum: float):
+        """Optimal assignment of track indices ``rows`` to detection indices ``cols`` on ``sim``, pairs with
+        ``sim >= minimum`` only (as ``1 - sim <= 1 - minimum``): (matched rows, matched cols)."""
+        if rows.size == 0 or cols.size == 0:
+            return rows[:0], cols[:0]
+        cost = 1.0 - sim[rows][:, cols]
+        r, c = assign(cost <= 1.0 - minimum, cost)
+        return rows[r], cols[c]
 
-    def _associate(self, iou, sim_base, scores, state):
-        """(track idx, det idx, stage) of the candidate pairs, as int64 tensors."""
+    def _associate(self, sim_base: np.ndarray, scores: np.ndarray, state: np.ndarray):
+        """(track idx, det idx, stage) of the candidate pairs, int64 arrays (stage: 1, 2 or 3)."""
         cfg = self.config
-        t, n = iou.shape
-        fused = sim_base * scores[None, :] if cfg.fuse_score else sim_base
-        all_t = torch.arange(t, device=self.device)
-        all_d = torch.arange(n, device=self.device)
+        t, n = sim_base.shape
+        fused = sim_base * scores if cfg.fuse_score else sim_base
         if not cfg.two_stage:
-            ti, di, _, _ = self._match(fused, all_t, all_d, cfg.match_iou)
-            return ti, di, torch.ones_like(ti)
-        tentative = state == TrackState.TENTATIVE
+            ti, di = self._match(fused, np.arange(t), np.arange(n), cfg.match_iou)
+            return ti, di, np.ones(ti.size, np.int64)
+        tentative = state == TENTATIVE
         high = scores >= cfg.high_score
-        low = (scores > cfg.low_score) & ~high
-        t1, d1, ut1, ud1 = self._match(fused, all_t[~tentative], all_d[high], cfg.match_iou)
-        t2, d2, _, _ = self._match(sim_base, ut1[state[ut1] == TrackState.TRACKED], all_d[low],
-                                   cfg.second_match_iou)
-        t3, d3, _, _ = self._match(fused, all_t[tentative], ud1, cfg.tentative_match_iou)
-        stage = torch.cat([torch.full_like(t1, 1), torch.full_like(t2, 2), torch.full_like(t3, 3)])
-        return torch.cat([t1, t2, t3]), torch.cat([d1, d2, d3]), stage
-
-    def _track_columns(self, idx, unc):
-        tr = self.tracks
-        st = tr.state[idx]
-        return {F.TRACK_AGE: tr.age[idx], F.TIME_SINCE_UPDATE: tr.time_since_update[idx],
-                F.HIT_STREAK: tr.hit_streak[idx], F.HITS: tr.hits[idx], F.UNCERTAINTY: unc[idx],
-                F.IS_TENTATIVE: st == TrackState.TENTATIVE, F.IS_TRACKED: st == TrackState.TRACKED,
-                F.IS_LOST: st == TrackState.LOST}
+        # (1) TRACKED and LOST tracks, high-score detections
+        t1, d1 = self._match(fused, np.flatnonzero(~tentative), np.flatnonzero(high), cfg.match_iou)
+        # (2) the TRACKED tracks left, low-score detections
+        t2 = d2 = t1[:0]
+        low = np.flatnonzero((scores > cfg.low_score) & ~high)
+        if low.size:
+            left = state == TRACKED
+            left[t1] = False
+            t2, d2 = self._match(sim_base, np.flatnonzero(left), low, cfg.second_match_iou)
+        # (3) TENTATIVE tracks, the high-score detections left
+        t3 = d3 = t1[:0]
+        tentative = np.flatnonzero(tentative)
+        if tentative.size:
+            high[d1] = False
+            t3, d3 = self._match(fused, tentative, np.flatnonzero(high), cfg.tentative_match_iou)
+        stage = np.concatenate([np.full(t1.size, 1), np.full(t2.size, 2), np.full(t3.size, 3)])
+        return np.concatenate([t1, t2, t3]), np.concatenate([d1, d2, d3]), stage
 
     # ------------------------------------------------------------------------------------------
     def step(self, boxes_xyxy, scores, masks=None) -> FrameResult:
         """Process one frame's detections (``boxes_xyxy [N, 4]``, ``scores [N]``, optional box-frame
-        ``masks [N, M, M]``); see the module docstring."""
-        boxes, scores, masks = self._check_inputs(boxes_xyxy, scores, masks)
-        self.frame_id += 1
-        cfg, W, H, dev, dt = self.config, self.width, self.height, self.device, self.dtype
-        n = boxes.shape[0]
-        long = dict(dtype=torch.int64, device=dev)
+        ``masks [N, M, M]``), asking ``self.policy`` for every decision; see the module docstring."""
+        return answer_decisions(self.decisions(boxes_xyxy, scores, masks), self.policy.decide)
 
-        # (a) predict
-        tr = self.tracks
-        if len(tr):
-            mean, cov = self.motion.predict(tr.mean, tr.cov, freeze_size=tr.state == TrackState.LOST)
-            tr = self.tracks = tr.replace(mean=mean, cov=cov, age=tr.age + 1,
-                                          time_since_update=tr.time_since_update + 1)
-        t = len(tr)
-        pred_boxes = self.motion.boxes_xyxy(tr.mean)
-        unc = self.motion.uncertainty(tr.mean, tr.cov)
+    def decisions(self, boxes_xyxy, scores, masks=None) -> FrameGenerator:
+        """The frame of :meth:`step` as a generator: yields a :class:`PendingDecision` per non-empty kind
+        (matched, unmatched_track, unmatched_detection, in that order), takes its actions from
+        ``generator.send(actions)`` and returns (``StopIteration.value``) the :class:`FrameResult`.
 
-        # (b) association
-        iou = box_iou(pred_boxes, boxes)
+        The inputs are checked at once (a ``ValueError`` here, not at the first ``next``); the tracker
+        moves to the next frame when the last decision is answered (a frame with no decision at all:
+        at the first ``next``)."""
+        return self._frame(*self._check_inputs(boxes_xyxy, scores, masks))
+
+    def _frame(self, boxes: np.ndarray, scores: np.ndarray, masks: np.ndarray | None) -> FrameGenerator:
+        cfg, motion, W, H = self.config, self.motion, self.width, self.height
+        version, frame = self._version, self.frame_id + 1
+        tr = self._tracks
+        t, n = len(tr), boxes.shape[0]
+
+        # (a) predict (new arrays: the stored tracks stay as they are until the frame is committed)
+        mean, cov = motion.predict_np(tr.mean, tr.cov, freeze_size=tr.state == LOST)
+        age, tsu = tr.age + 1, tr.time_since_update + 1
+        pred_boxes = motion.boxes_xyxy_np(mean)
+        unc = motion.uncertainty_np(mean, cov)
+
+        # (b) association; one IoU call gives the predicted boxes' and the detections' own IoU with the detections
+        iou_with_dets = box_iou_np(np.concatenate([pred_boxes, boxes]), boxes)
+        iou, det_iou = iou_with_dets[:t], iou_with_dets[t:]
         have_masks = masks is not None and tr.mask is not None and bool(tr.has_mask.any())
         sim_base = iou
         if have_masks and cfg.mask_weight > 0:
-            miou = mask_iou(pred_boxes, tr.mask, boxes, masks, cfg.mask_iou_resolution)
-            sim_base = torch.where(tr.has_mask[:, None], (1 - cfg.mask_weight) * iou + cfg.mask_weight * miou,
-                                   iou)
-        ti, di, stage = self._associate(iou, sim_base, scores, tr.state)
-        det_crowd = F.detection_crowding(boxes)
+            miou = mask_iou(torch.from_numpy(pred_boxes), torch.from_numpy(tr.mask), torch.from_numpy(boxes),
+                            torch.from_numpy(masks), cfg.mask_iou_resolution).numpy()
+            sim_base = np.where(tr.has_mask[:, None], (1 - cfg.mask_weight) * iou + cfg.mask_weight * miou, iou)
+        ti, di, stage = self._associate(sim_base, scores, tr.state)
 
-        # (c, d) matched pairs
-        cols = self._track_columns(ti, unc)
-        cols.update({F.DET_SCORE: scores[di], F.BOX_IOU: iou[ti, di], F.BORDER_DIST: F.border_distance(
-            boxes[di], W, H), F.CROWDING: det_crowd[di], F.BOX_SIZE: F.box_size(boxes[di], W, H),
-            F.STAGE: stage})
-        if have_masks and ti.numel():
+        # (c, d) features (per-track and per-detection columns once, see features) and decisions
+        track_rows = F.track_rows(age, tsu, tr.hit_streak, tr.hits, unc, tr.state)
+        det_rows = F.detection_rows(boxes, scores, W, H, det_iou)
+        # matched pairs
+        feat_m = F.set_defaults(track_rows[ti] + det_rows[di])              # disjoint columns
+        feat_m[:, F.BOX_IOU] = iou[ti, di]
+        feat_m[:, F.STAGE] = stage
+        if have_masks and ti.size:
             valid = tr.has_mask[ti]
-            pm = paired_mask_iou(pred_boxes[ti], tr.mask[ti], boxes[di], masks[di], cfg.mask_iou_resolution)
-            cols[F.MASK_IOU] = torch.where(valid, pm, torch.full_like(pm, -1.0))
-            cols[F.HAS_MASK] = valid
-        feat_m = F.assemble(ti.numel(), cols, dt, dev)
-        act_m = self._decide(MATCHED, feat_m)
-        accepted = act_m == MatchedAction.UPDATE
+            pm = paired_mask_iou(torch.from_numpy(pred_boxes[ti]), torch.from_numpy(tr.mask[ti]),
+                                 torch.from_numpy(boxes[di]), torch.from_numpy(masks[di]),
+                                 cfg.mask_iou_resolution).numpy()
+            feat_m[:, F.MASK_IOU] = np.where(valid, pm, -1.0)
+            feat_m[:, F.HAS_MASK] = valid
+        ask_m, act_m, a_m = yield from self._ask(MATCHED, feat_m, tr.id[ti], di, pred_boxes[ti])
+        accepted = a_m == UPDATE
 
-        # unmatched tracks (including those whose detection was ignored)
-        free_t = torch.ones(t, dtype=torch.bool, device=dev)
+        # unmatched tracks (including those whose detection was ignored); ref box: the predicted box
+        free_t = np.ones(t, bool)
         free_t[ti[accepted]] = False
-        ut = free_t.nonzero(as_tuple=True)[0]
-        cols = self._track_columns(ut, unc)
-        cols.update({F.BOX_IOU: iou[ut].amax(1) if n else 0.0,
-                     F.BORDER_DIST: F.border_distance(pred_boxes[ut], W, H),
-                     F.CROWDING: F.crowding(iou[ut]), F.BOX_SIZE: F.box_size(pred_boxes[ut], W, H)})
-        feat_u = F.assemble(ut.numel(), cols, dt, dev)
-        act_u = self._decide(UNMATCHED_TRACK, feat_u)
+        ut = np.flatnonzero(free_t)
+        feat_u = F.set_defaults(track_rows[ut])
+        iou_u = iou[ut]
+        feat_u[:, F.BOX_IOU] = iou_u.max(1) if n else 0.0
+        feat_u[:, F.BORDER_DIST] = F.border_distance(pred_boxes[ut], W, H)
+        feat_u[:, F.CROWDING] = F.crowding(iou_u)
+        feat_u[:, F.BOX_SIZE] = F.box_size(pred_boxes[ut], W, H)
+        ask_u, act_u, a_u = yield from self._ask(UNMATCHED_TRACK, feat_u, tr.id[ut], np.full(ut.size, -1, np.int64),
+                                                    pred_boxes[ut])
 
         # unmatched detections (not in any candidate pair)
-        free_d = torch.ones(n, dtype=torch.bool, device=dev)
+        free_d = np.ones(n, bool)
         free_d[di] = False
-        ud = free_d.nonzero(as_tuple=True)[0]
-        cols = {F.DET_SCORE: scores[ud], F.BOX_IOU: iou[:, ud].amax(0) if t else 0.0,
-                F.BORDER_DIST: F.border_distance(boxes[ud], W, H), F.CROWDING: det_crowd[ud],
-                F.BOX_SIZE: F.box_size(boxes[ud], W, H)}
-        feat_d = F.assemble(ud.numel(), cols, dt, dev)
-        act_d = self._decide(UNMATCHED_DETECTION, feat_d)
+        ud = np.flatnonzero(free_d)
+        feat_d = F.set_defaults(det_rows[ud])
+        feat_d[:, F.BOX_IOU] = iou[:, ud].max(0) if t else 0.0
+        ask_d, act_d, a_d = yield from self._ask(UNMATCHED_DETECTION, feat_d, np.full(ud.size, -1, np.int64), ud,
+                                                    np.full((ud.size, 4), np.nan))
 
         # (e) apply: update
         up_t, up_d = ti[accepted], di[accepted]
-        mean, cov = tr.mean.clone(), tr.cov.clone()
-        mean[up_t], cov[up_t] = self.motion.update(mean[up_t], cov[up_t], xyxy_to_cxcywh(boxes[up_d]))
-        hits, streak, tsu = tr.hits.clone(), tr.hit_streak.clone(), tr.time_since_update.clone()
-        score, state = tr.score.clone(), tr.state.clone()
+        mean[up_t], cov[up_t] = motion.update_np(mean[up_t], cov[up_t], xyxy_to_cxcywh(boxes[up_d]))
+        hits, streak, score, state = tr.hits.copy(), tr.hit_streak.copy(), tr.score.copy(), tr.state.copy()
         hits[up_t] += 1
         streak[up_t] += 1
         tsu[up_t] = 0
         score[up_t] = scores[up_d]
         st = state[up_t]
-        st = torch.where(st == TrackState.LOST, int(TrackState.TRACKED), st)
-        st = torch.where((st == TrackState.TENTATIVE) & (hits[up_t] >= cfg.min_hits), int(TrackState.TRACKED), st)
-        state[up_t] = st
-        has_mask, track_mask = tr.has_mask.clone(), tr.mask
-        if masks is not None and up_t.numel():
-            if track_mask is None:
-                track_mask = torch.zeros(t, *masks.shape[1:], dtype=torch.bool, device=dev)
-            elif track_mask.shape[1:] != masks.shape[1:]:
-                raise ValueError(f"Tracker.step (frame {self.frame_id}): masks are {tuple(masks.shape[1:])}, "
-                                 f"earlier frames' were {tuple(track_mask.shape[1:])}")
-            track_mask = track_mask.clone()
+        state[up_t[(st == LOST) | ((st == TENTATIVE) & (hits[up_t] >= cfg.min_hits))]] = TRACKED
+        has_mask, track_mask = tr.has_mask, tr.mask
+        if masks is not None and up_t.size:
+            track_mask = np.zeros((t, *masks.shape[1:]), bool) if track_mask is None else track_mask.copy()
             track_mask[up_t] = masks[up_d]
+            has_mask = has_mask.copy()
             has_mask[up_t] = True
-        last_det = torch.full((t,), -1, **long)
+        last_det = np.full(t, -1, np.int64)
         last_det[up_t] = up_d
         # coast / terminate
-        coast = ut[act_u == UnmatchedTrackAction.COAST]
+        coast = ut[a_u == COAST]
         streak[coast] = 0
-        state[coast] = torch.where(state[coast] == TrackState.TRACKED, int(TrackState.LOST), state[coast])
-        keep = torch.ones(t, dtype=torch.bool, device=dev)
-        keep[ut[act_u == UnmatchedTrackAction.TERMINATE]] = False
-        ids_before = tr.id
-        tr = tr.replace(mean=mean, cov=cov, hits=hits, hit_streak=streak, time_since_update=tsu, score=score,
-                        state=state, has_mask=has_mask, mask=track_mask).select(keep)
-        last_det = last_det[keep]
+        state[coast] = np.where(state[coast] == TRACKED, LOST, state[coast])
+        keep = np.ones(t, bool)
+        keep[ut[a_u == TERMINATE]] = False
+        new = TrackArrays(id=tr.id, state=state, mean=mean, cov=cov, age=age, hits=hits, hit_streak=streak,
+                          time_since_update=tsu, score=score, start_frame=tr.start_frame, has_mask=has_mask,
+                          mask=track_mask)
+        if not keep.all():
+            new, last_det = new.select(keep), last_det[keep]
         # start
-        start_d = ud[act_d == UnmatchedDetectionAction.START]
-        k = start_d.numel()
-        new_ids = torch.arange(self.next_id, self.next_id + k, **long)
-        self.next_id += k
+        start_d = ud[a_d == START]
+        k = start_d.size
+        new_ids = np.arange(self.next_id, self.next_id + k, dtype=np.int64)
         if k:
-            confirmed = cfg.min_hits <= 1 or (cfg.activate_first_frame and self.frame_id == 1)
-            m0, c0 = self.motion.initiate(xyxy_to_cxcywh(boxes[start_d]))
-            zeros = torch.zeros(k, **long)
-            new = TrackTable(
-                id=new_ids, state=torch.full((k,), int(TrackState.TRACKED if confirmed else TrackState.TENTATIVE),
-                                             **long),
-                mean=m0, cov=c0, age=zeros, hits=zeros + 1, hit_streak=zeros + 1, time_since_update=zeros,
-                score=scores[start_d], start_frame=zeros + self.frame_id,
-                has_mask=torch.full((k,), masks is not None, dtype=torch.bool, device=dev),
+            confirmed = cfg.min_hits <= 1 or (cfg.activate_first_frame and frame == 1)
+            m0, c0 = motion.initiate_np(xyxy_to_cxcywh(boxes[start_d]))
+            zeros = np.zeros(k, np.int64)
+            born = TrackArrays(
+                id=new_ids, state=np.full(k, TRACKED if confirmed else TENTATIVE, np.int64), mean=m0, cov=c0,
+                age=zeros, hits=zeros + 1, hit_streak=zeros + 1, time_since_update=zeros, score=scores[start_d],
+                start_frame=zeros + frame, has_mask=np.full(k, masks is not None),
                 mask=masks[start_d] if masks is not None else None)
-            tr = tr.cat(new)
-            last_det = torch.cat([last_det, start_d])
-        self.tracks = tr
+            new, last_det = new.cat(born), np.concatenate([last_det, start_d])
+
+        # commit
+        if self._version != version:
+            raise RuntimeError(f"Tracker.decisions (frame {frame}): the tracker was reset or moved on to "
+                               "another frame while this one waited for its decisions")
+        self._tracks, self._table = new, None
+        self.frame_id, self.next_id = frame, self.next_id + k
+        self._version += 1
 
         # (f) outputs and record
-        d_ids = torch.full((ud.numel(),), -1, **long)
-        d_ids[act_d == UnmatchedDetectionAction.START] = new_ids
-        nan_boxes = torch.full((ud.numel(), 4), float("nan"), dtype=dt, device=dev)
+        d_ids = np.full(ud.size, -1, np.int64)
+        d_ids[a_d == START] = new_ids
         record = DecisionRecord(
-            frame=self.frame_id,
-            matched=Decision(MATCHED, feat_m, act_m, ids_before[ti], di, pred_boxes[ti]),
-            unmatched_track=Decision(UNMATCHED_TRACK, feat_u, act_u, ids_before[ut],
-                                     torch.full((ut.numel(),), -1, **long), pred_boxes[ut]),
-            unmatched_detection=Decision(UNMATCHED_DETECTION, feat_d, act_d, d_ids, ud, nan_boxes))
-        out = (tr.state == TrackState.TRACKED) & (tr.time_since_update == 0)
-        return FrameResult(frame=self.frame_id, ids=tr.id[out], boxes=self.motion.boxes_xyxy(tr.mean[out]),
-                           scores=tr.score[out], det_index=last_det[out], record=record)
+            frame=frame,
+            matched=Decision(MATCHED, ask_m.features, act_m, ask_m.track_id, ask_m.det_index,
+                             self._real(pred_boxes[ti])),
+            unmatched_track=Decision(UNMATCHED_TRACK, ask_u.features, act_u, ask_u.track_id, ask_u.det_index,
+                                     self._real(pred_boxes[ut])),
+            unmatched_detection=Decision(UNMATCHED_DETECTION, ask_d.features, act_d, self._long(d_ids),
+                                         ask_d.det_index, self._real(np.full((ud.size, 4), np.nan))))
+        reported = (new.state == TRACKED) & (new.time_since_update == 0)
+        if cfg.report_lost:
+            reported |= new.state == LOST
+        out = np.flatnonzero(reported)
+        return FrameResult(frame=frame, ids=self._long(new.id[out]), boxes=self._real(motion.boxes_xyxy_np(
+            new.mean[out])), scores=self._real(new.score[out]), det_index=self._long(last_det[out]), record=record)
