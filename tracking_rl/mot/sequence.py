@@ -1,0 +1,41 @@
+"""``Sequence``: one MOT sequence as the tracker and the metrics see it (simulated or read from disk)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from tracking_rl.data.tracks import Tracks
+
+
+@dataclass(eq=False)
+class Sequence:
+    """One sequence of ``num_frames`` frames (1-based) of ``width x height`` images.
+
+    * ``gt``: ground truth, one row per (frame, target): ``frame``, ``id`` (>= 1), ``xywh`` (amodal box; it may
+      reach outside the image), ``visibility`` in [0, 1], ``score`` = the MOTChallenge *consider* flag: 1 =
+      evaluated, 0 = ignored (the metrics drop the row and any prediction matched to it at IoU >= 0.5);
+      ``category`` the class code (1 for simulated targets).
+    * ``detections``: the detector's output, ``frame``, ``xywh``, ``score`` (``id`` = -1).
+    * ``ignore``: ignored regions (``frame``, ``xywh``), VisDrone / UAVDT; ``None`` if the format has none.
+    * ``classes``: the evaluated category codes (``None``: every category in ``gt``).
+    * ``detect_seconds``: the detector's wall time over the frames, when detections came from a detector
+      run here (``data.detections=detector``); 0 for files and simulated detections.
+    """
+
+    name: str
+    width: int
+    height: int
+    num_frames: int
+    gt: Tracks
+    detections: Tracks
+    ignore: Tracks | None = None
+    classes: tuple[int, ...] | None = None
+    detect_seconds: float = 0.0
+
+    def frame_detections(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per frame ``1 .. num_frames``: ``(boxes_xyxy [N, 4], scores [N])`` (input of ``run_tracker``)."""
+        from tracking_rl.tracking.runner import detections_from_tracks
+
+        return detections_from_tracks(self.detections, self.num_frames)
