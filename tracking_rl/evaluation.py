@@ -53,6 +53,10 @@ def evaluate_policy(cfg, actor, episodes: int | None = None, seed: int | None = 
     """Metrics (flat numbers, for ``eval.json``) and traces (for plots) of ``actor`` on held-out episodes."""
     episodes = int(cfg.eval.episodes if episodes is None else episodes)
     seed = int(cfg.eval.seed if seed is None else seed)
+    if cfg.task.name == "mot":
+        from tracking_rl.mot.evaluation import evaluate_mot_policy
+
+        return evaluate_mot_policy(cfg, actor, episodes, seed)
     td, env = rollout(cfg, actor, episodes, seed)
     done = td.get(("next", "done")).squeeze(-1)
     terminated = td.get(("next", "terminated")).squeeze(-1)

@@ -1,4 +1,4 @@
-"""``make_env``: the environment and transform chain for ``task=ibvs``, ``task=occlusion`` or ``task=gym``."""
+"""``make_env``: the environment and transform chain for ``task=ibvs``, ``occlusion``, ``gym`` or ``mot``."""
 from __future__ import annotations
 
 from omegaconf import DictConfig, OmegaConf
@@ -6,7 +6,7 @@ from torchrl.envs import Compose, EnvBase, InitTracker, RewardSum, TransformedEn
 
 from envs.config import ConfigError
 
-TASKS = ("ibvs", "occlusion", "gym")
+TASKS = ("ibvs", "occlusion", "gym", "mot")
 
 
 def _sim_node(cfg: DictConfig, num_envs: int) -> dict:
@@ -91,6 +91,17 @@ def make_gym_env(cfg: DictConfig, num_envs: int, seed: int) -> TransformedEnv:
     return env
 
 
+def make_mot_env(cfg: DictConfig, num_envs: int, seed: int) -> TransformedEnv:
+    """One decision per step (``tracking_rl.mot.env``); sequences from ``tracking_rl.mot.sources``."""
+    from tracking_rl.mot.env import MOTDecisionEnv
+    from tracking_rl.mot.evaluation import association_config, reward_config
+    from tracking_rl.mot.sources import train_stream
+
+    base = MOTDecisionEnv(train_stream(cfg, seed), num_envs, tracker_config=association_config(cfg.task),
+                          reward=reward_config(cfg.task), device=cfg.device)
+    return TransformedEnv(base, Compose(RewardSum(), InitTracker()))
+
+
 def make_env(cfg: DictConfig, num_envs: int | None = None, seed: int | None = None) -> EnvBase:
     """Build the environment ``cfg.task`` names with ``num_envs`` copies (default ``env.num_envs``)."""
     n = int(cfg.env.num_envs if num_envs is None else num_envs)
@@ -102,4 +113,6 @@ def make_env(cfg: DictConfig, num_envs: int | None = None, seed: int | None = No
         return make_ibvs_env(cfg, n, seed)
     if name == "gym":
         return make_gym_env(cfg, n, seed)
+    if name == "mot":
+        return make_mot_env(cfg, n, seed)
     raise ConfigError(f"task.name: expected one of {TASKS}, got {name!r}")

@@ -1,0 +1,21 @@
+# python -m tracking_rl.mot.evaluate: MOT trackers on identical detections, scored with TrackEval.
+defaults:
+  - config
+  - override task: mot
+  - override scene: table4
+  - override algo: dddqn
+  - _self_
+
+tracker: bytetrack         # rl | bytetrack | supervision, or a list: tracker=[rl,bytetrack,supervision]
+checkpoint: null           # tracker=rl: a task=mot training checkpoint (checkpoints/final.pt)
+objective: HOTA
+eval:
+  episodes: 20             # held-out simulated sequences (a data set's eval_split is used whole)
+  seed: 100_000
+
+hydra:
+  run:
+    dir: outputs/mot_evaluate/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: outputs/mot_evaluate_sweeps/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}

@@ -1,0 +1,113 @@
+"""``python -m tracking_rl.mot.evaluate``: run MOT trackers over held-out sequences and score them.
+
+    python -m tracking_rl.mot.evaluate                                     # ByteTrack rules on 20 table4 sequences
+    python -m tracking_rl.mot.evaluate tracker=[rl,bytetrack,supervision] checkpoint=PATH/final.pt
+    python -m tracking_rl.mot.evaluate tracker=bytetrack data=visdrone data.root=PATH data.detections=DETS
+
+Every tracker sees identical detections. For each tracker the run directory gets ``<tracker>/<seq>.txt``
+(MOTChallenge results, 1-based frames) and, in ``eval.json``, TrackEval's HOTA, DetA, AssA, MOTA, MOTP,
+IDF1, IDSW, Frag ... combined over the sequences and per sequence, the decision rewards and accuracy, and the
+frames per second of each stage (``fps_association``, ``fps_agent``, ``fps_tracker``; ``fps_detection`` when a
+detector runs). With one tracker the keys are plain (``HOTA``); with several they are ``<tracker>/HOTA``,
+and ``report.md`` tabulates them. Simulated sequences are also written as MOTChallenge folders under
+``sequences/`` (``seqinfo.ini``, ``gt/gt.txt``, ``det/det.txt``), so other tools can score the same data.
+With ``tracker=rl`` the agent and its task settings come from ``checkpoint``; overrides on the command line
+(``task.fusion.alpha=0.5``) replace those parts.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig, ListConfig
+
+from envs.config import ConfigError
+from tracking_rl.config import run_dir
+from tracking_rl.mot.evaluation import TRACKERS, run_tracker_on, score
+from tracking_rl.mot.sources import data_config, eval_sequences
+
+log = logging.getLogger("tracking_rl.mot.evaluate")
+HEADLINE = ("HOTA", "DetA", "AssA", "MOTA", "MOTP", "IDF1", "IDSW", "Frag", "FP", "FN", "decision_accuracy",
+            "fps_tracker")
+
+
+def tracker_names(value) -> list[str]:
+    names = list(value) if isinstance(value, (list, tuple, ListConfig)) else [str(value)]
+    bad = [n for n in names if n not in TRACKERS]
+    if bad or not names:
+        raise ConfigError(f"tracker: expected one or more of {TRACKERS}, got {names!r}")
+    return names
+
+
+def write_sequences(sequences, out: Path) -> None:
+    from tracking_rl.data.mot import SeqInfo, write_mot_det, write_mot_gt, write_seqinfo
+
+    for seq in sequences:
+        d = out / seq.name
+        (d / "gt").mkdir(parents=True, exist_ok=True)
+        (d / "det").mkdir(exist_ok=True)
+        write_seqinfo(d / "seqinfo.ini", SeqInfo(name=seq.name, frame_rate=30.0, seq_length=seq.num_frames,
+                                                 im_width=seq.width, im_height=seq.height))
+        write_mot_gt(d / "gt" / "gt.txt", seq.gt)
+        write_mot_det(d / "det" / "det.txt", seq.detections)
+
+
+def report_table(results: dict[str, dict]) -> str:
+    keys = [k for k in HEADLINE if any(k in r for r in results.values())]
+    lines = ["| tracker | " + " | ".join(keys) + " |", "|---" * (len(keys) + 1) + "|"]
+    for name, r in results.items():
+        cells = [f"{r[k]:.3f}" if isinstance(r.get(k), float) and abs(r[k]) < 10 else
+                 (f"{r[k]:.0f}" if k in r else "") for k in keys]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def evaluate(cfg: DictConfig, out: Path, overrides: list[str] | None = None) -> dict:
+    names = tracker_names(cfg.tracker)
+    actor, rl_cfg = None, cfg
+    if "rl" in names:
+        if not cfg.get("checkpoint"):
+            raise ConfigError("checkpoint: tracker=rl needs a trained agent (checkpoint=outputs/.../checkpoints/final.pt)")
+        from tracking_rl import checkpoint as ckpt
+        from tracking_rl.evaluate import EVAL_ONLY, load_agent, merged_config
+
+        payload = ckpt.load(cfg.checkpoint)
+        keep = [o for o in (overrides or []) if not o.startswith((*EVAL_ONLY, "tracker"))]
+        rl_cfg = merged_config(payload["config"], cfg, keep)
+        if rl_cfg.task.name != "mot":
+            raise ConfigError(f"checkpoint: {cfg.checkpoint} was trained on task={rl_cfg.task.name}, not mot")
+        agent, rl_cfg = load_agent(cfg.checkpoint, rl_cfg, payload)
+        actor = agent.actor
+    sequences = eval_sequences(cfg, int(cfg.eval.episodes), int(cfg.eval.seed))
+    if data_config(cfg) is None:
+        write_sequences(sequences, out / "sequences")
+    results = {}
+    for name in names:
+        preds, stats = run_tracker_on(rl_cfg if name == "rl" else cfg, name, sequences, actor)
+        from tracking_rl.data.mot import write_mot_results
+
+        (out / name).mkdir(parents=True, exist_ok=True)
+        for seq_name, tracks in preds.items():
+            write_mot_results(out / name / f"{seq_name}.txt", tracks)
+        results[name] = score(sequences, preds, stats)
+        log.info("%s: %s", name, {k: results[name].get(k) for k in HEADLINE})
+    flat = results[names[0]] if len(names) == 1 else {f"{n}/{k}": v for n, r in results.items() for k, v in r.items()}
+    (out / "eval.json").write_text(json.dumps(flat, indent=2, sort_keys=True))
+    (out / "report.md").write_text(f"# MOT evaluation: {len(sequences)} sequences\n\n" + report_table(results))
+    return flat
+
+
+@hydra.main(config_path="../../conf", config_name="mot_evaluate", version_base="1.3")
+def main(cfg: DictConfig) -> float:
+    from hydra.core.hydra_config import HydraConfig
+
+    flat = evaluate(cfg, run_dir(), list(HydraConfig.get().overrides.task))
+    key = cfg.objective if cfg.objective in flat else next((k for k in flat if k.endswith(f"/{cfg.objective}")), None)
+    return float(flat[key]) if key else float("nan")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,96 @@
+"""Where the MOT task's sequences come from: the simulator (``scene.mot`` + ``task.detector``) or a data set.
+
+* training: :func:`train_stream` gives ``next_sequence(i)`` for the decision environment, an endless stream;
+* validation / test: :func:`eval_sequences` gives a fixed list.
+
+Simulated sequence ``i`` is the scene of seed ``i`` (``envs.mot_scene.simulate``) with the detector noise of
+seed ``i``, so a sequence is a function of its index alone. Index ranges: training ``TRAIN_OFFSET + seed *
+TRAIN_STRIDE + k``, validation from ``eval.val_seed``, test from ``eval.seed`` (disjoint by construction for
+seeds below 100). A data set plays its ``train_split`` in a seeded random order, epoch after epoch, and is
+evaluated on its ``eval_split``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from envs.config import ConfigError
+from tracking_rl.mot.sequence import Sequence
+
+TRAIN_OFFSET = 1_000_000
+TRAIN_STRIDE = 100_000
+
+
+def data_config(cfg: DictConfig):
+    """``cfg.data`` when a data set is selected (``data=<format>``), else ``None`` (the simulator)."""
+    return OmegaConf.select(cfg, "data", default=None)
+
+
+def scene_config(cfg: DictConfig) -> dict:
+    node = OmegaConf.select(cfg, "scene.mot", default=None)
+    if node is None:
+        name = OmegaConf.select(cfg, "scene.name", default=None) or "the selected scene"
+        raise ConfigError(f"scene: task=mot needs a scene with a 'mot' section (scene=table4 | mot_crowd), "
+                          f"{name} has none")
+    return OmegaConf.to_container(node, resolve=True)
+
+
+def detector_config(cfg: DictConfig) -> dict:
+    return OmegaConf.to_container(cfg.task.detector, resolve=True)
+
+
+def simulated(cfg: DictConfig, index: int, name: str | None = None) -> Sequence:
+    """Simulated sequence number ``index`` (scene and detection noise seeded by ``index``)."""
+    from envs.mot_scene import simulate
+    from tracking_rl.mot.detections import detect
+
+    seq = simulate(scene_config(cfg), 1, seed=int(index))[0]
+    seq = detect([seq], detector_config(cfg), seed=int(index))[0]
+    seq.name = name or f"sim{index:07d}"
+    return seq
+
+
+def frame_predictor(cfg: DictConfig):
+    """The chain's detector when ``data.detections=detector`` (else ``None``)."""
+    data = data_config(cfg)
+    if data is None or data.get("detections") != "detector":
+        return None
+    from tracking_rl.tasks.perception import make_predictor
+
+    if cfg.perception.backend not in ("nano", "ultralytics"):
+        raise ConfigError(f"data.detections=detector: needs perception=nano | ultralytics, got "
+                          f"perception.backend={cfg.perception.backend}")
+    return make_predictor(cfg.perception)
+
+
+def train_stream(cfg: DictConfig, seed: int):
+    """``next_sequence(i)`` for the training environment (``i`` counts from 0)."""
+    data = data_config(cfg)
+    if data is None:
+        base = TRAIN_OFFSET + int(seed) * TRAIN_STRIDE
+        scene_config(cfg)  # fail now, not at the first reset
+        return lambda i: simulated(cfg, base + i)
+    from tracking_rl.mot.datasets import load_split
+
+    sequences = load_split(data, "train", frame_predictor(cfg))
+    rng = np.random.default_rng(int(seed))
+    orders: list[np.ndarray] = []
+
+    def next_sequence(i: int) -> Sequence:
+        epoch, k = divmod(int(i), len(sequences))
+        while len(orders) <= epoch:
+            orders.append(rng.permutation(len(sequences)))
+        return sequences[int(orders[epoch][k])]
+
+    return next_sequence
+
+
+def eval_sequences(cfg: DictConfig, count: int, seed: int) -> list[Sequence]:
+    """``count`` simulated sequences from index ``seed`` on, or the data set's ``eval_split`` (all of it)."""
+    data = data_config(cfg)
+    if data is None:
+        return [simulated(cfg, int(seed) + k) for k in range(int(count))]
+    from tracking_rl.mot.datasets import load_split
+
+    return load_split(data, "eval", frame_predictor(cfg))
