@@ -121,7 +121,12 @@ class SimConfig:
         return self
 
 
-def _build(cls, node: Mapping[str, Any] | None, prefix: str):
+def build_dataclass(cls, node: Mapping[str, Any] | None, prefix: str, convert=None):
+    """``cls(**node)`` for a (nested) mapping, with ``ConfigError`` naming ``<prefix>.<key>``: a key ``cls`` has
+    no field for, a non-mapping node, or a ``ValueError`` of ``cls``. A field whose default is a dataclass
+    (``field(default_factory=SubConfig)``) is built from its sub-mapping the same way; every other value goes
+    through ``convert(cls, key, value, full_key)`` when given (the caller's parsing of pairs, types ...).
+    ``None`` gives ``cls()``; a ``cls`` instance is returned as it is."""
     if node is None:
         return cls()
     if dataclasses.is_dataclass(node):
@@ -131,18 +136,14 @@ def _build(cls, node: Mapping[str, Any] | None, prefix: str):
     fields = {f.name: f for f in dataclasses.fields(cls)}
     kwargs = {}
     for key, value in node.items():
+        full = f"{prefix}.{key}"
         if key not in fields:
-            raise ConfigError(f"{prefix}.{key}: unknown key; expected one of {sorted(fields)}")
-        sub = {"uav": UAVConfig, "targets": TargetConfig, "camera": Camera, "occluders": OccluderConfig}.get(key) if cls is SimConfig else None
-        if sub is not None:
-            value = _build(sub, value, f"{prefix}.{key}")
-        elif isinstance(fields[key].default, tuple) or "tuple" in str(fields[key].type):
-            try:
-                value = tuple(float(x) for x in value)
-            except TypeError as err:
-                raise ConfigError(f"{prefix}.{key}: expected a [low, high] pair, got {value!r}") from err
-            if len(value) != 2:
-                raise ConfigError(f"{prefix}.{key}: expected a [low, high] pair, got {value!r}")
+            raise ConfigError(f"{full}: unknown key; expected one of {sorted(fields)}")
+        sub = fields[key].default_factory
+        if sub is not dataclasses.MISSING and dataclasses.is_dataclass(sub):
+            value = build_dataclass(sub, value, full, convert)
+        elif convert is not None:
+            value = convert(cls, key, value, full)
         kwargs[key] = value
     try:
         return cls(**kwargs)
@@ -150,12 +151,30 @@ def _build(cls, node: Mapping[str, Any] | None, prefix: str):
         raise ConfigError(f"{prefix}: {err}") from err
 
 
+def as_container(node):
+    """An OmegaConf node as a plain container (other values unchanged)."""
+    if node is not None and hasattr(node, "items") and not isinstance(node, dict):
+        from omegaconf import OmegaConf
+
+        return OmegaConf.to_container(node, resolve=True)
+    return node
+
+
+def _sim_value(cls, key: str, value, full: str):
+    """``SimConfig`` values: a tuple-typed field is a ``[low, high]`` pair of numbers."""
+    f = next(f for f in dataclasses.fields(cls) if f.name == key)
+    if isinstance(f.default, tuple) or "tuple" in str(f.type):
+        try:
+            value = tuple(float(x) for x in value)
+        except TypeError as err:
+            raise ConfigError(f"{full}: expected a [low, high] pair, got {value!r}") from err
+        if len(value) != 2:
+            raise ConfigError(f"{full}: expected a [low, high] pair, got {value!r}")
+    return value
+
+
 def sim_config(node: Mapping[str, Any] | SimConfig | None = None, prefix: str = "env") -> SimConfig:
     """Build and validate a ``SimConfig`` from a (possibly nested) mapping."""
     if isinstance(node, SimConfig):
         return node.validate(prefix)
-    if node is not None and hasattr(node, "items") and not isinstance(node, dict):
-        from omegaconf import OmegaConf
-
-        node = OmegaConf.to_container(node, resolve=True)
-    return _build(SimConfig, node, prefix).validate(prefix)
+    return build_dataclass(SimConfig, as_container(node), prefix, _sim_value).validate(prefix)

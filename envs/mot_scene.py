@@ -25,7 +25,6 @@ simulation itself is then batched over sequences x targets (a Python loop over f
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -34,7 +33,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from envs.config import ConfigError
+from envs.config import ConfigError, as_container, build_dataclass
 from tracking_rl.data.tracks import Tracks
 from tracking_rl.mot.sequence import Sequence
 
@@ -71,11 +70,7 @@ class MOTSceneConfig:
         """Build and validate from a (nested) mapping or an OmegaConf node; unknown keys raise ``ConfigError``."""
         if isinstance(node, MOTSceneConfig):
             return node.validate(prefix)
-        if node is not None and hasattr(node, "items") and not isinstance(node, dict):
-            from omegaconf import OmegaConf
-
-            node = OmegaConf.to_container(node, resolve=True)
-        return _build(cls, node, prefix).validate(prefix)
+        return build_dataclass(cls, as_container(node), prefix, _scene_value).validate(prefix)
 
     def validate(self, prefix: str = PREFIX) -> MOTSceneConfig:
         """Raise ``ConfigError`` naming ``<prefix>.<key>`` and what was expected for any out-of-range value."""
@@ -113,32 +108,21 @@ def _pair(value, key: str) -> tuple[float, float]:
     return out
 
 
-def _build(cls, node: Mapping[str, Any] | None, prefix: str):
-    if node is None:
-        return cls()
-    if not isinstance(node, Mapping):
-        raise ConfigError(f"{prefix}: expected a mapping of {cls.__name__} fields, got {type(node).__name__}")
-    fields = {f.name for f in dataclasses.fields(cls)}
-    kwargs = {}
-    for key, value in node.items():
-        full = f"{prefix}.{key}"
-        if key not in fields:
-            raise ConfigError(f"{full}: unknown key; expected one of {sorted(fields)}")
-        if cls is MOTSceneConfig and key == "occluders":
-            value = _build(MOTOccluderConfig, value, full)
-        elif key == "size_px" and cls is MOTOccluderConfig:
-            try:
-                value = tuple(_pair(r, full) for r in value)
-            except TypeError as err:
-                raise ConfigError(f"{full}: expected [[w_lo, w_hi], [h_lo, h_hi]], got {value!r}") from err
-            if len(value) != 2:
-                raise ConfigError(f"{full}: expected [[w_lo, w_hi], [h_lo, h_hi]], got {value!r}")
-        elif key == "size_px":
-            value = _pair(value, full)
-        elif isinstance(value, str):
-            raise ConfigError(f"{full}: expected a number, got {value!r}")
-        kwargs[key] = value
-    return cls(**kwargs)
+def _scene_value(cls, key: str, value, full: str):
+    """Scene values: ``size_px`` pairs (``[[w_lo, w_hi], [h_lo, h_hi]]`` for occluders), numbers elsewhere."""
+    if key == "size_px" and cls is MOTOccluderConfig:
+        try:
+            value = tuple(_pair(r, full) for r in value)
+        except TypeError as err:
+            raise ConfigError(f"{full}: expected [[w_lo, w_hi], [h_lo, h_hi]], got {value!r}") from err
+        if len(value) != 2:
+            raise ConfigError(f"{full}: expected [[w_lo, w_hi], [h_lo, h_hi]], got {value!r}")
+        return value
+    if key == "size_px":
+        return _pair(value, full)
+    if isinstance(value, str):
+        raise ConfigError(f"{full}: expected a number, got {value!r}")
+    return value
 
 
 #: named configs. ``table4``: the seed's Table 4 (10 objects, 100 x 100 px, 10 px/frame, 100 frames, 20% object

@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from envs.config import ConfigError
+from envs.config import ConfigError, as_container, build_dataclass
 from tracking_rl.data.table import MISSING
 from tracking_rl.data.tracks import Tracks
 from tracking_rl.mot.sequence import Sequence
@@ -79,11 +79,7 @@ class NoisyDetectorConfig:
         """Build and validate from a (nested) mapping or an OmegaConf node; unknown keys raise ``ConfigError``."""
         if isinstance(node, NoisyDetectorConfig):
             return node.validate(prefix)
-        if node is not None and hasattr(node, "items") and not isinstance(node, dict):
-            from omegaconf import OmegaConf
-
-            node = OmegaConf.to_container(node, resolve=True)
-        return _build(cls, node, prefix).validate(prefix)
+        return build_dataclass(cls, as_container(node), prefix, _detector_value).validate(prefix)
 
     def validate(self, prefix: str = PREFIX) -> NoisyDetectorConfig:
         """Raise ``ConfigError`` naming ``<prefix>.<key>`` and what was expected for any out-of-range value."""
@@ -110,28 +106,16 @@ class NoisyDetectorConfig:
         return self
 
 
-def _build(cls, node: Mapping[str, Any] | None, prefix: str):
-    if node is None:
-        return cls()
-    if not isinstance(node, Mapping):
-        raise ConfigError(f"{prefix}: expected a mapping of {cls.__name__} fields, got {type(node).__name__}")
-    fields = {f.name for f in dataclasses.fields(cls)}
-    kwargs = {}
-    for key, value in node.items():
-        full = f"{prefix}.{key}"
-        if key not in fields:
-            raise ConfigError(f"{full}: unknown key; expected one of {sorted(fields)}")
-        if key == "clutter" and cls is NoisyDetectorConfig:
-            value = _build(ClutterConfig, value, full)
-        elif key in ("fp_score_beta", "fp_size_px") and value is not None:
-            try:
-                value = tuple(float(x) for x in value)
-            except (TypeError, ValueError) as err:
-                raise ConfigError(f"{full}: expected a pair of numbers, got {value!r}") from err
-        elif isinstance(value, (str, list, tuple, Mapping)):
-            raise ConfigError(f"{full}: expected a number, got {value!r}")
-        kwargs[key] = value
-    return cls(**kwargs)
+def _detector_value(cls, key: str, value, full: str):
+    """Detector values: ``fp_score_beta`` / ``fp_size_px`` pairs of numbers (or null), numbers elsewhere."""
+    if key in ("fp_score_beta", "fp_size_px") and value is not None:
+        try:
+            return tuple(float(x) for x in value)
+        except (TypeError, ValueError) as err:
+            raise ConfigError(f"{full}: expected a pair of numbers, got {value!r}") from err
+    if isinstance(value, (str, list, tuple, Mapping)):
+        raise ConfigError(f"{full}: expected a number, got {value!r}")
+    return value
 
 
 @dataclass(eq=False)

@@ -58,9 +58,9 @@ def write_sequences(sequences, out: Path) -> None:
 def report_table(results: dict[str, dict]) -> str:
     keys = [k for k in HEADLINE if any(k in r for r in results.values())]
     lines = ["| tracker | " + " | ".join(keys) + " |", "|---" * (len(keys) + 1) + "|"]
+    counts = {"IDSW", "Frag", "FP", "FN", "fps_tracker"}
     for name, r in results.items():
-        cells = [f"{r[k]:.3f}" if isinstance(r.get(k), float) and abs(r[k]) < 10 else
-                 (f"{r[k]:.0f}" if k in r else "") for k in keys]
+        cells = ["" if k not in r else f"{r[k]:.0f}" if k in counts else f"{r[k]:.3f}" for k in keys]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
