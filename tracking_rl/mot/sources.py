@@ -73,11 +73,13 @@ def train_stream(cfg: DictConfig, seed: int):
         return lambda i: simulated(cfg, base + i)
     from tracking_rl.mot.datasets import load_split
 
-    sequences = load_split(data, "train", frame_predictor(cfg))
     rng = np.random.default_rng(int(seed))
     orders: list[np.ndarray] = []
+    sequences: list[Sequence] = []  # read at the first reset, not when an agent is merely rebuilt from its specs
 
     def next_sequence(i: int) -> Sequence:
+        if not sequences:
+            sequences.extend(load_split(data, "train", frame_predictor(cfg)))
         epoch, k = divmod(int(i), len(sequences))
         while len(orders) <= epoch:
             orders.append(rng.permutation(len(sequences)))
