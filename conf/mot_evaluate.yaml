@@ -9,6 +9,7 @@ defaults:
 tracker: bytetrack         # rl | bytetrack | supervision, or a list: tracker=[rl,bytetrack,supervision]
 checkpoint: null           # tracker=rl: a task=mot training checkpoint (checkpoints/final.pt)
 objective: HOTA
+motmetrics: true           # also py-motmetrics' overall MOTA / MOTP / IDF1 / IDSW (motmetrics/<name> in eval.json)
 eval:
   episodes: 20             # held-out simulated sequences (a data set's eval_split is used whole)
   seed: 100_000

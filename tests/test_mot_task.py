@@ -83,6 +83,10 @@ def test_mot_evaluate_app_writes_results_and_reloads_the_agent(compose, tmp_path
     assert flat["rl/HOTA"] == pytest.approx(results["HOTA"]) and flat["rl/IDF1"] == pytest.approx(results["IDF1"])
     for name in ("rl", "bytetrack", "supervision"):
         assert 0.0 <= flat[f"{name}/HOTA"] <= 1.0
+        # py-motmetrics, fed the same matches, agrees with TrackEval's CLEAR and Identity numbers
+        for key in ("MOTA", "IDF1", "IDSW"):
+            assert flat[f"{name}/motmetrics/{key}"] == pytest.approx(flat[f"{name}/{key}"], abs=1e-9)
+        assert flat[f"{name}/motmetrics/MOTP"] == pytest.approx(1.0 - flat[f"{name}/MOTP"], abs=1e-9)
         files = sorted((out / name).glob("*.txt"))
         assert len(files) == 2
         tracks = read_mot_results(files[0])

@@ -9,7 +9,8 @@ Every tracker sees identical detections. For each tracker the run directory gets
 IDF1, IDSW, Frag ... combined over the sequences and per sequence, the decision rewards and accuracy, and the
 frames per second of each stage (``fps_association``, ``fps_agent``, ``fps_tracker``; ``fps_detection`` when a
 detector runs). With one tracker the keys are plain (``HOTA``); with several they are ``<tracker>/HOTA``,
-and ``report.md`` tabulates them. Simulated sequences are also written as MOTChallenge folders under
+and ``report.md`` tabulates them. ``motmetrics=true`` (default) adds py-motmetrics' overall MOTA, MOTP
+(a distance), IDF1 and IDSW as ``motmetrics/<name>``, an independent check of the TrackEval numbers. Simulated sequences are also written as MOTChallenge folders under
 ``sequences/`` (``seqinfo.ini``, ``gt/gt.txt``, ``det/det.txt``), so other tools can score the same data.
 With ``tracker=rl`` the agent and its task settings come from ``checkpoint``; overrides on the command line
 (``task.fusion.alpha=0.5``) replace those parts.
@@ -93,6 +94,10 @@ def evaluate(cfg: DictConfig, out: Path, overrides: list[str] | None = None) -> 
         for seq_name, tracks in preds.items():
             write_mot_results(out / name / f"{seq_name}.txt", tracks)
         results[name] = score(sequences, preds, stats)
+        if cfg.get("motmetrics", True):
+            from tracking_rl.mot.metrics import motmetrics_overall
+
+            results[name].update(motmetrics_overall(sequences, preds))
         log.info("%s: %s", name, {k: results[name].get(k) for k in HEADLINE})
     flat = results[names[0]] if len(names) == 1 else {f"{n}/{k}": v for n, r in results.items() for k, v in r.items()}
     (out / "eval.json").write_text(json.dumps(flat, indent=2, sort_keys=True))

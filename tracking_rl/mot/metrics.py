@@ -237,3 +237,23 @@ def motmetrics_summary(gt: Tracks, pred: Tracks, **prepare_kwargs) -> dict[str, 
         acc.update(g, p, np.where(sim >= MATCH_IOU - _EPS, 1.0 - sim, np.nan))
     summary = mm.metrics.create().compute(acc, metrics=list(_MOTMETRICS_KEYS.values()), return_dataframe=False)
     return {key: float(summary[name]) for key, name in _MOTMETRICS_KEYS.items()}
+
+
+def motmetrics_overall(sequences, predictions: Mapping[str, Tracks]) -> dict[str, float]:
+    """py-motmetrics' overall MOTA, MOTP (distance), IDF1 and IDSW over many :class:`Sequence` objects: one
+    accumulator over the sequences one after the other, ids kept apart per sequence (so the counts are sums,
+    as TrackEval's combination). Keys ``motmetrics/<name>``; an empty dict when motmetrics is not installed."""
+    try:
+        import motmetrics as mm
+    except ImportError:
+        return {}
+    acc = mm.MOTAccumulator(auto_id=True)
+    for k, seq in enumerate(sequences):
+        data = prepare(seq.gt, predictions[seq.name], num_frames=seq.num_frames, classes=seq.classes,
+                       ignore_regions=seq.ignore)
+        base = (k + 1) * 10_000_000
+        for g, p, sim in zip(data["gt_ids"], data["tracker_ids"], data["similarity_scores"]):
+            acc.update(g + base, p + base, np.where(sim >= MATCH_IOU - _EPS, 1.0 - sim, np.nan))
+    names = {"MOTA": "mota", "MOTP": "motp", "IDF1": "idf1", "IDSW": "num_switches"}
+    summary = mm.metrics.create().compute(acc, metrics=list(names.values()), return_dataframe=False)
+    return {f"motmetrics/{key}": float(summary[name]) for key, name in names.items()}
