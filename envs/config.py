@@ -17,6 +17,16 @@ class ConfigError(ValueError):
     """A configuration value is unknown, missing or out of range."""
 
 
+def requirement(prefix: str):
+    """``need(cond, key, expected, value)``: raise ``ConfigError("<prefix>.<key>: expected ..., got ...")`` unless
+    ``cond`` (the validators' one check)."""
+    def need(cond: bool, key: str, expected: str, value: Any) -> None:
+        if not cond:
+            raise ConfigError(f"{prefix}.{key}: expected {expected}, got {value!r}")
+
+    return need
+
+
 @dataclass
 class UAVConfig:
     v_max_xy: float = 3.0
@@ -81,9 +91,7 @@ class SimConfig:
     occluders: OccluderConfig = field(default_factory=OccluderConfig)
 
     def validate(self, prefix: str = "env") -> "SimConfig":
-        def need(cond: bool, key: str, expected: str, value: Any):
-            if not cond:
-                raise ConfigError(f"{prefix}.{key}: expected {expected}, got {value!r}")
+        need = requirement(prefix)
 
         need(isinstance(self.num_envs, int) and self.num_envs >= 1, "num_envs", "an integer >= 1", self.num_envs)
         need(self.dt > 0, "dt", "a positive time step in seconds", self.dt)

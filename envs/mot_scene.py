@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from envs.config import ConfigError, as_container, build_dataclass
+from envs.config import ConfigError, as_container, build_dataclass, requirement
 from tracking_rl.data.tracks import Tracks
 from tracking_rl.mot.sequence import Sequence
 
@@ -74,9 +74,7 @@ class MOTSceneConfig:
 
     def validate(self, prefix: str = PREFIX) -> MOTSceneConfig:
         """Raise ``ConfigError`` naming ``<prefix>.<key>`` and what was expected for any out-of-range value."""
-        def need(cond: bool, key: str, expected: str, value: Any):
-            if not cond:
-                raise ConfigError(f"{prefix}.{key}: expected {expected}, got {value!r}")
+        need = requirement(prefix)
 
         def is_int(v) -> bool:
             return isinstance(v, (int, np.integer)) and not isinstance(v, bool)

@@ -20,13 +20,13 @@ from tracking_rl.mot.policy import (
 from tracking_rl.mot.rewards import (
     RewardBook,
     RewardConfig,
-    iou_matrix,
     label_detections,
     matched_rewards,
     unmatched_detection_rewards,
     unmatched_track_rewards,
 )
 from tracking_rl.tracking import features as F
+from tracking_rl.tracking.association import box_iou_np
 from tracking_rl.tracking.policy import MATCHED, UNMATCHED_DETECTION, UNMATCHED_TRACK
 
 
@@ -120,7 +120,7 @@ def test_label_detections_is_the_best_one_to_one_assignment_brute_force():
         det[:, 2:] = np.maximum(det[:, 2:], det[:, :2] + 1)
         ids = np.array([11, 12, 13, 14])
         labels = label_detections(det, gt, ids, 0.5)
-        iou = iou_matrix(det, gt)
+        iou = box_iou_np(det, gt)
         best, best_sum = None, -1.0  # brute force over all partial injections det -> gt among pairs IoU >= 0.5
         for perm in itertools.permutations(range(4)):
             pairs = [(d, perm[d]) for d in range(4) if iou[d, perm[d]] >= 0.5]

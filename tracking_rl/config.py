@@ -8,6 +8,14 @@ from omegaconf import DictConfig
 from envs.config import ConfigError
 
 
+def section(cfg: DictConfig, key: str) -> dict:
+    """``cfg.<key>`` (a dotted key) as a plain dict; ``{}`` when absent (e.g. configs saved before the key existed)."""
+    from omegaconf import OmegaConf
+
+    node = OmegaConf.select(cfg, key, default=None)
+    return OmegaConf.to_container(node, resolve=True) if node is not None else {}
+
+
 def run_dir() -> Path:
     """The Hydra run (or sweep job) directory."""
     from hydra.core.hydra_config import HydraConfig

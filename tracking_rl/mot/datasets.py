@@ -36,15 +36,12 @@ def _image_size(data, frame_dir: Path, name: str) -> tuple[int, int]:
     if data.get("image_size"):
         w, h = data.image_size
         return int(w), int(h)
-    images = sorted(p for p in frame_dir.glob("*") if p.suffix.lower() in (".jpg", ".jpeg", ".png"))
-    if not images:
+    from tracking_rl.mot.frame_detector import frame_files, read_frame
+
+    if not frame_dir.is_dir():
         raise FileNotFoundError(f"data: no frames in {frame_dir} to read the image size of sequence {name!r}; "
                                 "set data.image_size=[W,H]")
-    import cv2
-
-    img = cv2.imread(str(images[0]))
-    if img is None:
-        raise ValueError(f"data: cannot read the image {images[0]}")
+    img = read_frame(frame_files(frame_dir)[0])
     return int(img.shape[1]), int(img.shape[0])
 
 

@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from envs.config import ConfigError, as_container, build_dataclass
+from envs.config import ConfigError, as_container, build_dataclass, requirement
 from tracking_rl.data.table import MISSING
 from tracking_rl.data.tracks import Tracks
 from tracking_rl.mot.sequence import Sequence
@@ -83,9 +83,7 @@ class NoisyDetectorConfig:
 
     def validate(self, prefix: str = PREFIX) -> NoisyDetectorConfig:
         """Raise ``ConfigError`` naming ``<prefix>.<key>`` and what was expected for any out-of-range value."""
-        def need(cond: bool, key: str, expected: str, value: Any):
-            if not cond:
-                raise ConfigError(f"{prefix}.{key}: expected {expected}, got {value!r}")
+        need = requirement(prefix)
 
         for key in ("p_detect", "min_visible", "p_duplicate"):
             v = getattr(self, key)

@@ -11,9 +11,10 @@ Trackers (``tracker=``):
 
 from __future__ import annotations
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from envs.config import ConfigError
+from tracking_rl.config import section
 from tracking_rl.mot.play import PlayStats, play_sequence
 from tracking_rl.mot.policy import Fusion, QPolicy, q_network
 from tracking_rl.mot.rewards import RewardBook, RewardConfig
@@ -22,27 +23,22 @@ from tracking_rl.tracking.tracker import Tracker, TrackerConfig
 TRACKERS = ("rl", "bytetrack", "supervision")
 
 
-def _node(task, key: str) -> dict:
-    node = OmegaConf.select(task, key, default=None)
-    return {} if node is None else OmegaConf.to_container(node, resolve=True)
-
-
 def association_config(task) -> TrackerConfig:
     try:
-        return TrackerConfig(**_node(task, "association"))
+        return TrackerConfig(**section(task, "association"))
     except (TypeError, ValueError) as err:
         raise ConfigError(f"task.association: {err}") from err
 
 
 def reward_config(task) -> RewardConfig:
     try:
-        return RewardConfig(**_node(task, "reward"))
+        return RewardConfig(**section(task, "reward"))
     except TypeError as err:
         raise ConfigError(f"task.reward: {err}") from err
 
 
 def fusion_config(task) -> Fusion | None:
-    node = _node(task, "fusion")
+    node = section(task, "fusion")
     if not node.pop("enabled", True):
         return None
     try:
@@ -63,7 +59,7 @@ def make_tracker(cfg: DictConfig, name: str, width: int, height: int, actor=None
         from tracking_rl.tracking.bytetrack import ByteTrackTracker
 
         try:
-            return ByteTrackTracker(width, height, **_node(task, "baseline"))
+            return ByteTrackTracker(width, height, **section(task, "baseline"))
         except TypeError as err:
             raise ConfigError(f"task.baseline: {err}") from err
     if name == "supervision":
@@ -83,7 +79,7 @@ def run_tracker_on(cfg: DictConfig, name: str, sequences, actor=None, with_rewar
 
             t0 = time.perf_counter()
             preds[seq.name] = run_supervision_bytetrack(seq.frame_detections(), width=seq.width, height=seq.height,
-                                                        **_node(cfg.task, "supervision"))
+                                                        **section(cfg.task, "supervision"))
             stats = PlayStats(frames=seq.num_frames)
             stats.seconds["association"] = time.perf_counter() - t0
         else:

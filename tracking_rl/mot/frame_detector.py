@@ -23,16 +23,17 @@ def frame_files(directory: Path) -> list[Path]:
     """The image files of ``directory`` in name order (frame 1 first)."""
     files = sorted(p for p in Path(directory).iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
     if not files:
-        raise FileNotFoundError(f"data.detections=detector: no frames ({', '.join(IMAGE_SUFFIXES)}) in {directory}")
+        raise FileNotFoundError(f"data: no frames ({', '.join(IMAGE_SUFFIXES)}) in {directory}")
     return files
 
 
-def _read(path: Path) -> np.ndarray:
+def read_frame(path: Path) -> np.ndarray:
+    """An image file as an RGB ``[H, W, 3]`` uint8 array."""
     import cv2
 
     img = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if img is None:
-        raise ValueError(f"data.detections=detector: cannot read the image {path}")
+        raise ValueError(f"data: cannot read the image {path}")
     return img[:, :, ::-1]
 
 
@@ -42,7 +43,7 @@ def detect_frames(predictor, files: list[Path], batch: int = 16) -> tuple[Tracks
     frames, boxes, scores, labels = [], [], [], []
     seconds = 0.0
     for start in range(0, len(files), batch):
-        imgs = [_read(p) for p in files[start:start + batch]]
+        imgs = [read_frame(p) for p in files[start:start + batch]]
         if len({im.shape for im in imgs}) != 1:
             raise ValueError(f"data.detections=detector: frames of different sizes in {files[start].parent}")
         x = torch.from_numpy(np.ascontiguousarray(np.stack(imgs))).permute(0, 3, 1, 2).contiguous()

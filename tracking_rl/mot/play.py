@@ -1,7 +1,7 @@
 """Play a tracker over a sequence, frame by frame, timing its stages and (optionally) rewarding its decisions.
 
-:func:`play_sequence` drives ``Tracker.decisions`` with the tracker's own ``policy.decide``, exactly as
-``Tracker.step`` does, so the output equals ``run_tracker``'s; around it, it times the decision calls
+:func:`play_sequence` answers ``Tracker.decisions`` with the tracker's own ``policy.decide`` through
+``answer_decisions``, as ``Tracker.step`` does, so the output equals ``run_tracker``'s; around it, it times the decision calls
 (``agent``) apart from the rest of the step (``association``: prediction, matching, features, track
 bookkeeping) and, given a :class:`~tracking_rl.mot.rewards.RewardBook`, scores every decision as the training
 environment does (the scoring is not timed).
@@ -18,7 +18,8 @@ import torch
 from tracking_rl.data.tracks import Tracks
 from tracking_rl.mot.rewards import RewardBook
 from tracking_rl.mot.sequence import Sequence
-from tracking_rl.tracking.boxes import xyxy_to_xywh
+from tracking_rl.tracking.runner import tracks_from_results
+from tracking_rl.tracking.tracker import answer_decisions
 
 
 @dataclass
@@ -45,43 +46,35 @@ def play_sequence(tracker, sequence: Sequence, book: RewardBook | None = None) -
     :class:`Tracks` (frame, id, xywh, score) and the :class:`PlayStats`."""
     tracker.reset()
     stats = PlayStats()
-    rows = []
-    correct = book.cfg.correct if book is not None else None
+    clock = {"agent": 0.0, "scoring": 0.0}
+
+    def decide(kind, features):
+        t = time.perf_counter()
+        actions = tracker.policy.decide(kind, features)
+        clock["agent"] += time.perf_counter() - t
+        return actions
+
+    def score(pending, actions):
+        t = time.perf_counter()
+        r = book.rewards(pending.kind, pending.track_id, pending.det_index, np.asarray(torch.as_tensor(actions)),
+                         pending.track_box)
+        stats.decisions += len(r)
+        stats.reward += float(r.sum())
+        stats.right += int((r == book.cfg.correct).sum())
+        clock["scoring"] += time.perf_counter() - t
+
+    results = []
     for frame, (boxes, scores) in enumerate(sequence.frame_detections(), start=1):
-        agent = scoring = 0.0
         if book is not None:
             book.begin_frame(frame, boxes)
+        clock.update(agent=0.0, scoring=0.0)
         t0 = time.perf_counter()
-        gen = tracker.decisions(boxes, scores)
-        actions = None
-        while True:
-            try:
-                pending = next(gen) if actions is None else gen.send(actions)
-            except StopIteration as stop:
-                result = stop.value
-                break
-            a0 = time.perf_counter()
-            actions = tracker.policy.decide(pending.kind, pending.features)
-            a1 = time.perf_counter()
-            agent += a1 - a0
-            if book is not None:
-                r = book.rewards(pending.kind, pending.track_id, pending.det_index, np.asarray(torch.as_tensor(actions)),
-                                 pending.track_box)
-                stats.decisions += len(r)
-                stats.reward += float(r.sum())
-                stats.right += int((r == correct).sum())
-                scoring += time.perf_counter() - a1
-        total = time.perf_counter() - t0 - scoring
+        result = answer_decisions(tracker.decisions(boxes, scores), decide, score if book is not None else None)
+        total = time.perf_counter() - t0 - clock["scoring"]
         if book is not None:
             book.end_frame(result.record)
-        stats.seconds["agent"] += agent
-        stats.seconds["association"] += total - agent
+        stats.seconds["agent"] += clock["agent"]
+        stats.seconds["association"] += total - clock["agent"]
         stats.frames += 1
-        if len(result):
-            xywh = xyxy_to_xywh(torch.as_tensor(result.boxes)).to(torch.float64).cpu().numpy()
-            rows.append((np.full(len(result), frame, np.int64), np.asarray(torch.as_tensor(result.ids).cpu()),
-                         xywh.reshape(-1, 4), np.asarray(torch.as_tensor(result.scores, dtype=torch.float64).cpu())))
-    if not rows:
-        return Tracks.empty(), stats
-    f, i, b, s = (np.concatenate(c) for c in zip(*rows))
-    return Tracks(frame=f, id=i, xywh=b, score=s), stats
+        results.append(result)
+    return tracks_from_results(results), stats

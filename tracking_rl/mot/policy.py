@@ -38,25 +38,15 @@ DISCARD = {MATCHED: int(MatchedAction.IGNORE_DETECTION), UNMATCHED_TRACK: int(Un
            UNMATCHED_DETECTION: int(UnmatchedDetectionAction.REJECT)}
 
 
-def encode(kind: str, features: torch.Tensor) -> torch.Tensor:
-    """``[n, OBS_DIM]`` float32: the feature rows with :data:`LOG_COLUMNS` as ``log(1 + max(x, 0))``, the
-    association stage divided by 3, then the one-hot of ``kind`` (order :data:`DECISION_KINDS`)."""
-    if kind not in DECISION_KINDS:
-        raise ValueError(f"encode: unknown decision kind {kind!r}, expected one of {DECISION_KINDS}")
-    x = torch.as_tensor(features, dtype=torch.float32)
-    if x.ndim != 2 or x.shape[1] != F.NUM_FEATURES:
-        raise ValueError(f"encode: features have shape {tuple(x.shape)}, expected [n, {F.NUM_FEATURES}]")
-    out = torch.zeros(x.shape[0], OBS_DIM, dtype=torch.float32, device=x.device)
-    out[:, :F.NUM_FEATURES] = x
-    cols = list(LOG_COLUMNS)
-    out[:, cols] = torch.log1p(x[:, cols].clamp_min(0))
-    out[:, F.STAGE] = x[:, F.STAGE] / 3.0
-    out[:, F.NUM_FEATURES + DECISION_KINDS.index(kind)] = 1.0
-    return out
-
-
 def _np(x) -> np.ndarray:
     return x.detach().cpu().numpy() if isinstance(x, torch.Tensor) else np.asarray(x)
+
+
+def encode(kind: str, features) -> torch.Tensor:
+    """``[n, OBS_DIM]`` float32 tensor: the feature rows with :data:`LOG_COLUMNS` as ``log(1 + max(x, 0))``, the
+    association stage divided by 3, then the one-hot of ``kind`` (order :data:`DECISION_KINDS`); the numbers of
+    :func:`encode_numpy`, as a tensor."""
+    return torch.from_numpy(encode_numpy(kind, _np(features)))
 
 
 def tracking_confidence(q, action) -> np.ndarray:
@@ -159,8 +149,12 @@ def numpy_q(net: torch.nn.Module):
 
 
 def encode_numpy(kind: str, features: np.ndarray) -> np.ndarray:
-    """:func:`encode` in numpy (same numbers; for the tracking hot path)."""
+    """:func:`encode` as a numpy array (the tracking hot path calls this one)."""
+    if kind not in DECISION_KINDS:
+        raise ValueError(f"encode: unknown decision kind {kind!r}, expected one of {DECISION_KINDS}")
     x = np.asarray(features, np.float32)
+    if x.ndim != 2 or x.shape[1] != F.NUM_FEATURES:
+        raise ValueError(f"encode: features have shape {tuple(x.shape)}, expected [n, {F.NUM_FEATURES}]")
     out = np.zeros((x.shape[0], OBS_DIM), np.float32)
     out[:, :F.NUM_FEATURES] = x
     cols = list(LOG_COLUMNS)
@@ -186,8 +180,6 @@ class QPolicy:
 
     def q_values(self, kind: str, features) -> np.ndarray:
         """``[n, 2]`` action values of the decision rows (numpy)."""
-        if kind not in DECISION_KINDS:
-            raise ValueError(f"QPolicy: unknown decision kind {kind!r}, expected one of {DECISION_KINDS}")
         if self._numpy is not None:
             return self._numpy(encode_numpy(kind, _np(features)))
         with torch.inference_mode():

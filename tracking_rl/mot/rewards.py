@@ -35,6 +35,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from tracking_rl.tracking.association import box_iou_np
 from tracking_rl.tracking.policy import (
     MATCHED,
     UNMATCHED_DETECTION,
@@ -74,17 +75,6 @@ class RewardConfig:
             raise ValueError(f"task.reward.coast_iou: expected a number in [0, 1], got {self.coast_iou!r}")
 
 
-def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``[N, M]`` IoU of xyxy boxes ``a [N, 4]`` and ``b [M, 4]`` (0 for empty boxes)."""
-    a, b = np.asarray(a, np.float64).reshape(-1, 4), np.asarray(b, np.float64).reshape(-1, 4)
-    lt = np.maximum(a[:, None, :2], b[None, :, :2])
-    rb = np.minimum(a[:, None, 2:], b[None, :, 2:])
-    inter = np.clip(rb - lt, 0, None).prod(-1)
-    area = lambda x: np.clip(x[:, 2:] - x[:, :2], 0, None).prod(-1)
-    union = area(a)[:, None] + area(b)[None, :] - inter
-    return np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
-
-
 def label_detections(det_xyxy: np.ndarray, gt_xyxy: np.ndarray, gt_ids: np.ndarray,
                      iou_threshold: float = 0.5) -> np.ndarray:
     """``[N]`` int64: the id of the ground-truth box each detection is assigned to (optimal one-to-one
@@ -93,7 +83,7 @@ def label_detections(det_xyxy: np.ndarray, gt_xyxy: np.ndarray, gt_ids: np.ndarr
     labels = np.full(det_xyxy.shape[0], -1, np.int64)
     if not len(labels) or not len(gt_ids):
         return labels
-    iou = iou_matrix(det_xyxy, gt_xyxy)
+    iou = box_iou_np(det_xyxy, np.asarray(gt_xyxy, np.float64).reshape(-1, 4))
     rows, cols = linear_sum_assignment(np.where(iou >= iou_threshold, -iou, 0.0))
     ok = iou[rows, cols] >= iou_threshold
     labels[rows[ok]] = np.asarray(gt_ids, np.int64)[cols[ok]]
@@ -157,8 +147,7 @@ class RewardBook:
         self.cfg = cfg
         self.frame_of = np.asarray(gt.frame, np.int64)
         self.gt_id = np.asarray(gt.id, np.int64)
-        xywh = np.asarray(gt.xywh, np.float64).reshape(-1, 4)
-        self.gt_xyxy = np.concatenate([xywh[:, :2], xywh[:, :2] + xywh[:, 2:]], 1)
+        self.gt_xyxy = np.asarray(gt.xyxy, np.float64).reshape(-1, 4)
         order = np.argsort(self.frame_of, kind="stable")
         self.order = order
         self.bounds = np.searchsorted(self.frame_of[order], np.arange(1, num_frames + 2))
@@ -196,7 +185,7 @@ class RewardBook:
             return True
         if box is None:
             raise ValueError("RewardBook.rewards: unmatched tracks need their predicted boxes when coast_iou > 0")
-        return bool(iou_matrix(np.asarray(box)[None], here[None])[0, 0] >= self.cfg.coast_iou)
+        return bool(box_iou_np(np.asarray(box, np.float64)[None], here[None])[0, 0] >= self.cfg.coast_iou)
 
     def rewards(self, kind: str, track_id, det_index, actions, track_box=None) -> np.ndarray:
         actions = np.asarray(actions, np.int64)

@@ -13,6 +13,7 @@ from __future__ import annotations
 from omegaconf import DictConfig, OmegaConf
 
 from envs.config import ConfigError
+from tracking_rl.config import section
 from tracking_rl.transforms.fuse import FuseTransform
 from tracking_rl.transforms.oracle_detect import OracleDetectTransform
 
@@ -25,16 +26,10 @@ def _options(cfg: DictConfig, drop=_CHAIN_KEYS) -> dict:
     return {k: (tuple(v) if isinstance(v, list) else v) for k, v in opts.items() if k not in drop}
 
 
-def _section(cfg: DictConfig, key: str) -> dict:
-    """``perception.<key>`` as a plain dict; ``{}`` when absent (configs saved before the key existed)."""
-    node = cfg.get(key)
-    return OmegaConf.to_container(node, resolve=True) if node is not None else {}
-
-
 def _render(cfg: DictConfig, base_env):
     from tracking_rl.transforms.render import RenderTransform
 
-    return RenderTransform(base_env.camera, base_env.world.R, base_env.world.K, **_section(cfg, "render"))
+    return RenderTransform(base_env.camera, base_env.world.R, base_env.world.K, **section(cfg, "render"))
 
 
 def make_predictor(cfg: DictConfig):
@@ -81,6 +76,6 @@ def perception_transforms(cfg: DictConfig, base_env) -> list:
     else:
         raise ValueError(f"perception.backend: expected one of {BACKENDS}, got {backend!r}")
     try:
-        return stages + [FuseTransform(**_section(cfg, "fuse"))]
+        return stages + [FuseTransform(**section(cfg, "fuse"))]
     except TypeError as err:
         raise ConfigError(f"perception.fuse: {err}") from err

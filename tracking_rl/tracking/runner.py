@@ -35,11 +35,19 @@ def run_tracker(tracker, detections_per_frame: Iterable, *, reset: bool = True,
     """
     if reset:
         tracker.reset()
-    frames, ids, boxes, scores = [], [], [], []
+    results = []
     for k, item in enumerate(detections_per_frame):
-        res = tracker.step(*_unpack(item, k))
+        results.append(tracker.step(*_unpack(item, k)))
         if records is not None:
-            records.append(res.record)
+            records.append(results[-1].record)
+    return tracks_from_results(results)
+
+
+def tracks_from_results(results) -> Tracks:
+    """The output rows of a sequence of :class:`~tracking_rl.tracking.tracker.FrameResult` as :class:`Tracks`
+    (1-based ``frame``, ``id``, ``xywh``, ``score``)."""
+    frames, ids, boxes, scores = [], [], [], []
+    for res in results:
         frames.append(np.full(len(res), res.frame, np.int64))
         ids.append(res.ids.cpu().numpy())
         boxes.append(xyxy_to_xywh(res.boxes).to(torch.float64).cpu().numpy())

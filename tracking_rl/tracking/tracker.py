@@ -200,15 +200,19 @@ class PendingDecision:
 FrameGenerator = Generator[PendingDecision, object, FrameResult]
 
 
-def answer_decisions(frame: FrameGenerator, decide: Callable[[str, torch.Tensor], object]) -> FrameResult:
+def answer_decisions(frame: FrameGenerator, decide: Callable[[str, torch.Tensor], object],
+                     on_answer: Callable[[PendingDecision, object], None] | None = None) -> FrameResult:
     """Run a :meth:`Tracker.decisions` generator to its end, answering each batch with
-    ``decide(kind, features)``; returns the frame's :class:`FrameResult`."""
+    ``decide(kind, features)`` (and telling ``on_answer(pending, actions)``, e.g. a reward bookkeeper);
+    returns the frame's :class:`FrameResult`."""
     try:
         pending = next(frame)
     except StopIteration as done:
         return done.value
     while True:
         actions = decide(pending.kind, pending.features)
+        if on_answer is not None:
+            on_answer(pending, actions)
         try:
             pending = frame.send(actions)
         except StopIteration as done:
