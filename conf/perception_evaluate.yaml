@@ -12,6 +12,7 @@ classical: {}         # classical predictor: ClassicalDetectTransform keywords (
 batch: 64             # frames per predictor call
 seed: 300_000         # held-out: training renders small seeds; set k renders from seed + sets.<k>.seed_offset
 threads: 2            # torch intra-op threads
+overwrite: false      # replace the outputs of a finished or started run directory; without it a run refuses to write into one
 score_threshold: 0.5  # operating point of the TP / FP / FN rows (confidence >= this)
 iou_threshold: 0.5    # a detection is a true positive at box IoU >= this with an unmatched ground truth
 fuse:                 # tracking_rl.transforms.fuse.fuse_detections (the chain's perception.fuse)
@@ -46,6 +47,7 @@ sets:                 # named held-out sets: render_dataset arguments (seed = se
     batch: 8
 
 hydra:
+  output_subdir: null   # the app writes .hydra/ once it holds the run directory (tracking_rl/rundir.py)
   run:
     dir: outputs/perception_eval/${now:%Y-%m-%d_%H-%M-%S}
   job:

@@ -2,6 +2,7 @@
 seed: 0
 threads: 2
 out: null               # the weights file; null: <run dir>/nano.pt
+overwrite: false        # replace the outputs of a finished or started run directory; without it a run refuses to write into one
 data:
   train_frames: 10000   # per image size
   val_frames: 256
@@ -34,6 +35,7 @@ eval:
   max_det: 32
   score_threshold: 0.5
 hydra:
+  output_subdir: null   # the app writes .hydra/ once it holds the run directory (tracking_rl/rundir.py)
   run:
     dir: outputs/perception_train/${now:%Y-%m-%d_%H-%M-%S}
   job:

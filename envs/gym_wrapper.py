@@ -41,6 +41,8 @@ def compose_config(overrides: Sequence[str] = (), config_name: str = "config") -
     from hydra.core.global_hydra import GlobalHydra
     from hydra.initialize import get_gh_backup, restore_gh_from_backup
 
+    import tracking_rl.schema  # noqa: F401  (registers the config schema)
+
     backup = get_gh_backup()
     GlobalHydra.instance().clear()
     try:

@@ -10,6 +10,8 @@ sys.path.insert(0, str(ROOT))
 os.environ.setdefault("HYDRA_FULL_ERROR", "1")
 torch.set_num_threads(2)
 
+import tracking_rl.schema  # noqa: E402,F401  (registers the config schema for tests that call hydra.compose directly)
+
 
 @pytest.fixture
 def compose():

@@ -1,5 +1,5 @@
 # Dueling Double DQN (seed nisd eq. 4-6): dueling V/A head + double estimate.
-defaults: [_dqn, _self_]
+defaults: [/schema/algo/dqn@_here_, _self_]    # the DQN family's keys and defaults: tracking_rl/schema.py (DQNAlgo)
 name: dddqn
 double: true
 dueling: true

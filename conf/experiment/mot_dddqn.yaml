@@ -10,7 +10,8 @@ objective: HOTA               # validation picks the policy with the best HOTA o
 env:
   num_envs: 8
 collector:
-  total_frames: 150_000       # decisions (about 120 sequences of 100 frames; 3-4 min here)
+  total_frames: 150_016       # decisions (about 120 sequences of 100 frames; 3-4 min here): 586 batches of 256,
+                              # a multiple of frames_per_batch (checked); 150_000 was rounded up to this by TorchRL
   frames_per_batch: 256
   init_random_frames: 2_048
   learning_starts: 2_048

@@ -1,13 +1,2 @@
-# One target at constant velocity (0-1 m/s, random heading).
-targets:
-  num: 1
-  motion: constant_velocity
-  speed: [0.0, 1.0]
-  speed_max: 3.0
-  acc_max: 0.3
-  turn_rate_max: 0.5
-  turn_prob: 0.05
-  length: [3.5, 4.5]
-  width: [1.6, 2.0]
-  num_classes: 1
-  arena_half: 200.0
+# One target at constant velocity (0-1 m/s, random heading): the schema's defaults (tracking_rl/schema.py, TargetsConfig).
+defaults: [/schema/scene/targets@_here_, _self_]

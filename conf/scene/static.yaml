@@ -1,13 +1,4 @@
 # One static target (the IBVS seed's own experiment).
+defaults: [/schema/scene/targets@_here_, _self_]   # the other keys: tracking_rl/schema.py (TargetsConfig)
 targets:
-  num: 1
   motion: static
-  speed: [0.0, 1.0]
-  speed_max: 3.0
-  acc_max: 0.3
-  turn_rate_max: 0.5
-  turn_prob: 0.05
-  length: [3.5, 4.5]
-  width: [1.6, 2.0]
-  num_classes: 1
-  arena_half: 200.0

@@ -1,5 +1,3 @@
 # Any gymnasium task through TorchRL's GymEnv: task=gym task.env_id=CartPole-v1
+defaults: [/schema/task/gym@_here_, _self_]  # keys and defaults: tracking_rl/schema.py (GymTask)
 name: gym
-env_id: CartPole-v1
-max_episode_steps: 500         # evaluation horizon
-action_levels: 5               # DQN family on a continuous task: levels per action axis

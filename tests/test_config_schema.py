@@ -1,0 +1,219 @@
+"""The config schema (tracking_rl/schema.py) and tracking_rl.config.validate: unknown keys, wrong types and
+out-of-range values end in one error that names the full key, at composition or at the first validation."""
+import glob
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from hydra.errors import ConfigCompositionException
+
+from envs.config import ConfigError
+from tracking_rl.config import validate
+
+ROOT = Path(__file__).resolve().parents[1]
+EXPERIMENTS = sorted(Path(p).stem for p in glob.glob(str(ROOT / "conf" / "experiment" / "*.yaml")))
+
+
+def rejected(compose, *overrides) -> str:
+    """The message of the ConfigError that validating the composed config raises."""
+    with pytest.raises(ConfigError) as err:
+        validate(compose(*overrides))
+    return str(err.value)
+
+
+def composition_error(compose, *overrides) -> str:
+    """Hydra's composition error, with the OmegaConf cause that names the key."""
+    with pytest.raises(ConfigCompositionException) as err:
+        compose(*overrides)
+    return f"{err.value} {err.value.__cause__}"
+
+
+# ------------------------------------------------------------------ 1. unknown keys
+@pytest.mark.parametrize("override,key", [
+    ("+algo.nosuch=1", "algo.nosuch"),
+    ("+collector.frames_per_btch=10", "collector.frames_per_btch"),
+    ("+nosuch=1", "nosuch"),
+    ("+scene.targets.colour=1", "scene.targets.colour"),
+    ("+algo.noise.nosuch=1", "algo.noise.nosuch"),
+])
+def test_unknown_keys_added_with_plus_are_rejected(compose, override, key):
+    msg = rejected(compose, override)
+    assert msg.startswith(f"{key}: unknown key; expected one of ")
+    assert "\n" not in msg
+
+
+def test_unknown_keys_are_rejected_per_option(compose):
+    # the DDPG family has no epsilon, the oracle no render stage, the gym task no IBVS reward weights
+    assert rejected(compose, "algo=td3", "+algo.eps_end=0.1").startswith("algo.eps_end: unknown key")
+    assert rejected(compose, "algo=dqn", "+algo.actor_lr=0.1").startswith("algo.actor_lr: unknown key")
+    assert rejected(compose, "perception=oracle", "+perception.render.noise_std=1").startswith(
+        "perception.render: unknown key")
+    assert rejected(compose, "buffer=uniform", "+buffer.alpha=0.5").startswith("buffer.alpha: unknown key")
+    msg = composition_error(compose, "task=gym", "task.desired_area_frac=0.1")
+    assert "task.desired_area_frac" in msg
+    # an option's own keys are fine
+    validate(compose("perception=classical", "perception.render.noise_std=1"))
+    validate(compose("buffer=prioritized", "buffer.alpha=0.5"))
+
+
+def test_unknown_keys_without_plus_fail_at_composition(compose):
+    msg = composition_error(compose, "algo.nosuch=1")
+    assert "algo.nosuch" in msg and "not in 'DDPGAlgo'" in msg
+
+
+# ------------------------------------------------------------------ 2. wrong types
+@pytest.mark.parametrize("override,key,expected", [
+    ("algo.gamma=abc", "algo.gamma", "Float"),
+    ("collector.total_frames=lots", "collector.total_frames", "Integer"),
+    ("resume=maybe", "resume", "not a valid bool"),
+    ("algo.hidden=[128,wide]", "algo.hidden[1]", "Integer"),
+    ("objective=null", "objective", "not Optional"),
+])
+def test_wrong_types_fail_at_composition_naming_the_key(compose, override, key, expected):
+    msg = composition_error(compose, override)
+    assert f"full_key: {key}" in msg and expected in msg
+
+
+# ------------------------------------------------------------------ 3. buffer ranges
+@pytest.mark.parametrize("override,message", [
+    ("buffer.alpha=-1", "buffer.alpha: expected a priority exponent in [0, 1], got -1.0"),
+    ("buffer.beta=1.5", "buffer.beta: expected an importance-sampling exponent in [0, 1], got 1.5"),
+    ("buffer.eps=0", "buffer.eps: expected a priority offset > 0, got 0.0"),
+    ("buffer.size=0", "buffer.size: expected a positive integer, got 0"),
+])
+def test_prioritized_buffer_ranges(compose, override, message):
+    assert rejected(compose, "buffer=prioritized", override) == message
+
+
+def test_buffer_kind_must_match_its_option(compose):
+    assert rejected(compose, "buffer.kind=fifo") == "buffer.kind: expected one of uniform | prioritized, got 'fifo'"
+    assert rejected(compose, "buffer.kind=prioritized").startswith("buffer.kind: expected 'uniform' (the buffer option")
+    assert rejected(compose, "perception.backend=lidar").startswith("perception.backend: expected one of oracle |")
+
+
+# ------------------------------------------------------------------ 4. device
+def test_device_nonsense_is_rejected(compose):
+    assert rejected(compose, "device=nonsense") == "device: expected cpu, cuda or cuda:N, got 'nonsense'"
+    assert rejected(compose, "device=cuda:x") == "device: expected cpu, cuda or cuda:N, got 'cuda:x'"
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="checks a machine without CUDA")
+@pytest.mark.parametrize("device", ["cuda", "cuda:0"])
+def test_cuda_without_cuda_is_rejected(compose, device):
+    assert rejected(compose, f"device={device}") == (
+        f"device: expected cpu (CUDA is not available on this machine), got '{device}'")
+
+
+# ------------------------------------------------------------------ 5.-7. the loop's counts
+def test_eval_train_episodes_must_be_positive(compose):
+    assert rejected(compose, "eval.train_episodes=0") == "eval.train_episodes: expected a positive integer, got 0"
+
+
+@pytest.mark.parametrize("key", ["learning_starts", "init_random_frames"])
+def test_warm_up_longer_than_the_run_is_rejected(compose, key):
+    other = {"learning_starts": "init_random_frames", "init_random_frames": "learning_starts"}[key]
+    msg = rejected(compose, "collector.total_frames=1000", f"collector.{other}=0", f"collector.{key}=2000")
+    assert msg.startswith(f"collector.{key}: expected at most collector.total_frames=1000")
+    assert msg.endswith("got 2000")
+
+
+def test_total_frames_must_be_a_multiple_of_frames_per_batch(compose):
+    msg = rejected(compose, "collector.total_frames=410", "collector.frames_per_batch=40")
+    assert msg == ("collector.total_frames: expected a multiple of collector.frames_per_batch=40 (e.g. 440: the "
+                   "collector would round it up), got 410")
+
+
+def test_frames_per_batch_must_be_a_multiple_of_num_envs(compose):
+    assert rejected(compose, "collector.frames_per_batch=20") == (
+        "collector.frames_per_batch: expected a multiple of env.num_envs=8, got 20")
+
+
+def test_every_experiment_validates(compose):
+    for experiment in EXPERIMENTS:
+        cfg = compose(f"experiment={experiment}")
+        validate(cfg)  # among others: total_frames a multiple of frames_per_batch (no TorchRL rounding warning)
+        assert cfg.collector.total_frames % cfg.collector.frames_per_batch == 0, experiment
+
+
+def test_mot_dddqn_keeps_the_frames_it_trained(compose):
+    # TorchRL trained ceil(150_000 / 256) * 256 = 150_016 frames before the multiple was required
+    assert compose("experiment=mot_dddqn").collector.total_frames == 150_016
+
+
+# ------------------------------------------------------------------ 8. the task's own scene
+def test_task_mot_brings_its_scene_and_the_command_line_wins(compose):
+    cfg = compose("task=mot")
+    assert cfg.scene.name == "table4" and cfg.algo.family == "dqn"
+    validate(cfg)
+    assert compose("task=mot", "scene=mot_crowd").scene.name == "mot_crowd"
+    assert compose("scene=mot_crowd", "task=mot").scene.name == "mot_crowd"
+    assert compose("task=mot", "algo=dqn").algo.name == "dqn"
+
+
+def test_scene_must_fit_the_task(compose):
+    assert rejected(compose, "scene=table4").startswith("scene: expected a scene with ground targets for task=ibvs")
+    assert rejected(compose, "task=mot", "scene=moving").startswith("scene: task=mot needs a scene with a 'mot'")
+    assert rejected(compose, "task=mot", "+scene.mot.nosuch=1").startswith("scene.mot.nosuch: unknown key")
+
+
+def test_simulator_values_are_checked_at_start_up_under_their_own_key(compose):
+    assert rejected(compose, "scene.targets.speed=[2,1]").startswith("scene.targets.speed: expected a range")
+    assert rejected(compose, "env.uav.init_offset=1.5").startswith("env.uav.init_offset: expected")
+
+
+# ------------------------------------------------------------------ 9. overwrite
+def test_overwrite_is_a_boolean_defaulting_to_false(compose):
+    assert compose().overwrite is False
+    assert compose("overwrite=true").overwrite is True
+    assert "full_key: overwrite" in composition_error(compose, "overwrite=perhaps")
+
+
+# ------------------------------------------------------------------ ranges that were checked before, kept
+@pytest.mark.parametrize("overrides,message", [
+    (["algo=dddqn", "algo.target.tau=0"], "algo.target.tau: expected a Polyak rate in (0, 1], got 0.0"),
+    (["eval.select=median"], "eval.select: expected one of best | last, got 'median'"),
+    (["algo.target.kind=polyak"], "algo.target.kind: expected one of soft | hard, got 'polyak'"),
+    (["algo.noise.kind=pink"], "algo.noise.kind: expected one of gaussian | ou, got 'pink'"),
+    (["logger.backend=stdout"],
+     "logger.backend: expected one of csv | none | tensorboard | wandb | mlflow, got 'stdout'"),
+    (["perception.fuse.mode=max"], "perception.fuse.mode: expected one of box | weighted | product, got 'max'"),
+    (["task=occlusion", "scene=occluders", "task.features=[estimate,t_occ2]"],
+     "task.features: expected a subset of estimate, t_occ, t_exit, depth, got ['estimate', 't_occ2']"),
+])
+def test_ranges_and_choices(compose, overrides, message):
+    assert rejected(compose, *overrides) == message
+
+
+def test_the_defaults_and_the_other_apps_compose(compose):
+    assert compose().data is None
+    validate(compose())
+    from envs.gym_wrapper import compose_config
+
+    mot = compose_config(["tracker=rl"], config_name="mot_evaluate")
+    assert mot.tracker == "rl" and mot.task.name == "mot" and mot.scene.name == "table4" and mot.overwrite is False
+    validate(mot)
+    # the options and values composed by `config` survive the mot_evaluate schema merged after it
+    mot = compose_config(["data=mot17", "data.root=x", "experiment=mot_dddqn"], config_name="mot_evaluate")
+    assert mot.data.root == "x" and mot.collector.total_frames == 150_016 and mot.tracker == "bytetrack"
+    assert compose_config([], config_name="perception_train").train.epochs > 0
+    assert compose_config([], config_name="perception_evaluate").predictor == "nano"
+
+
+# ------------------------------------------------------------------ the real app
+@pytest.mark.parametrize("override,key", [
+    ("+collector.frames_per_btch=10", "collector.frames_per_btch: unknown key"),
+    ("device=nonsense", "device: expected cpu, cuda or cuda:N"),
+    ("algo.gamma=abc", "full_key: algo.gamma"),
+])
+def test_the_train_app_stops_at_start_up_naming_the_key(tmp_path, override, key):
+    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+    proc = subprocess.run([sys.executable, "-m", "tracking_rl.train", override, f"hydra.run.dir={tmp_path / 'run'}"],
+                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode != 0
+    out = proc.stdout + proc.stderr
+    assert key in out, out
+    assert "Traceback" not in out
+    assert not (tmp_path / "run" / "checkpoints").exists()  # nothing was built

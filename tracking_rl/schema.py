@@ -1,0 +1,620 @@
+"""The config schema: dataclasses registered in Hydra's ConfigStore, the single source of the defaults.
+
+``conf/config.yaml`` starts its defaults list with ``base_config`` (:class:`Config`); each option of a group
+starts its own defaults list with the schema of its family (``schema/<group>/<name>`` in the ConfigStore, one
+dataclass per option or family, so that each rejects the keys of the others), e.g. ``conf/algo/td3.yaml``::
+
+    defaults: [/schema/algo/ddpg@_here_, _self_]
+    name: td3
+    td3: true
+
+so a YAML file holds only what the option changes. Hydra then rejects at composition a key that is not in the
+schema (``algo.nosuch=1``) and a value of the wrong type (``algo.gamma=abc``), naming the full key;
+``tracking_rl.config.validate`` rejects keys added with ``+`` (``+algo.nosuch=1``), which Hydra lets through, and the
+value ranges a type cannot express. Import this module before Hydra composes (the apps and
+``envs.gym_wrapper.compose_config`` do): importing it registers the schema.
+
+The value sets below (``ALGO_FAMILIES`` ...) are what ``validate`` checks string-valued choices against.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING
+
+TASKS = ("ibvs", "occlusion", "gym", "mot")
+ALGO_FAMILIES = ("dqn", "ddpg")
+LOSS_FUNCTIONS = ("l1", "l2", "smooth_l1")
+TARGET_KINDS = ("soft", "hard")
+NOISE_KINDS = ("gaussian", "ou")
+BUFFER_KINDS = ("uniform", "prioritized")
+LOGGER_BACKENDS = ("csv", "none", "tensorboard", "wandb", "mlflow")
+PERCEPTION_BACKENDS = ("oracle", "classical", "nano", "ultralytics")
+FUSE_MODES = ("box", "weighted", "product")
+SELECT = ("best", "last")
+OCCLUSION_FEATURES = ("estimate", "t_occ", "t_exit", "depth")
+T_OCC_FORMULAS = ("exact", "thesis")
+KALMAN_MODELS = ("cv", "ca")
+DATA_FORMATS = ("mot", "visdrone", "uavdt")
+SCRIPTED_POLICIES = ("follow", "dodge")
+
+
+def _list(*values):
+    return field(default_factory=lambda: list(values))
+
+
+# ---------------------------------------------------------------------------------------------------- env, camera
+@dataclass
+class UAVConfig:
+    v_max_xy: float = 3.0
+    v_max_z: float = 1.5
+    a_max_xy: float = 8.0
+    a_max_z: float = 4.0
+    tau: float = 0.0            # first-order lag of the inner-loop controller (s); 0 = follows the command
+    z_min: float = 3.0
+    z_max: float = 30.0
+    init_altitude: List[float] = _list(8.0, 12.0)
+    init_offset: float = 0.6    # initial target position: up to this fraction of the half-image from the centre
+
+
+@dataclass
+class CameraConfig:
+    """camera=default: a 640x480 pinhole looking down (the IBVS seed normalises errors by 320 / 240)."""
+
+    width: int = 640
+    height: int = 480
+    hfov_deg: float = 90.0
+    fx: Optional[float] = None  # null: from hfov_deg
+    fy: Optional[float] = None
+    cx: Optional[float] = None  # null: image centre
+    cy: Optional[float] = None
+    roll_deg: float = 0.0       # mounting angles about the camera axes (thesis seed eq. 3.1)
+    pitch_deg: float = 0.0
+    yaw_deg: float = 0.0
+
+
+@dataclass
+class EnvConfig:
+    """The simulator (envs/); the targets and occluders come from scene=, env.camera from camera=."""
+
+    num_envs: int = 8
+    dt: float = 0.1
+    max_steps: int = 150        # 15 s episodes
+    uav: UAVConfig = field(default_factory=UAVConfig)
+    camera: CameraConfig = field(default_factory=CameraConfig)
+
+
+# ---------------------------------------------------------------------------------------------------- loop sections
+@dataclass
+class CollectorConfig:
+    total_frames: int = 40_000          # a multiple of frames_per_batch (checked)
+    frames_per_batch: int = 200         # env.num_envs x steps per batch (a multiple of env.num_envs, checked)
+    init_random_frames: int = 2_000     # uniform random actions first
+    learning_starts: int = 2_000
+
+
+@dataclass
+class OptimConfig:
+    batch_size: int = 256
+    updates_per_batch: int = 50         # gradient steps per collected batch
+
+
+@dataclass
+class EvalConfig:
+    episodes: int = 20
+    seed: int = 100_000                 # held-out test episodes: training envs use `seed`
+    val_seed: int = 200_000             # validation episodes of the periodic evaluation
+    every_frames: int = 10_000          # periodic validation during training
+    train_episodes: int = 16            # episodes per validation
+    select: str = "best"                # final policy: best on validation (objective) | last
+    converge_threshold: float = 0.05
+    converge_hold_s: float = 1.0
+    visible_threshold: float = 0.5      # visible_fraction: frames where at least this fraction of the target is in
+    #                                     view and unoccluded
+
+
+@dataclass
+class CheckpointingConfig:
+    every_frames: int = 10_000          # also resets the collector, so a resumed run matches an uninterrupted one
+
+
+@dataclass
+class LogConfig:
+    every_batches: int = 5
+
+
+@dataclass
+class ReportConfig:
+    """tracking_rl.report: tabulate a sweep."""
+
+    dir: Optional[str] = None
+    group_by: List[str] = _list("task.name", "algo.name", "algo.gamma", "buffer.kind")
+    metrics: List[str] = _list("mean_return", "lost_rate", "convergence_time_median_s", "final_error_median")
+
+
+# ---------------------------------------------------------------------------------------------------- task=
+@dataclass
+class IBVSReward:
+    """Seed eq. (9) weights."""
+
+    w1: float = 1.0
+    w2: float = 0.1
+    w3: float = 0.5
+    w4: float = 0.05
+    w5: float = 0.05
+
+
+@dataclass
+class IBVSTask:
+    """task=ibvs: image-based visual servoing (seed drl_ibvs_uav_ddpg_td3_per), keep one ground target centred."""
+
+    name: str = MISSING
+    desired_area_frac: float = 0.02     # desired box area A_d as a fraction of the image (e_a = sqrt(A / A_d) - 1)
+    action_levels: List[int] = _list(5, 5, 3)  # DQN family: velocity grid per axis (vx, vy, vz) -> 75 actions
+    lost_reward: float = -100.0         # and the episode ends when the target's centre leaves the image
+    reward: IBVSReward = field(default_factory=IBVSReward)
+
+
+@dataclass
+class KalmanConfig:
+    """Over the back-projected detections (tracking_rl.estimation.kalman)."""
+
+    model: str = "cv"                   # cv | ca
+    accel_std: float = 0.5              # process noise: white acceleration (cv, m/s^2) or jerk (ca, m/s^3)
+    meas_std_px: float = 1.5            # detection centre noise in pixels, scaled by depth / focal
+    init_vel_std: float = 2.0
+    init_acc_std: float = 1.0
+
+
+@dataclass
+class OcclusionTask(IBVSTask):
+    """task=occlusion: the IBVS task (its keys too) with occluder discs in the scene (scene=occluders), t_occ /
+    time-to-exit / depth state features and a penalty while the target is hidden."""
+
+    features: List[str] = _list(*OCCLUSION_FEATURES)  # any subset: the ablation switches t_occ off
+    t_occ_formula: str = "exact"        # exact (first entry into the disc's shadow) | thesis (eq. 3.5 / 3.10, fixed)
+    horizon_s: float = 5.0              # t_occ and t_exit urgency horizon: 1 - min(t, H) / H
+    target_extent_m: float = 2.8        # assumed target size for the depth D = H F / P (known-size assumption)
+    depth_ref: float = 10.0             # depth feature log(D / depth_ref)
+    hidden_penalty: float = 2.0         # subtracted from the IBVS reward on every step the target is hidden
+    visible_threshold: float = 0.5      # hidden: less than this fraction of the target in view and unoccluded
+    kalman: KalmanConfig = field(default_factory=KalmanConfig)
+
+
+@dataclass
+class GymTask:
+    """task=gym: any gymnasium task through TorchRL's GymEnv (task=gym task.env_id=CartPole-v1)."""
+
+    name: str = MISSING
+    env_id: str = "CartPole-v1"
+    max_episode_steps: int = 500        # evaluation horizon
+    action_levels: int = 5              # DQN family on a continuous task: levels per action axis
+
+
+@dataclass
+class MOTClutter:
+    count: int = 1
+    rate: float = 0.3
+
+
+@dataclass
+class MOTDetector:
+    """Noisy oracle over the simulator's ground truth (tracking_rl/mot/detections.py)."""
+
+    p_detect: float = 0.9               # detection probability of a fully visible target
+    min_visible: float = 0.3            # no detection below this visible fraction
+    jitter: float = 0.05                # box-coordinate noise std, fraction of the box size
+    fp_rate: float = 1.0                # false positives per frame (Poisson)
+    p_duplicate: float = 0.02           # a second, shifted box on a target
+    clutter: MOTClutter = field(default_factory=MOTClutter)  # persistent false alarms at fixed spots
+
+
+@dataclass
+class MOTAssociation:
+    """Candidate pairs (tracking_rl.tracking.TrackerConfig): ByteTrack's own, so the agent and the rule-based
+    baseline decide over the same pairs."""
+
+    two_stage: bool = True
+    match_iou: float = 0.2
+    high_score: float = 0.5
+    low_score: float = 0.1
+    second_match_iou: float = 0.5
+    tentative_match_iou: float = 0.3
+    fuse_score: bool = True
+    mask_weight: float = 0.0            # > 0: mix mask IoU into the similarity where masks exist
+    min_hits: int = 2
+    report_lost: bool = True            # the agent's COAST reports the track at its predicted box
+
+
+@dataclass
+class MOTReward:
+    """tracking_rl/mot/rewards.py: +correct for a right decision, else the named penalty."""
+
+    correct: float = 1.0
+    false_update: float = -1.0
+    id_switch: float = -2.0
+    missed_update: float = -1.0
+    premature_termination: float = -1.0
+    dead_coast: float = -0.5
+    false_birth: float = -1.0
+    missed_birth: float = -1.0
+    horizon: int = 0                    # COAST is right while the track's target is in view (ground-truth row,
+    #                                     hidden or not) on this frame or one of the next `horizon` frames
+    iou_threshold: float = 0.5          # detection-to-target matching
+    coast_iou: float = 0.5              # ... and, while the target is on the frame, the prediction overlaps it
+    #                                     this much
+
+
+@dataclass
+class MOTFusion:
+    """Seed eq. (10)-(11), Algorithm 2: accept iff alpha C + (1 - alpha) Q/max Q > threshold (tracking only:
+    training explores epsilon-greedily on Q)."""
+
+    enabled: bool = True
+    alpha: float = 0.5                  # chosen on the validation sequences (eval.val_seed on) with a DDDQN over
+    threshold: float = 0.75             # alpha 0-0.75 x threshold 0.5-0.9; enabled=false: the greedy arg-max
+    kinds: List[str] = _list("matched", "unmatched_detection")
+
+
+@dataclass
+class MOTBaseline:
+    """tracker=bytetrack (tracking_rl.tracking.ByteTrackPolicy thresholds)."""
+
+    high_thresh: float = 0.5
+    low_thresh: float = 0.1
+    match_iou: float = 0.2
+    second_match_iou: float = 0.5
+    tentative_match_iou: float = 0.3
+    new_track_thresh: float = 0.6
+    max_time_lost: int = 30
+    min_hits: int = 2
+    fuse_score: bool = True
+    report_lost: bool = False           # true: also report lost tracks at their predictions while they coast
+
+
+@dataclass
+class MOTTask:
+    """task=mot: a DQN-family agent makes the track life-cycle decisions ByteTrack hard-codes."""
+
+    name: str = MISSING
+    detector: MOTDetector = field(default_factory=MOTDetector)
+    association: MOTAssociation = field(default_factory=MOTAssociation)
+    reward: MOTReward = field(default_factory=MOTReward)
+    fusion: MOTFusion = field(default_factory=MOTFusion)
+    baseline: MOTBaseline = field(default_factory=MOTBaseline)
+    # tracker=supervision: trackers.ByteTrackTracker keyword arguments (its defaults if empty)
+    supervision: Dict[str, Any] = field(default_factory=dict)
+
+
+# ---------------------------------------------------------------------------------------------------- scene=
+@dataclass
+class TargetsConfig:
+    """scene.targets (envs.config.TargetConfig): the defaults are scene=moving's, one target at constant velocity."""
+
+    num: int = 1
+    motion: str = "constant_velocity"
+    speed: List[float] = _list(0.0, 1.0)
+    speed_max: float = 3.0
+    acc_max: float = 0.3
+    turn_rate_max: float = 0.5
+    turn_prob: float = 0.05
+    length: List[float] = _list(3.5, 4.5)
+    width: List[float] = _list(1.6, 2.0)
+    num_classes: int = 1
+    arena_half: float = 200.0
+
+
+@dataclass
+class OccludersConfig:
+    """scene.occluders (envs.config.OccluderConfig): horizontal table-top discs."""
+
+    num: int = 3
+    radius: List[float] = _list(0.8, 1.4)   # m
+    height: List[float] = _list(2.0, 2.8)   # m, below uav.z_min = 3 (checked): tall enough that an offset view can
+    #                                         see past them
+    placement: str = "path"             # on the target's initial motion, t in path_time seconds ahead | uniform
+    path_time: List[float] = _list(2.0, 13.0)
+    lateral: float = 0.5                # sideways offset, in radii
+    spread: float = 10.0                # placement=uniform: half-size of the square around the target (m)
+    clear_at_reset: bool = True         # no disc hides the target at reset
+
+
+@dataclass
+class TargetsScene:
+    """scene=moving | static | random_turns | crowd: ground targets, no occluders."""
+
+    targets: TargetsConfig = field(default_factory=TargetsConfig)
+
+
+@dataclass
+class OccludersScene:
+    """scene=occluders: ground targets and table-top discs."""
+
+    targets: TargetsConfig = field(default_factory=TargetsConfig)
+    occluders: OccludersConfig = field(default_factory=OccludersConfig)
+
+
+@dataclass
+class MOTScene:
+    """scene=table4 | mot_crowd: an image-plane scene (envs/mot_scene.py) for task=mot. ``mot`` holds the
+    ``envs.mot_scene.MOTSceneConfig`` keys, whose defaults and checks are there (``validate`` runs them)."""
+
+    name: str = MISSING
+    mot: Dict[str, Any] = field(default_factory=dict)
+
+
+# ---------------------------------------------------------------------------------------------------- perception=
+@dataclass
+class FuseConfig:
+    mode: str = "box"                   # box | weighted | product (tracking_rl/transforms/fuse.py)
+    weight: float = 0.5
+    mask_threshold: float = 0.2
+
+
+@dataclass
+class RenderConfig:
+    background: str = "texture"
+    brightness_jitter: float = 0.2
+    noise_std: float = 4.0
+    target_texture: bool = True
+
+
+@dataclass
+class OraclePerception:
+    """perception=oracle: detections from the projected ground truth, with a detector's failure modes."""
+
+    backend: str = MISSING
+    max_det: int = 8
+    miss_prob: float = 0.02
+    min_visible: float = 0.3            # a target less in view than this is never detected
+    box_jitter: float = 0.01            # std of each box coordinate, as a fraction of the box side
+    false_positives: float = 0.1        # mean false boxes per frame (Poisson)
+    fp_size: List[float] = _list(0.05, 0.2)
+    tp_score: List[float] = _list(0.8, 1.0)
+    fp_score: List[float] = _list(0.2, 0.6)
+    cls_score: List[float] = _list(0.9, 1.0)
+    fuse: FuseConfig = field(default_factory=FuseConfig)
+
+
+@dataclass
+class ClassicalPerception:
+    """perception=classical: rendered pixels -> OpenCV detection -> classical masks -> mask-tight boxes."""
+
+    backend: str = MISSING
+    segment: bool = True
+    max_det: int = 16
+    render: RenderConfig = field(default_factory=RenderConfig)
+    fuse: FuseConfig = field(default_factory=FuseConfig)
+
+
+@dataclass
+class NanoPerception:
+    """perception=nano: rendered pixels -> the nano detector and its instance masks -> fusion."""
+
+    backend: str = MISSING
+    weights: Optional[str] = None       # null: tracking_rl/perception/weights/nano.pt; or a file from
+    #                                     python -m tracking_rl.perception.train
+    segment: bool = True
+    max_det: int = 16
+    conf: float = 0.25                  # score threshold, P(object) * P(class)
+    iou: float = 0.6                    # NMS IoU
+    mask_size: int = 28
+    # fuse.mode box (seed 000 sec. 3.1.2): on the validation frames no fused score beat the detector's own at equal
+    # false positives (README, Results), so the chain keeps C; the masks tighten the box
+    fuse: FuseConfig = field(default_factory=FuseConfig)
+    render: RenderConfig = field(default_factory=RenderConfig)
+
+
+@dataclass
+class UltralyticsPerception:
+    """perception=ultralytics: your own ultralytics YOLOv8 detect / segment weights -> fusion."""
+
+    backend: str = MISSING
+    weights: Optional[str] = None       # required: your YOLOv8 .pt checkpoint (e.g. runs/segment/train/weights/best.pt)
+    segment: bool = True                # use the mask head of a -seg model; a detect model gives no masks either way
+    max_det: int = 16
+    conf: float = 0.25                  # confidence threshold (YOLOv8: best class probability; obj_prob = conf)
+    iou: float = 0.7                    # NMS IoU (ultralytics' default)
+    imgsz: Any = None                   # inference size, int or [h, w]; null: the size the checkpoint was trained at
+    mask_size: int = 28
+    device: str = "cpu"                 # ultralytics device string: cpu | cuda:0 | 0
+    fuse: FuseConfig = field(default_factory=lambda: FuseConfig(mode="weighted", mask_threshold=0.5))
+    render: RenderConfig = field(default_factory=RenderConfig)
+
+
+# ---------------------------------------------------------------------------------------------------- algo=
+@dataclass
+class TargetNetConfig:
+    kind: str = "soft"                  # hard: copy every `interval` updates; soft: Polyak with tau
+    tau: float = 0.005
+    interval: int = 1
+
+
+@dataclass
+class DQNAlgo:
+    """The DQN family (algo=dqn | ddqn | dddqn)."""
+
+    name: str = MISSING
+    family: str = "dqn"
+    double: bool = False
+    dueling: bool = False
+    gamma: float = 0.99
+    lr: float = 1.0e-4
+    hidden: List[int] = _list(128, 128)
+    loss_function: str = "smooth_l1"
+    grad_clip: float = 10.0
+    eps_init: float = 1.0
+    eps_end: float = 0.05               # final exploration epsilon
+    eps_anneal_frames: int = 20_000
+    target: TargetNetConfig = field(default_factory=lambda: TargetNetConfig(kind="hard", interval=500))
+
+
+@dataclass
+class NoiseConfig:
+    """Exploration noise added to the actor's action."""
+
+    kind: str = "gaussian"              # gaussian | ou (Ornstein-Uhlenbeck)
+    scale: float = 0.2                  # std (gaussian) or sigma (ou), annealed by the factor sigma_init -> sigma_end
+    sigma_init: float = 1.0
+    sigma_end: float = 0.25
+    anneal_frames: int = 30_000
+    theta: float = 0.15
+
+
+@dataclass
+class DDPGAlgo:
+    """The DDPG family (algo=ddpg | td3 | per_ddpg)."""
+
+    name: str = MISSING
+    family: str = "ddpg"
+    td3: bool = False
+    gamma: float = 0.99
+    actor_lr: float = 3.0e-4
+    critic_lr: float = 1.0e-3
+    hidden: List[int] = _list(128, 128)
+    loss_function: str = "smooth_l1"    # Huber: the -100 of a lost target would dominate a squared loss
+    grad_clip: float = 10.0
+    # actions are normalised to [-1, 1] (NormalizedActionTransform): noise values are fractions of the range
+    policy_noise: float = 0.2           # TD3 target-policy smoothing std
+    noise_clip: float = 0.5
+    policy_delay: int = 2
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+    target: TargetNetConfig = field(default_factory=TargetNetConfig)
+
+
+# ------------------------------------------------------------------------------------ buffer=, logger=, data=
+@dataclass
+class UniformBuffer:
+    kind: str = MISSING
+    size: int = 200_000
+
+
+@dataclass
+class PrioritizedBuffer:
+    """Proportional prioritized replay (Schaul et al., 2016): P(i) = p_i^alpha / sum_k p_k^alpha, p_i = |delta_i| +
+    eps, importance weights w_i = (N P(i))^-beta used by the loss."""
+
+    kind: str = MISSING
+    size: int = 200_000
+    alpha: float = 0.6                  # in [0, 1]
+    beta: float = 0.4                   # in [0, 1]
+    eps: float = 1.0e-6                 # > 0
+
+
+@dataclass
+class LoggerConfig:
+    backend: str = MISSING              # csv | none | tensorboard | wandb | mlflow (metrics.csv is always written)
+    project: str = "tracking-rl"
+
+
+@dataclass
+class DataConfig:
+    """data=uavdt (and the keys every data set has): task=mot on a data set on disk (data.root=PATH)."""
+
+    format: str = MISSING
+    root: Optional[str] = None
+    train_split: str = "train"
+    eval_split: str = "test"
+    sequences: Optional[List[str]] = None   # a list of sequence names, or all of the split
+    detections: Optional[str] = None    # det: each sequence's det/det.txt; detector: the chain's; or a directory
+    #                                     of <seq>.txt detection files (MOTChallenge detection layout)
+    image_size: Optional[List[int]] = None  # [W, H] when the frames are not on disk
+
+
+@dataclass
+class ClassesDataConfig(DataConfig):
+    """data=mot17 | visdrone: a data set with a choice of evaluated classes."""
+
+    classes: Optional[List[int]] = None
+
+
+# ---------------------------------------------------------------------------------------------------- the apps
+@dataclass
+class Config:
+    """conf/config.yaml: python -m tracking_rl.train | evaluate | report."""
+
+    seed: int = 0
+    device: str = "cpu"                 # cpu | cuda | cuda:N
+    threads: int = 1                    # torch intra-op threads (same count -> same numbers; 1 is fastest here)
+    resume: bool = False                # continue from <run dir>/checkpoints/last.pt (hydra.run.dir = the killed run's)
+    # replace the outputs of a finished or started run directory; without it a run refuses to write into one,
+    # use resume=true to continue
+    overwrite: bool = False
+    progress: bool = True               # tqdm bar
+    objective: str = "mean_return"      # the eval.json key a sweeper optimises
+    checkpoint: Optional[str] = None    # tracking_rl.evaluate: the checkpoint to evaluate
+    policy: Optional[str] = None        # tracking_rl.evaluate: or a scripted reference instead, follow | dodge
+    env: EnvConfig = field(default_factory=EnvConfig)
+    collector: CollectorConfig = field(default_factory=CollectorConfig)
+    optim: OptimConfig = field(default_factory=OptimConfig)
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    checkpointing: CheckpointingConfig = field(default_factory=CheckpointingConfig)
+    log: LogConfig = field(default_factory=LogConfig)
+    report: ReportConfig = field(default_factory=ReportConfig)
+    # the groups: each option brings its own schema (GROUP_SCHEMAS below) in its defaults list
+    task: Any = MISSING
+    scene: Any = MISSING
+    perception: Any = MISSING
+    buffer: Any = MISSING
+    algo: Any = MISSING
+    logger: Any = MISSING
+    data: Any = None                    # task=mot: a data set on disk instead of the simulator (data=mot17 ...)
+
+
+@dataclass
+class _MOTEvaluateKeys:
+    tracker: Any = "bytetrack"          # rl | bytetrack | supervision, or a list: tracker=[rl,bytetrack,supervision]
+    motmetrics: bool = True             # also py-motmetrics' overall MOTA / MOTP / IDF1 / IDSW in eval.json
+
+
+#: conf/mot_evaluate.yaml (python -m tracking_rl.mot.evaluate): Config's keys plus tracker and motmetrics. It is
+#: merged after ``config`` in that file's defaults list (a schema merged onto a config must be a subclass of its
+#: type), so Config's fields are MISSING here: a MISSING value does not replace the one ``config`` composed
+#: (the options chosen there, data=..., experiment=...).
+MOTEvaluateConfig = dataclasses.make_dataclass(
+    "MOTEvaluateConfig",
+    [(f.name, f.type, field(default=MISSING)) for f in dataclasses.fields(Config)]
+    + [(f.name, f.type, field(default=f.default)) for f in dataclasses.fields(_MOTEvaluateKeys)],
+    bases=(Config,),
+)
+MOTEvaluateConfig.__module__ = __name__  # the annotations are resolved in this module
+
+
+#: (group, name, node): the option schemas, stored as ``schema/<group>/<name>``; an option names its schema first in
+#: its defaults list: ``defaults: [/schema/algo/ddpg@_here_, _self_]``
+GROUP_SCHEMAS = (
+    ("task", "ibvs", IBVSTask),
+    ("task", "occlusion", OcclusionTask),
+    ("task", "gym", GymTask),
+    ("task", "mot", MOTTask),
+    ("scene", "targets", TargetsScene),
+    ("scene", "occluders", OccludersScene),
+    ("scene", "mot", MOTScene),
+    ("perception", "oracle", OraclePerception),
+    ("perception", "classical", ClassicalPerception),
+    ("perception", "nano", NanoPerception),
+    ("perception", "ultralytics", UltralyticsPerception),
+    ("algo", "dqn", DQNAlgo),
+    ("algo", "ddpg", DDPGAlgo),
+    ("buffer", "uniform", UniformBuffer),
+    ("buffer", "prioritized", PrioritizedBuffer),
+    ("logger", "logger", LoggerConfig),
+    ("data", "data", DataConfig),
+    ("data", "classes_data", ClassesDataConfig),
+)
+
+
+def register() -> None:
+    """Store the schema in Hydra's ConfigStore (idempotent; done on import): ``base_config`` and
+    ``base_mot_evaluate`` for the primary configs, ``schema/<group>/<name>`` for the group options."""
+    cs = ConfigStore.instance()
+    cs.store(name="base_config", node=Config)
+    cs.store(name="base_mot_evaluate", node=MOTEvaluateConfig)
+    for group, name, node in GROUP_SCHEMAS:
+        cs.store(group=f"schema/{group}", name=name, node=node)
+
+
+register()
