@@ -1,3 +1,5 @@
+import math
+
 import pytest
 import torch
 from tensordict import TensorDict
@@ -77,3 +79,85 @@ def test_family_mismatch_is_a_clear_error(compose):
     env = make_env(compose("algo=dqn"), num_envs=2)  # categorical action
     with pytest.raises(ValueError, match="algo=td3 needs a bounded continuous action"):
         make_agent(cfg.algo, env)
+
+
+def _td3_parts(agent):
+    """(actor, critic, target) parameters of a TD3 agent's loss, cloned."""
+    sd = agent.loss.state_dict()
+    pick = lambda word, exclude=None: {k: v.clone() for k, v in sd.items()
+                                       if k.startswith(word) and (exclude is None or exclude not in k)}
+    return pick("actor_network_params"), pick("qvalue_network_params"), pick("target_")
+
+
+def _changed(a, b):
+    return any(not torch.equal(a[k], b[k]) for k in a)
+
+
+def test_td3_delays_the_actor_and_the_target_updates(compose):
+    """Fujimoto et al. (2018) / TorchRL's td3.py: the critics step every update; the actor and the targets only
+    on every policy_delay-th update; a critic-only update computes no actor loss."""
+    torch.manual_seed(0)
+    cfg = compose("algo=td3", "algo.policy_delay=3")
+    env = make_env(cfg, num_envs=4)
+    agent = make_agent(cfg.algo, env)
+    batch = _batch(env)
+    moved = []
+    for k in range(7):
+        actor, critic, target = _td3_parts(agent)
+        assert actor and critic and target
+        logs = agent.update(batch.clone())
+        actor2, critic2, target2 = _td3_parts(agent)
+        assert _changed(critic, critic2), k                      # the critics step on every update
+        delayed = k % 3 == 0
+        assert _changed(actor, actor2) is delayed, k
+        assert _changed(target, target2) is delayed, k           # soft update of actor and critic targets
+        assert set(logs) == ({"loss_value", "loss_actor"} if delayed else {"loss_value"}), k
+        moved += [k] * _changed(target, target2)
+    assert moved == [0, 3, 6] and len(moved) == math.ceil(7 / 3)
+
+
+def test_td3_critic_only_update_writes_priorities_and_matches_the_full_loss(compose):
+    """A critic-only TD3 update writes |delta| of the critic loss (max over the twin critics) for PER, the
+    same value TD3Loss.forward gives, and the critic loss it logs is forward's loss_qvalue."""
+    torch.manual_seed(0)
+    cfg = compose("algo=td3", "buffer=prioritized")
+    env = make_env(cfg, num_envs=4)
+    agent = make_agent(cfg.algo, env)
+    batch = _batch(env)
+    agent.update(batch.clone())                              # update 0: actor + targets
+    ref = batch.clone()
+    state = torch.get_rng_state()
+    full = agent.loss(ref)                                    # what forward computes on the same noise draw
+    torch.set_rng_state(state)
+    logs = agent.update(batch)                                # update 1: critic only
+    assert logs["loss_value"] == pytest.approx(full["loss_qvalue"].item(), rel=1e-6)
+    assert torch.allclose(batch["td_error"], ref["td_error"].sqrt().reshape(batch.shape))
+    assert batch["td_error"].shape == batch.shape and (batch["td_error"] >= 0).all()
+
+
+@pytest.mark.parametrize("algo", ["ddpg", "dqn"])
+def test_ddpg_and_dqn_update_their_targets_every_step(compose, algo):
+    torch.manual_seed(0)
+    cfg = compose(f"algo={algo}", "algo.target.kind=soft")
+    env = make_env(cfg, num_envs=4)
+    agent = make_agent(cfg.algo, env)
+    batch = _batch(env)
+    for k in range(4):
+        before = {n: v.clone() for n, v in agent.loss.state_dict().items() if "target" in n}
+        agent.update(batch.clone())
+        after = agent.loss.state_dict()
+        assert before and _changed(before, after), k
+
+
+def test_td3_updates_are_deterministic(compose):
+    def run():
+        torch.manual_seed(0)
+        cfg = compose("algo=td3")
+        env = make_env(cfg, num_envs=4)
+        agent = make_agent(cfg.algo, env)
+        batch = _batch(env)
+        logs = [agent.update(batch.clone()) for _ in range(3)]
+        return logs, agent.loss.state_dict()
+
+    (la, sa), (lb, sb) = run(), run()
+    assert la == lb and all(torch.equal(sa[k], sb[k]) for k in sa)

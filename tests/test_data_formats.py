@@ -1,5 +1,7 @@
 """MOT data formats (tracking_rl.data): parsed values, round trips, 1-based frames, ignored regions, errors."""
 
+import functools
+import re
 from pathlib import Path
 
 import numpy as np
@@ -65,7 +67,7 @@ def test_mot_gt_values():
 
 
 def test_mot_det_values_skip_blank_lines():
-    det = read_mot_det(MOT / "det" / "det.txt")  # has a blank line 3
+    det = read_mot_det(MOT / "det" / "det.txt", conf_range=None)  # has a blank line 3; DPM-style raw scores
     eq(det.frame, [1, 1, 2, 3])
     eq(det.id, [-1, -1, -1, -1])
     eq(det.xywh[0], [1359.1, 413.27, 120.26, 362.77])
@@ -76,13 +78,57 @@ def test_mot_det_values_skip_blank_lines():
     eq(det.visibility, [MISSING] * 4)
 
 
-def test_mot_det_short_variants(tmp_path):
+def test_mot_det_short_variant(tmp_path):
     p = tmp_path / "det.txt"
-    p.write_text("1,-1,10,20,30,40,0.9\n2,-1,11,21,31,41\n1,-1,1,2,3,4,0.5,7.5,8,9\n")
+    p.write_text("1,-1,10,20,30,40,0.9\n2,-1,11,21,31,41,1\n1,-1,1,2,3,4,0.5,7.5,8,9\n")
     det = read_mot_det(p)
-    eq(det.score, [0.9, -1, 0.5])
+    eq(det.score, [0.9, 1, 0.5])
     eq(det.xyz, [[-1, -1, -1], [-1, -1, -1], [7.5, 8, 9]])
     eq(det.xywh[1], [11, 21, 31, 41])
+
+
+DET_COLS = ("expected 10 or 7 comma-separated columns (frame, id, bb_left, bb_top, bb_width, bb_height, conf"
+            "[, x, y, z])")
+RAW = ("(a detection's confidence is a probability here; raw detector scores, e.g. MOT17's DPM detections, "
+       "must be rescaled to [0, 1] first)")
+
+
+@pytest.mark.parametrize("bad,message", [
+    ("2,-1,11,21,31,41", f"{DET_COLS}, got 6 (column 7, conf, is missing)"),  # used to read as score -1
+    ("2,-1,11,21,31,41,-0.2", f"column 7 (conf) must be in [0, 1], got '-0.2' {RAW}; {DET_COLS}"),
+    ("2,-1,11,21,31,41,1.5,-1,-1,-1", f"column 7 (conf) must be in [0, 1], got '1.5' {RAW}; {DET_COLS}"),
+    ("2,-1,11,21,31,41,-1,-1,-1,-1", f"column 7 (conf) must be in [0, 1], got '-1' {RAW}; {DET_COLS}"),
+], ids=["6-columns", "negative", "above-1", "placeholder-1"])
+def test_mot_det_confidence_is_required_in_0_1(tmp_path, bad, message):
+    """Without these checks the rows read with a score of -1 (or 1.5) and failed later in
+    detections_from_tracks with "a score is missing (-1)", naming no file or line."""
+    p = tmp_path / "det.txt"
+    p.write_text(f"1,-1,10,20,30,40,0\n\n{bad}\n")
+    with pytest.raises(DataFormatError) as e:
+        read_mot_det(p)
+    assert str(e.value) == f"{p}:3: {message}"
+    assert e.value.line == 3
+
+
+def test_mot_det_raw_scores_only_when_asked_for(tmp_path):
+    """MOT17's DPM det.txt holds raw SVM scores (the fixture: 2.3092, 1.5028, ...): an error by default, read
+    with conf_range=None (any finite value) or an explicit range; a missing confidence is an error either way."""
+    src = MOT / "det" / "det.txt"
+    with pytest.raises(DataFormatError) as e:
+        read_mot_det(src)
+    assert str(e.value) == f"{src}:1: column 7 (conf) must be in [0, 1], got '2.3092' {RAW}; {DET_COLS}"
+    with pytest.raises(DataFormatError) as e:
+        read_mot_sequence(MOT)
+    assert str(e.value).startswith(f"{src}:1: column 7 (conf) must be in [0, 1]")
+    eq(read_mot_det(src, conf_range=None).score, [2.3092, 1.5028, 2.1, 0.39064])
+    eq(read_mot_det(src, conf_range=(0, 3)).score, [2.3092, 1.5028, 2.1, 0.39064])
+    with pytest.raises(DataFormatError, match=r"det\.txt:1: column 7 \(conf\) must be in \[0, 2\.2\], got '2\.3092'; "
+                                              r"expected"):
+        read_mot_det(src, conf_range=(0, 2.2))
+    p = tmp_path / "det.txt"
+    p.write_text("1,-1,10,20,30,40\n")
+    with pytest.raises(DataFormatError, match=r"det\.txt:1: .*got 6 \(column 7, conf, is missing\)"):
+        read_mot_det(p, conf_range=None)
 
 
 def test_mot_results_values():
@@ -108,7 +154,7 @@ def test_seqinfo_and_sequence(tmp_path):
     assert read_seqinfo(tmp_path / "seqinfo.ini") == info
     assert (tmp_path / "seqinfo.ini").read_text() == (MOT / "seqinfo.ini").read_text()
 
-    seq = read_mot_sequence(MOT)
+    seq = read_mot_sequence(MOT, conf_range=None)  # the fixture's det.txt has DPM-style raw scores
     assert seq.info == info and len(seq.gt) == 6 and len(seq.det) == 4
 
 
@@ -131,7 +177,7 @@ def test_seqinfo_errors(tmp_path):
 # ------------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("read,write,src", [
     (read_mot_gt, write_mot_gt, MOT / "gt" / "gt.txt"),
-    (read_mot_det, write_mot_det, MOT / "det" / "det.txt"),
+    (functools.partial(read_mot_det, conf_range=None), write_mot_det, MOT / "det" / "det.txt"),
     (read_mot_results, write_mot_results, FIX / "mot" / "MOT17-TOY-results.txt"),
     (read_visdrone, write_visdrone, VIS_GT),
     (read_visdrone, write_visdrone, VIS_RES),
@@ -332,7 +378,8 @@ UAV_COLS = ("expected 9 comma-separated columns (frame_index, target_id, bbox_le
 
 
 @pytest.mark.parametrize("read,path,message", [
-    (read_mot_gt, FIX / "mot" / "malformed_gt.txt", f"malformed_gt.txt:3: {MOT_GT_COLS}, got 5"),
+    (read_mot_gt, FIX / "mot" / "malformed_gt.txt",
+     f"malformed_gt.txt:3: {MOT_GT_COLS}, got 5 (column 6, bb_height, is missing)"),
     (read_visdrone, FIX / "visdrone" / "malformed.txt",
      f"malformed.txt:2: column 4 (bbox_top) is not a finite number: 'abc'; {VIS_COLS}"),
     (read_uavdt_gt, UAV / "malformed_gt_whole.txt",
@@ -372,8 +419,8 @@ def test_error_messages(tmp_path, bad, line, fragment):
 def test_error_line_numbers_count_blank_lines(tmp_path):
     p = tmp_path / "det.txt"
     p.write_text("\n1,-1,1,2,3,4,0.5,-1,-1,-1\n\n   \n1,-1,1,2,3\n")
-    with pytest.raises(DataFormatError, match=r"det\.txt:5: expected 10, 7 or 6 comma-separated columns \(frame, "
-                                              r"id, bb_left, bb_top, bb_width, bb_height\[, conf\[, x, y, z\]\]\), got 5"):
+    with pytest.raises(DataFormatError, match=r"det\.txt:5: expected 10 or 7 comma-separated columns \(frame, "
+                                              r"id, bb_left, bb_top, bb_width, bb_height, conf\[, x, y, z\]\), got 5"):
         read_mot_det(p)
 
 
@@ -405,3 +452,129 @@ def test_missing_file_names_path(tmp_path, read):
     with pytest.raises(FileNotFoundError) as e:
         read(missing)
     assert str(missing) in str(e.value) and e.value.filename == str(missing)
+
+
+# ------------------------------------------------------------------------------------------------
+# a data set root (data=mot17|visdrone|uavdt data.root=PATH): tracking_rl.mot.datasets
+# ------------------------------------------------------------------------------------------------
+def _data(root, fmt="mot", **over):
+    from omegaconf import OmegaConf
+
+    node = {"format": fmt, "root": str(root), "train_split": "train", "eval_split": "test", "sequences": None,
+            "detections": "det", "classes": None, "image_size": [1920, 1080]}
+    return OmegaConf.create({**node, **over})
+
+
+GT_ROWS = "1,1,10,20,30,40,1,1,1\n2,1,11,20,30,40,1,1,1\n3,1,12,20,30,40,1,1,1\n"
+DET_ROWS = "1,-1,10,20,30,40,0.9\n2,-1,11,20,30,40,0.8\n3,-1,12,20,30,40,1\n"
+
+
+def _mot_split(root, names=("SEQ-01", "SEQ-02"), split="test", gt=GT_ROWS, det=DET_ROWS, length=3):
+    for name in names:
+        d = root / split / name
+        (d / "gt").mkdir(parents=True)
+        (d / "det").mkdir()
+        write_seqinfo(d / "seqinfo.ini", SeqInfo(name=name, frame_rate=30, seq_length=length, im_width=1920,
+                                                 im_height=1080))
+        (d / "gt" / "gt.txt").write_text(gt)
+        (d / "det" / "det.txt").write_text(det)
+    return root / split
+
+
+def test_a_mot_split_loads(tmp_path):
+    from tracking_rl.mot.datasets import load_split
+
+    _mot_split(tmp_path)
+    (tmp_path / "test" / "README.txt").write_text("plain files in a split are not looked at\n")
+    seqs = load_split(_data(tmp_path), "eval")
+    assert [s.name for s in seqs] == ["SEQ-01", "SEQ-02"] and [s.num_frames for s in seqs] == [3, 3]
+    eq(seqs[0].detections.score, [0.9, 0.8, 1])
+
+
+def test_a_stray_folder_in_a_mot_split_is_an_error(tmp_path):
+    """A folder without seqinfo.ini beside valid sequences used to be skipped silently."""
+    from tracking_rl.mot.datasets import load_split
+
+    split = _mot_split(tmp_path)
+    (split / "SEQ-03" / "gt").mkdir(parents=True)  # e.g. an unpacked archive missing its seqinfo.ini
+    with pytest.raises(FileNotFoundError) as e:
+        load_split(_data(tmp_path), "eval")
+    assert str(e.value) == (
+        f"data: {split / 'SEQ-03'} is not a MOTChallenge sequence (no seqinfo.ini), but every folder in the split "
+        f"must be one (1 without: ['SEQ-03']); move the stray folder out of {split}, add its seqinfo.ini, or "
+        f"list the sequences to read with data.sequences=[...]")
+    # the way out it names: data.sequences picks the sequences, other folders aside
+    assert [s.name for s in load_split(_data(tmp_path, sequences=["SEQ-01", "SEQ-02"]), "eval")] == ["SEQ-01", "SEQ-02"]
+    with pytest.raises(FileNotFoundError, match=r"SEQ-03 is not a MOTChallenge sequence .* every folder listed in "
+                                                r"data\.sequences must be one"):
+        load_split(_data(tmp_path, sequences=["SEQ-01", "SEQ-03"]), "eval")
+
+
+def test_an_empty_gt_file_is_an_error(tmp_path):
+    """An empty gt.txt used to be scored (HOTA 0, MOTA -10)."""
+    from tracking_rl.mot.datasets import load_split
+
+    split = _mot_split(tmp_path)
+    gt = split / "SEQ-02" / "gt" / "gt.txt"
+    gt.write_text("\n")
+    with pytest.raises(DataFormatError) as e:
+        load_split(_data(tmp_path), "eval")
+    assert str(e.value) == (f"{gt}: the ground-truth file has no rows; expected the sequence's annotations (the "
+                            "reward and the metrics need them: an empty file would score HOTA 0)")
+
+
+@pytest.mark.parametrize("fmt", ["visdrone", "uavdt"])
+def test_an_empty_gt_file_is_an_error_visdrone_uavdt(tmp_path, fmt):
+    from tracking_rl.mot.datasets import load_split
+
+    dets = tmp_path / "dets"
+    dets.mkdir()
+    (dets / "S1.txt").write_text(DET_ROWS)
+    if fmt == "visdrone":
+        (tmp_path / "test" / "annotations").mkdir(parents=True)
+        gt = tmp_path / "test" / "annotations" / "S1.txt"
+    else:
+        (tmp_path / "test").mkdir()
+        gt = tmp_path / "test" / "S1_gt_whole.txt"
+    gt.write_text("")
+    with pytest.raises(DataFormatError, match="^" + re.escape(f"{gt}: the ground-truth file has no rows")):
+        load_split(_data(tmp_path, fmt, detections=str(dets)), "eval")
+
+
+@pytest.mark.parametrize("which,rows,line,frame", [
+    ("gt", GT_ROWS + "4,1,13,20,30,40,1,1,1\n", 4, "4"),          # used to extend the sequence to 4 frames
+    ("det", DET_ROWS + "\n7,-1,13,20,30,40,0.5\n", 5, "7"),
+], ids=["gt", "det"])
+def test_a_row_past_seq_length_is_an_error(tmp_path, which, rows, line, frame):
+    from tracking_rl.mot.datasets import load_split
+
+    split = _mot_split(tmp_path)
+    path = split / "SEQ-01" / which / f"{which}.txt"
+    path.write_text(rows)
+    cols = MOT_GT_COLS if which == "gt" else DET_COLS
+    with pytest.raises(DataFormatError) as e:
+        load_split(_data(tmp_path), "eval")
+    assert str(e.value) == (f"{path}:{line}: column 1 (frame) must be <= 3, the sequence's last frame (seqLength of "
+                            f"{split / 'SEQ-01' / 'seqinfo.ini'}), got '{frame}'; {cols}")
+    assert e.value.line == line
+
+
+def test_a_detection_directory_row_past_seq_length_or_unscored_is_an_error(tmp_path):
+    from tracking_rl.mot.datasets import load_split
+
+    split = _mot_split(tmp_path)
+    dets = tmp_path / "dets"
+    dets.mkdir()
+    (dets / "SEQ-01.txt").write_text(DET_ROWS)
+    (dets / "SEQ-02.txt").write_text("1,-1,10,20,30,40,0.9\n5,-1,10,20,30,40,0.9\n")
+    with pytest.raises(DataFormatError, match="^" + re.escape(
+            f"{dets / 'SEQ-02.txt'}:2: column 1 (frame) must be <= 3, the sequence's last frame (seqLength of "
+            f"{split / 'SEQ-02' / 'seqinfo.ini'}), got '5'")):
+        load_split(_data(tmp_path, detections=str(dets)), "eval")
+    (dets / "SEQ-02.txt").write_text("1,-1,10,20,30,40\n")   # no confidence: used to fail in detections_from_tracks
+    with pytest.raises(DataFormatError, match="^" + re.escape(f"{dets / 'SEQ-02.txt'}:1: ") + r".*got 6 \(column 7, conf, is missing\)"):
+        load_split(_data(tmp_path, detections=str(dets)), "eval")
+    (dets / "SEQ-02.txt").write_text("1,-1,10,20,30,40,-0.3\n")
+    with pytest.raises(DataFormatError, match="^" + re.escape(f"{dets / 'SEQ-02.txt'}:1: ") + r"column 7 \(conf\) must be in \[0, 1\], "
+                                              r"got '-0\.3'"):
+        load_split(_data(tmp_path, detections=str(dets)), "eval")

@@ -20,7 +20,7 @@ from tracking_rl.mot.sources import eval_sequences, simulated
 from tracking_rl.tasks import make_env
 from tracking_rl.tracking.policy import ConstantPolicy
 from tracking_rl.tracking.tracker import Tracker
-from tracking_rl.train import train
+from tracking_rl.training import train
 
 MOT = ["experiment=mot_dddqn", "scene.mot.frames=12", "env.num_envs=2", "collector.total_frames=256",
        "collector.frames_per_batch=64", "collector.init_random_frames=64", "collector.learning_starts=64",
@@ -55,6 +55,21 @@ def test_decision_env_specs_and_rewards_match_the_evaluation_path(compose):
     assert steps == stats.decisions > 0
     assert sum(rewards) == pytest.approx(stats.reward)
     assert set(rewards) <= {1.0, -1.0, -2.0, -0.5}
+
+
+@pytest.mark.parametrize("action,message", [
+    ([0, -1], "[-1] in environments [1]"),
+    ([2, 1], "[2] in environments [0]"),
+    ([0.0, 0.7], "[0.7] in environments [1]"),                # used to pass, truncated to 0 (keep)
+    ([float("nan"), 1.0], "[nan] in environments [0]"),       # used to pass: NaN fails both comparisons
+], ids=["negative", "too-large", "fractional", "nan"])
+def test_decision_env_rejects_a_bad_action(compose, action, message):
+    env = make_env(compose(*MOT), num_envs=2, seed=0)
+    td = env.reset().set("action", torch.tensor(action))
+    with pytest.raises(ValueError) as e:
+        env.step(td)
+    assert str(e.value) == ("MOTDecisionEnv: action: expected integer indices in [0, 2) (0 keeps, 1 discards), got "
+                            + message)
 
 
 @pytest.mark.parametrize("overrides", ["algo=dqn", "algo=ddqn", "algo=dddqn buffer=prioritized"])
@@ -214,3 +229,26 @@ def test_detections_from_the_nano_detector_over_frames_on_disk(compose, tmp_path
     assert found >= 0.7 * len(seq.gt)        # the detector finds most rendered targets at IoU >= 0.5
     flat = score([seq], *run_tracker_on(cfg, "bytetrack", [seq]))
     assert flat["fps_detection"] > 0 and 0 < flat["HOTA"] <= 1
+
+
+def test_detector_frames_must_match_seq_length(compose, tmp_path):
+    """data.detections=detector: an img1/ with more (or fewer) images than seqLength used to extend (or pad)
+    the sequence; now it names seqinfo.ini."""
+    from tracking_rl.data import DataFormatError
+    from tracking_rl.data.mot import SeqInfo, write_seqinfo
+    from tracking_rl.mot.datasets import load_split
+    from tracking_rl.mot.sources import frame_predictor
+
+    cfg = compose(*MOT, "perception=nano", "data=mot17", f"data.root={tmp_path}", "data.detections=detector")
+    seq_dir = tmp_path / "test" / "REND-01"
+    (seq_dir / "img1").mkdir(parents=True)
+    (seq_dir / "gt").mkdir()
+    write_seqinfo(seq_dir / "seqinfo.ini", SeqInfo(name="REND-01", frame_rate=10.0, seq_length=2, im_width=8,
+                                                   im_height=8))
+    (seq_dir / "gt" / "gt.txt").write_text("1,1,1,1,4,4,1,1,1\n")
+    for k in range(3):
+        (seq_dir / "img1" / f"{k + 1:06d}.jpg").write_bytes(b"")  # never read: the count is checked first
+    with pytest.raises(DataFormatError) as e:
+        load_split(cfg.data, "eval", frame_predictor(cfg))
+    assert str(e.value) == (f"{seq_dir / 'seqinfo.ini'}: seqLength is 2 but {seq_dir / 'img1'} holds 3 frames; "
+                            "expected one image per frame")

@@ -114,7 +114,7 @@ def test_training_runs_with_nano_perception(compose, tmp_path):
     import json
 
     from tests.test_train import TINY
-    from tracking_rl.train import train
+    from tracking_rl.training import train
 
     train(compose("perception=nano", "camera=small", "algo=td3", *TINY), tmp_path)
     result = json.loads((tmp_path / "eval.json").read_text())

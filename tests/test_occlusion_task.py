@@ -12,7 +12,7 @@ from tests.test_train import TINY, run_app
 from tracking_rl.geometry.occlusion import is_occluded
 from tracking_rl.metrics import occlusion_intervals, visible_fraction
 from tracking_rl.tasks import make_env
-from tracking_rl.train import train
+from tracking_rl.training import train
 from tracking_rl.transforms.occlusion_state import FEATURES, urgency
 
 CLEAN = ["perception.miss_prob=0", "perception.box_jitter=0", "perception.false_positives=0"]

@@ -10,7 +10,7 @@ Prints one JSON object to stdout (``--out FILE`` also writes it):
   ``ratio`` = wrapped / raw steps/s;
 * ``render``: frames/s of ``tracking_rl.transforms.render.bench_render`` at 128x128 and 640x480 with 10
   targets (``null`` with a ``note`` when the renderer is missing or fails);
-* ``train``: one short ``tracking_rl.train.train`` run per algorithm (``dddqn``, DQN family; ``td3``, DDPG
+* ``train``: one short ``tracking_rl.training.train`` run per algorithm (``dddqn``, DQN family; ``td3``, DDPG
   family) in a temporary directory: frames/s of the whole run (collection, updates, final evaluation, plots,
   checkpoints) and gradient updates/s (time spent inside ``agent.update``);
 * ``tracking``: per target count (10, 30, 100), a whole ``tracking_rl.tracking.Tracker.step`` (Kalman
@@ -42,6 +42,8 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 import torch
+
+from tracking_rl import atomic
 
 DEFAULT_SIZES = (1, 64, 1024)
 RENDER_SIZES = ((128, 128), (640, 480))
@@ -359,7 +361,7 @@ def train_overrides(algo: str, quick: bool, threads: int) -> list[str]:
 
 def bench_train(algo: str, quick: bool, threads: int) -> dict:
     """Wall-clock throughput of one short ``train()`` run; updates/s from the time inside ``agent.update``."""
-    import tracking_rl.train as train_mod
+    import tracking_rl.training as train_mod
 
     cfg = compose(train_overrides(algo, quick, threads))
     timers = {"update_s": 0.0, "updates": 0, "eval_s": 0.0}
@@ -469,8 +471,12 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     args.sizes = sorted({n for group in args.sizes for n in group}) if args.sizes else list(DEFAULT_SIZES)
     if any(n < 1 for n in args.sizes):
         p.error(f"--sizes: expected positive batch sizes, got {args.sizes}")
+    if args.threads < 1:
+        p.error(f"--threads: expected a positive number of torch threads, got {args.threads}")
     if args.min_time is None:
         args.min_time = 0.05 if args.quick else 1.0
+    if args.min_time <= 0:
+        p.error(f"--min-time: expected a positive number of seconds, got {args.min_time}")
     return args
 
 
@@ -514,7 +520,7 @@ def main(argv: Sequence[str] | None = None) -> dict:
     text = json.dumps(report, indent=2)
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text + "\n")
+        atomic.write_text(args.out, text + "\n")
     print(text)
     sys.stdout.flush()
     return report

@@ -5,12 +5,13 @@ good checkpoint.
 """
 from __future__ import annotations
 
-import os
 import random
 from pathlib import Path
 
 import numpy as np
 import torch
+
+from tracking_rl import atomic
 
 
 def rng_state() -> dict:
@@ -30,12 +31,7 @@ def seed_everything(seed: int) -> None:
 
 
 def save(path: str | Path, payload: dict) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    torch.save(payload, tmp)
-    os.replace(tmp, path)
-    return path
+    return atomic.save_torch(path, payload)
 
 
 def load(path: str | Path) -> dict:

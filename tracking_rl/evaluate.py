@@ -16,17 +16,23 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf, open_dict
 
+import tracking_rl.schema  # noqa: F401  (registers the config schema)
+from tracking_rl import atomic
 from tracking_rl import checkpoint as ckpt
 from tracking_rl.agents.factory import make_agent
-from tracking_rl.config import run_dir
+from tracking_rl.config import run_dir, validate
+from tracking_rl.errors import user_errors
 from tracking_rl.evaluation import evaluate_policy
 from tracking_rl.plots import plot_errors
+from tracking_rl.rundir import open_run
 from tracking_rl.tasks import make_env
 
 log = logging.getLogger("tracking_rl.evaluate")
 
 #: keys of the command line that say where and how to evaluate, not what was trained
-EVAL_ONLY = ("checkpoint", "policy")
+EVAL_ONLY = ("checkpoint", "policy", "overwrite")
+#: what marks a directory as holding an evaluation already (a failed attempt may be retried in place)
+EVAL_OUTPUTS = ("eval.json",)
 
 
 def merged_config(saved: dict, current: DictConfig, overrides: list[str]) -> DictConfig:
@@ -61,8 +67,7 @@ def load_agent(path: str | Path, cfg: DictConfig | None = None, payload: dict | 
 
 
 def write_results(results: dict, traces: dict, out: Path, title: str) -> dict:
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "eval.json").write_text(json.dumps(results, indent=2, sort_keys=True))
+    atomic.write_json(out / "eval.json", results)
     plot_errors(traces, out / "errors.png", title=f"{title}: normalised image error (evaluation)")
     log.info("eval: %s", json.dumps(results))
     return results
@@ -78,7 +83,7 @@ def evaluate_scripted(cfg: DictConfig, out: Path) -> dict:
 
 def evaluate_checkpoint(cfg: DictConfig, overrides: list[str], out: Path) -> dict:
     if not cfg.get("checkpoint"):
-        raise ValueError("checkpoint: expected the path of a checkpoint (checkpoint=outputs/runs/<run>/checkpoints/final.pt)")
+        raise ValueError("checkpoint: expected the path of a checkpoint (checkpoint=outputs/train/<run>/checkpoints/final.pt)")
     payload = ckpt.load(cfg.checkpoint)
     merged = merged_config(payload["config"], cfg, [o for o in overrides if not o.startswith(EVAL_ONLY)])
     agent, merged = load_agent(cfg.checkpoint, merged, payload)
@@ -90,12 +95,15 @@ def evaluate_checkpoint(cfg: DictConfig, overrides: list[str], out: Path) -> dic
 def main(cfg: DictConfig) -> float:
     from hydra.core.hydra_config import HydraConfig
 
-    if cfg.get("policy"):
-        if cfg.get("checkpoint"):
+    with user_errors():
+        validate(cfg)  # the command line's config; the checkpoint's own was checked when it was trained
+    with user_errors(), open_run(run_dir(), cfg, outputs=EVAL_OUTPUTS, overwrite=bool(cfg.get("overwrite", False))) as out:
+        if cfg.get("policy") and cfg.get("checkpoint"):
             raise ValueError(f"policy={cfg.policy} and checkpoint=...: pass one of them")
-        results = evaluate_scripted(cfg, run_dir())
-    else:
-        results = evaluate_checkpoint(cfg, list(HydraConfig.get().overrides.task), run_dir())
+        if cfg.get("policy"):
+            results = evaluate_scripted(cfg, out)
+        else:
+            results = evaluate_checkpoint(cfg, list(HydraConfig.get().overrides.task), out)
     return float(results[cfg.objective])
 
 

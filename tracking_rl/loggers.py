@@ -10,7 +10,7 @@ import csv
 import math
 from pathlib import Path
 
-BACKENDS = ("csv", "none", "tensorboard", "wandb", "mlflow")
+from tracking_rl import atomic
 
 
 class MetricsLog:
@@ -21,8 +21,6 @@ class MetricsLog:
             with self.path.open(newline="") as f:
                 self.rows = [r for r in csv.DictReader(f) if float(r["frames"]) <= start_frames]
         backend = cfg.logger.backend
-        if backend not in BACKENDS:
-            raise ValueError(f"logger.backend: expected one of {BACKENDS}, got {backend!r}")
         self.logger = None
         if backend not in ("csv", "none"):
             from torchrl.record.loggers import get_logger
@@ -43,13 +41,11 @@ class MetricsLog:
         columns: list[str] = []
         for r in self.rows:
             columns += [k for k in r if k not in columns]
-        tmp = self.path.with_suffix(".csv.tmp")
-        with tmp.open("w", newline="") as f:
+        with atomic.writing(self.path) as tmp, tmp.open("w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=columns or ["frames"])
             w.writeheader()
             for r in self.rows:
                 w.writerow({k: _fmt(r.get(k, "")) for k in columns})
-        tmp.replace(self.path)
 
     def close(self) -> None:
         self._flush()

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from tracking_rl import atomic
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -26,7 +28,7 @@ def plot_errors(traces: dict, path: Path, max_episodes: int = 5, title: str = ""
     axes[0].legend(fontsize=7, ncol=3)
     axes[0].set_title(title or "normalised image error of the tracked target")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    atomic.save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -47,7 +49,7 @@ def plot_returns(frames: list[float], returns: list[float], path: Path, title: s
     ax.set_title(title or "training returns")
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    atomic.save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -72,6 +74,6 @@ def plot_report(rows: list[dict], group_by: list[str], metrics: list[str], path:
         ax.grid(axis="y", alpha=0.3)
     fig.suptitle(f"mean ± std over {', '.join(str(r['runs']) for r in rows)} runs", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    atomic.save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path

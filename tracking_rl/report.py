@@ -8,7 +8,6 @@ count per metric) and ``report.png`` (a bar per group and metric) into ``report.
 from __future__ import annotations
 
 import csv
-import json
 import logging
 import math
 from pathlib import Path
@@ -17,6 +16,10 @@ import hydra
 import yaml
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
+
+import tracking_rl.schema  # noqa: F401  (registers the config schema)
+from tracking_rl import atomic
+from tracking_rl.rundir import REPORT_LOCK, RunLock
 
 log = logging.getLogger("tracking_rl.report")
 
@@ -35,8 +38,14 @@ def collect(root: Path) -> list[tuple[dict, dict]]:
     runs = []
     for ev in sorted(root.rglob("eval.json")):
         conf = ev.parent / ".hydra" / "config.yaml"
-        cfg = yaml.safe_load(conf.read_text()) if conf.is_file() else {}
-        runs.append((cfg, json.loads(ev.read_text())))
+        try:
+            cfg = yaml.safe_load(conf.read_text()) if conf.is_file() else {}
+        except yaml.YAMLError as err:
+            raise ValueError(f"report: {conf} is not a readable config ({str(err).splitlines()[0]})") from None
+        results = atomic.read_json(ev, who="report")
+        if not isinstance(results, dict):
+            raise ValueError(f"report: {ev}: expected a JSON object of metrics, got {type(results).__name__}")
+        runs.append((cfg if isinstance(cfg, dict) else {}, results))
     return runs
 
 
@@ -82,17 +91,18 @@ def write_report(root: Path, group_by: list[str], metrics: list[str]) -> list[di
     if not runs:
         raise FileNotFoundError(f"report.dir: no eval.json under {root}")
     rows = summarise(runs, group_by, metrics)
-    with (root / "report.csv").open("w", newline="") as f:
-        cols: list[str] = []
-        for r in rows:
-            cols += [k for k in r if k not in cols]
-        w = csv.DictWriter(f, fieldnames=cols)
-        w.writeheader()
-        w.writerows(rows)
-    (root / "report.md").write_text(to_markdown(rows, group_by, metrics))
     from tracking_rl.plots import plot_report
 
-    plot_report(rows, group_by, metrics, root / "report.png")
+    with RunLock(root, REPORT_LOCK):  # one report writer at a time (a sweep's callback, a user's report)
+        with atomic.writing(root / "report.csv") as tmp, tmp.open("w", newline="") as f:
+            cols: list[str] = []
+            for r in rows:
+                cols += [k for k in r if k not in cols]
+            w = csv.DictWriter(f, fieldnames=cols)
+            w.writeheader()
+            w.writerows(rows)
+        atomic.write_text(root / "report.md", to_markdown(rows, group_by, metrics))
+        plot_report(rows, group_by, metrics, root / "report.png")
     return rows
 
 
@@ -109,11 +119,14 @@ class ReportCallback(Callback):
 
 @hydra.main(config_path="../conf", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
+    from tracking_rl.errors import user_errors
+
     rep = cfg.report
-    if not rep.dir:
-        raise ValueError("report.dir: expected a run or sweep directory (report.dir=outputs/sweeps/<sweep>)")
-    group_by, metrics = list(rep.group_by), list(rep.metrics)
-    rows = write_report(Path(hydra.utils.to_absolute_path(rep.dir)), group_by, metrics)
+    with user_errors():
+        if not rep.dir:
+            raise ValueError("report.dir: expected a run or sweep directory (report.dir=outputs/sweeps/<sweep>)")
+        group_by, metrics = list(rep.group_by), list(rep.metrics)
+        rows = write_report(Path(hydra.utils.to_absolute_path(rep.dir)), group_by, metrics)
     log.info("\n%s", to_markdown(rows, group_by, metrics))
 
 

@@ -1,4 +1,4 @@
-"""``python -m tracking_rl.train``: one training loop for every task and algorithm (a Hydra app).
+"""The one training loop for every task and algorithm (the library behind the ``python -m tracking_rl.train`` app).
 
 collect (TorchRL ``Collector``) -> replay buffer -> ``agent.update`` -> target update -> log / validate /
 checkpoint, then a final held-out evaluation that writes ``eval.json`` and the plots. With
@@ -14,25 +14,83 @@ import logging
 import math
 from pathlib import Path
 
-import hydra
 import torch
 from omegaconf import DictConfig, OmegaConf
 from torchrl.collectors import Collector
 
+from tracking_rl import atomic
 from tracking_rl import checkpoint as ckpt
 from tracking_rl.agents.factory import make_agent
 from tracking_rl.buffers import TRANSITION_KEYS, make_buffer
-from tracking_rl.config import run_dir, validate
+from tracking_rl.config import validate
 from tracking_rl.evaluation import evaluate_policy
 from tracking_rl.loggers import MetricsLog
 from tracking_rl.plots import plot_errors, plot_returns
+from tracking_rl.rundir import TRAIN_OUTPUTS, RunDirError, existing_outputs, open_run, write_hydra_files
 from tracking_rl.tasks import make_env
+from envs.uav_env import UAVTrackingEnv
 
 log = logging.getLogger("tracking_rl.train")
 
 
+#: keys that may differ between a run and its resumption (they change how it is shown, or extend it)
+RESUMABLE = ("resume", "overwrite", "progress", "logger", "collector.total_frames")
+
+
 def train(cfg: DictConfig, out: Path) -> dict:
+    """Train and evaluate into the run directory ``out``, which this process holds for the whole run
+    (``tracking_rl.rundir.open_run``: a lock, and no overwriting of a run without ``resume`` or ``overwrite``)."""
     validate(cfg)
+    out = Path(out)
+    with open_run(out, cfg, resume=bool(cfg.resume), overwrite=bool(cfg.get("overwrite", False)), write_config=False):
+        return _train(cfg, out)
+
+
+def resume_conflicts(saved: dict, current: dict, prefix: str = "") -> list[str]:
+    """Every key (full dotted name) whose value differs between the saved and the current config, as
+    ``key: saved -> current``, except the ``RESUMABLE`` ones."""
+    out = []
+    for key in sorted(set(saved) | set(current), key=str):
+        name = f"{prefix}{key}"
+        if name in RESUMABLE:
+            continue
+        a, b = saved.get(key, "<absent>"), current.get(key, "<absent>")
+        if isinstance(a, dict) and isinstance(b, dict):
+            if "name" in a and "name" in b and a["name"] != b["name"]:  # another option of a config group
+                out.append(f"{name}: {a['name']!r} -> {b['name']!r}")
+            else:
+                out += resume_conflicts(a, b, prefix=f"{name}.")
+        elif a != b and not {repr(a), repr(b)} <= {"None", "'<absent>'"}:  # a key added since, left at null
+            out.append(f"{name}: {a!r} -> {b!r}")
+    return out
+
+
+def load_for_resume(last: Path, cfg: DictConfig, out: Path) -> dict:
+    """The checkpoint to resume from, after checking that the current config can continue it."""
+    if not last.is_file():
+        found = existing_outputs(out, TRAIN_OUTPUTS)
+        if found:
+            raise RunDirError(f"resume=true: {out} has no checkpoint to resume (expected {last}; it holds "
+                              f"{', '.join(found)}); start again with overwrite=true, or in a new directory")
+        raise RunDirError(f"resume=true: {out} has no checkpoint to resume (expected {last}); drop resume=true "
+                          "to start a new run there")
+    resumed = ckpt.load(last)
+    conflicts = resume_conflicts(resumed["config"], OmegaConf.to_container(cfg, resolve=True))
+    if conflicts:
+        shown = "; ".join(conflicts[:12]) + (f"; and {len(conflicts) - 12} more" if len(conflicts) > 12 else "")
+        raise RunDirError(f"resume=true: the config differs from the one {last} was trained with, in keys that "
+                          f"cannot change during a run: {shown}. Resume with the same settings "
+                          f"(only {', '.join(RESUMABLE)} may change), or start a new run in a new directory")
+    if resumed["train"]["frames"] > int(cfg.collector.total_frames):
+        raise RunDirError(f"collector.total_frames: expected at least the {resumed['train']['frames']} frames "
+                          f"{last} has already trained, got {cfg.collector.total_frames}")
+    return resumed
+
+
+def _train(cfg: DictConfig, out: Path) -> dict:
+    last = out / "checkpoints" / "last.pt"
+    resumed = load_for_resume(last, cfg, out) if cfg.resume else None
+    write_hydra_files(out, cfg)
     torch.set_num_threads(int(cfg.threads))
     ckpt.seed_everything(int(cfg.seed))
     env = make_env(cfg)
@@ -41,22 +99,19 @@ def train(cfg: DictConfig, out: Path) -> dict:
     prioritized = cfg.buffer.kind == "prioritized"
     total = int(cfg.collector.total_frames)
     fpb = int(cfg.collector.frames_per_batch)
-    if fpb % env.batch_size.numel():
-        raise ValueError(f"collector.frames_per_batch: expected a multiple of env.num_envs={env.batch_size.numel()}, got {fpb}")
 
     state = {"frames": 0, "batches": 0, "next_eval": int(cfg.eval.every_frames), "next_ckpt": int(cfg.checkpointing.every_frames),
              "episode_frames": [], "episode_returns": [], "losses": {}, "best": None}
-    last = out / "checkpoints" / "last.pt"
-    last.parent.mkdir(parents=True, exist_ok=True)
-    resumed = None
-    if cfg.resume and last.is_file():
-        resumed = ckpt.load(last)
-        agent.load_state_dict(resumed["agent"])
-        buffer.load_state_dict(resumed["buffer"])
+    if resumed is not None:
+        try:
+            agent.load_state_dict(resumed["agent"])
+            buffer.load_state_dict(resumed["buffer"])
+        except (RuntimeError, KeyError, ValueError) as err:
+            raise RunDirError(f"resume=true: {last} does not fit the agent and buffer built from this config "
+                              f"(a checkpoint of another version?): {str(err)[:300]}") from err
         state.update(resumed["train"])
         log.info("resumed from %s at %d frames", last, state["frames"])
-    elif cfg.resume:
-        log.info("resume=true but %s does not exist: starting a new run", last)
+    last.parent.mkdir(parents=True, exist_ok=True)
     metrics = MetricsLog(out, cfg, start_frames=state["frames"])
 
     remaining = max(total - state["frames"], 0)
@@ -113,21 +168,21 @@ def train(cfg: DictConfig, out: Path) -> dict:
     if bar is not None:
         bar.close()
     if collector is not None:
+        save_checkpoint(last, cfg, agent, buffer, env, state)  # before shutdown: a shut-down env has no state
         collector.shutdown()
-        save_checkpoint(last, cfg, agent, buffer, env, state)
     metrics.close()
 
     final = policy_weights(cfg, agent)
     selected = state["frames"]
     if cfg.eval.select == "best" and state["best"] is not None:
-        final = torch.load(out / "checkpoints" / "best.pt", weights_only=False)
+        final = ckpt.load(out / "checkpoints" / "best.pt")
         agent.loss.load_state_dict(final["agent"]["loss"])
         selected = state["best"]["frames"]
-    torch.save(final, out / "checkpoints" / "final.pt")
+    atomic.save_torch(out / "checkpoints" / "final.pt", final)
     results, traces = evaluate_policy(cfg, agent.actor)
     results["train_frames"] = state["frames"]
     results["selected_frames"] = selected
-    (out / "eval.json").write_text(json.dumps(results, indent=2, sort_keys=True))
+    atomic.write_json(out / "eval.json", results)
     plot_errors(traces, out / "errors.png", title=f"{cfg.algo.name}: normalised image error (held-out episodes)")
     plot_returns(state["episode_frames"], state["episode_returns"], out / "returns.png",
                  title=f"{cfg.task.name} / {cfg.algo.name}: return per training episode")
@@ -155,7 +210,7 @@ def validate_and_keep_best(cfg, agent, state: dict, out: Path) -> dict:
     ev, _ = evaluate_policy(cfg, agent.actor, episodes=int(cfg.eval.train_episodes), seed=int(cfg.eval.val_seed))
     if state["best"] is None or ev[cfg.objective] > state["best"]["value"]:
         state["best"] = {"value": ev[cfg.objective], "frames": state["frames"]}
-        torch.save(policy_weights(cfg, agent), out / "checkpoints" / "best.pt")
+        atomic.save_torch(out / "checkpoints" / "best.pt", policy_weights(cfg, agent))
     state["next_eval"] += int(cfg.eval.every_frames)
     return ev
 
@@ -167,9 +222,10 @@ def policy_weights(cfg, agent) -> dict:
 
 
 def env_state(env) -> dict | None:
-    """The simulator's state and generator (gymnasium tasks keep theirs inside gymnasium: not saved)."""
-    world = getattr(env.base_env, "world", None)
-    return None if world is None else world.state_dict()
+    """The simulator's state and generator; ``None`` for environments that keep theirs elsewhere (gymnasium's
+    inside gymnasium, the MOT decision env's in its scenes, re-drawn from the seed): not saved."""
+    base = env.base_env
+    return base.world.state_dict() if isinstance(base, UAVTrackingEnv) else None
 
 
 def load_env_state(env, state: dict | None) -> None:
@@ -186,13 +242,3 @@ def save_checkpoint(path: Path, cfg, agent, buffer, env, state) -> None:
         "rng": ckpt.rng_state(),
         "train": dict(state),
     })
-
-
-@hydra.main(config_path="../conf", config_name="config", version_base="1.3")
-def main(cfg: DictConfig) -> float:
-    results = train(cfg, run_dir())
-    return float(results[cfg.objective])
-
-
-if __name__ == "__main__":
-    main()

@@ -7,7 +7,8 @@ is picked by ``algo.family`` alone:
 * ``dqn``: DQN (``double: false``), DDQN (``double: true``), DDDQN (``double: true, dueling: true``) on a
   categorical action, TorchRL's ``DQNLoss``, annealed epsilon-greedy exploration.
 * ``ddpg``: DDPG (``DDPGLoss``) and TD3 (``algo.td3: true``, ``TD3Loss``: twin critics, target policy
-  smoothing, delayed actor) on a continuous action, Gaussian or Ornstein-Uhlenbeck exploration noise.
+  smoothing, delayed actor and target updates) on a continuous action, Gaussian or Ornstein-Uhlenbeck
+  exploration noise.
 
 With a prioritized buffer the losses weight each sample by its importance weight (``priority_weight``,
 read automatically by TorchRL's losses) and the agent writes ``|delta|`` back as its new priority.
@@ -29,7 +30,6 @@ from torchrl.objectives import DDPGLoss, DQNLoss, HardUpdate, SoftUpdate, TD3Los
 
 from tracking_rl.agents.networks import QCritic, actor_trunk, q_net
 
-FAMILIES = ("dqn", "ddpg")
 
 
 class Agent:
@@ -41,24 +41,45 @@ class Agent:
 
     # ------------------------------------------------------------------ one gradient step
     def update(self, batch: TensorDictBase) -> dict[str, float]:
+        """One gradient step on ``batch``; returns the losses it computed.
+
+        DQN family and DDPG: one loss, every optimizer stepped, the target networks updated every call.
+        TD3 (Fujimoto et al., 2018, and TorchRL's ``sota-implementations/td3``): every call steps the critics;
+        only every ``policy_delay``-th call (the first, then every ``policy_delay``) also computes the actor
+        loss, steps the actor and updates the target networks (actor and critics; with ``algo.target.kind=hard``
+        the copy interval therefore counts these delayed calls). The other calls compute
+        the critic loss alone (``TD3Loss.value_loss``), so their logs hold ``loss_value`` only: ``loss_actor``
+        is logged on the calls that update the actor, and a log row averages the actor losses of its window.
+        With a prioritized buffer every call writes ``|delta|`` of the critic loss back to ``td_error``.
+        """
         cfg = self.cfg
         if "td_error" in batch.keys():  # a batch seen before: the loss writes a fresh one
             del batch["td_error"]
-        out = self.loss(batch)
         logs = {}
+        td3 = cfg.family != "dqn" and cfg.get("td3", False)
+        update_targets = True
         if cfg.family == "dqn":
+            out = self.loss(batch)
             self._step(["value"], out["loss"])
             logs["loss_value"] = out["loss"].item()
+        elif td3 and self.num_updates % int(cfg.policy_delay) != 0:
+            # a critic-only step: no actor loss, no actor step, no target update
+            value, meta = self.loss.value_loss(batch)
+            batch.set(self.loss.tensor_keys.priority, meta["td_error"].detach().max(0)[0])  # as TD3Loss.forward
+            self._step(["critic"], value)
+            logs["loss_value"] = value.item()
+            update_targets = False
         else:
-            value = out["loss_qvalue"] if cfg.get("td3", False) else out["loss_value"]
+            out = self.loss(batch)
+            value = out["loss_qvalue"] if td3 else out["loss_value"]
             # the actor's loss reads the critic through detached parameters, so one backward serves both
-            update_actor = not cfg.get("td3", False) or self.num_updates % int(cfg.policy_delay) == 0
-            self._step(["critic", "actor"] if update_actor else ["critic"], value + out["loss_actor"] * update_actor)
+            self._step(["critic", "actor"], value + out["loss_actor"])
             logs["loss_value"], logs["loss_actor"] = value.item(), out["loss_actor"].item()
         if "td_error" in batch.keys():
             # TorchRL's losses write the squared TD error; PER (Schaul et al., 2016) prioritises by |delta|
             batch.set("td_error", batch.get("td_error").detach().clamp(min=0).sqrt().reshape(batch.shape))
-        self.target_updater.step()
+        if update_targets:
+            self.target_updater.step()
         self.num_updates += 1
         return logs
 
@@ -108,8 +129,6 @@ def _obs_dim(env) -> int:
 
 def make_agent(cfg, env) -> Agent:
     """Build the agent named by ``cfg`` (an ``algo`` config node) for ``env``'s specs."""
-    if cfg.family not in FAMILIES:
-        raise ValueError(f"algo.family: expected one of {FAMILIES}, got {cfg.family!r}")
     obs_dim = _obs_dim(env)
     action_spec = env.full_action_spec_unbatched["action"]
     hidden = list(cfg.hidden)

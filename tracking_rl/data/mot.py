@@ -9,12 +9,18 @@ Layouts (comma-separated, one box per line; general rules in :mod:`tracking_rl.d
   on the ground, 11 occluder full, 12 reflection; MOT20 adds 13 crowd), ``visibility`` in ``[0, 1]``.
   (MOT15's 10-column ground truth with world coordinates reads with :func:`read_mot_results`.)
 * public detections ``det.txt``, 10 columns ``frame, -1, bb_left, bb_top, bb_width, bb_height, conf, x, y, z``
-  (id and world coordinates -1); the short variants with 7 columns (no ``x, y, z``) and 6 columns (no
-  ``conf`` either) are accepted too, the absent columns reading as -1.
+  (id and world coordinates -1); the short variant with 7 columns (no ``x, y, z``) is accepted too, the
+  absent columns reading as -1. The confidence is required (a 6-column line is an error naming column 7)
+  and must lie in ``[0, 1]`` by default: the trackers' thresholds, decision features and fusion score are
+  probabilities. Raw detector scores (MOT17's DPM detections, e.g. ``2.3092`` or negative values) are
+  read only when asked for explicitly, ``read_mot_det(path, conf_range=None)`` (any finite value) or
+  another ``conf_range=(low, high)``; a data set loaded for the tracker needs them rescaled to ``[0, 1]``.
 * tracker results, 10 columns ``frame, id, bb_left, bb_top, bb_width, bb_height, conf, -1, -1, -1`` (the
   last three are the world coordinates ``x, y, z``, -1 for 2D tracking).
 
-Frames are 1-based (a frame < 1 is a :class:`~tracking_rl.data.errors.DataFormatError`); boxes are in pixels
+Frames are 1-based (a frame < 1 is a :class:`~tracking_rl.data.errors.DataFormatError`, and so is a frame past
+``num_frames`` when a reader is given the sequence length, as :func:`read_mot_sequence` does with
+``seqLength``); boxes are in pixels
 with ``(bb_left, bb_top)`` the top-left corner. Each reader returns :class:`MOTTracks` in file order.
 
 ``seqinfo.ini`` (section ``[Sequence]``; keys ``name, imDir, frameRate, seqLength, imWidth, imHeight, imExt``,
@@ -25,12 +31,14 @@ matched case-insensitively, other keys ignored) reads into :class:`SeqInfo`. Ima
 from __future__ import annotations
 
 import configparser
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
 
+from tracking_rl import atomic
 from tracking_rl.data.errors import DataFormatError
 from tracking_rl.data.table import (
     Layout,
@@ -47,7 +55,11 @@ _BOX = ("bb_left", "bb_top", "bb_width", "bb_height")
 GT_LAYOUT = Layout("MOTChallenge ground-truth", ("frame", "id", *_BOX, "conf", "class", "visibility"),
                    counts=(9,), integers=frozenset({0, 1, 7}))
 DET_LAYOUT = Layout("MOTChallenge detection", ("frame", "id", *_BOX, "conf", "x", "y", "z"),
-                    counts=(10, 7, 6), integers=frozenset({0, 1}))
+                    counts=(10, 7), integers=frozenset({0, 1}))
+DET_CONF_RANGE = (0.0, 1.0)
+"""The confidences ``read_mot_det`` accepts unless told otherwise (``conf_range``)."""
+_RAW_SCORES = (" (a detection's confidence is a probability here; raw detector scores, e.g. MOT17's DPM "
+               "detections, must be rescaled to [0, 1] first)")
 RESULTS_LAYOUT = Layout("MOTChallenge tracker-result", ("frame", "id", *_BOX, "conf", "x", "y", "z"),
                         counts=(10,), integers=frozenset({0, 1}))
 
@@ -67,15 +79,26 @@ def _tracks(table: np.ndarray, *, category=None, visibility=None, xyz=None) -> M
                      category=category, visibility=visibility, xyz=xyz)
 
 
-def read_mot_gt(path: str | Path) -> MOTTracks:
-    """Ground truth ``gt.txt`` (9 columns): ``score`` = conf flag, ``category`` = class, ``visibility``."""
-    t = read_table(path, GT_LAYOUT)
+def read_mot_gt(path: str | Path, num_frames: int | None = None, num_frames_source: str = "") -> MOTTracks:
+    """Ground truth ``gt.txt`` (9 columns): ``score`` = conf flag, ``category`` = class, ``visibility``.
+    ``num_frames``: the sequence length (a row past it is an error; ``num_frames_source`` names its origin)."""
+    t = read_table(path, GT_LAYOUT, max_frame=num_frames, max_frame_source=num_frames_source)
     return _tracks(t, category=t[:, 7], visibility=t[:, 8])
 
 
-def read_mot_det(path: str | Path) -> MOTTracks:
-    """Detections ``det.txt`` (10, 7 or 6 columns): ``score`` = conf, ``xyz``; no category/visibility (-1)."""
-    t = read_table(path, DET_LAYOUT)
+def read_mot_det(path: str | Path, conf_range: tuple[float, float] | None = DET_CONF_RANGE,
+                 num_frames: int | None = None, num_frames_source: str = "") -> MOTTracks:
+    """Detections ``det.txt`` (10 or 7 columns): ``score`` = conf, ``xyz``; no category/visibility (-1).
+
+    ``conf_range``: the accepted confidences, inclusive (default ``[0, 1]``); ``None`` accepts any finite
+    value (raw detector scores). ``num_frames``: as for :func:`read_mot_gt`.
+    """
+    layout = DET_LAYOUT
+    if conf_range is not None:
+        lo, hi = (float(v) for v in conf_range)
+        note = _RAW_SCORES if (lo, hi) == DET_CONF_RANGE else ""
+        layout = dataclasses.replace(DET_LAYOUT, ranges=((6, lo, hi, note),))
+    t = read_table(path, layout, max_frame=num_frames, max_frame_source=num_frames_source)
     return _tracks(t, xyz=t[:, 7:10])
 
 
@@ -201,7 +224,7 @@ def write_seqinfo(path: str | Path, info: SeqInfo) -> None:
     values = (info.name, info.im_dir, format_real(info.frame_rate), info.seq_length, info.im_width,
               info.im_height, info.im_ext)
     lines = ["[Sequence]"] + [f"{k}={v}" for k, v in zip(SEQINFO_KEYS, values)]
-    Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8", newline="\n")
+    atomic.write_text(path, "\n".join(lines) + "\n")
 
 
 # --------------------------------------------------------------------------------------------------
@@ -216,10 +239,17 @@ class MOTSequence:
     det: MOTTracks | None
 
 
-def read_mot_sequence(sequence_dir: str | Path) -> MOTSequence:
-    """Read ``<sequence_dir>/seqinfo.ini`` (required), ``gt/gt.txt`` and ``det/det.txt`` (``None`` if absent)."""
+def read_mot_sequence(sequence_dir: str | Path,
+                      conf_range: tuple[float, float] | None = DET_CONF_RANGE) -> MOTSequence:
+    """Read ``<sequence_dir>/seqinfo.ini`` (required), ``gt/gt.txt`` and ``det/det.txt`` (``None`` if absent).
+
+    A ``gt`` or ``det`` row past ``seqLength`` is a :class:`DataFormatError`; ``conf_range`` as for
+    :func:`read_mot_det`.
+    """
     root = Path(sequence_dir)
-    gt, det = root / "gt" / "gt.txt", root / "det" / "det.txt"
-    return MOTSequence(info=read_seqinfo(root / "seqinfo.ini"),
-                       gt=read_mot_gt(gt) if gt.exists() else None,
-                       det=read_mot_det(det) if det.exists() else None)
+    gt, det, ini = root / "gt" / "gt.txt", root / "det" / "det.txt", root / "seqinfo.ini"
+    info = read_seqinfo(ini)
+    frames = {"num_frames": info.seq_length, "num_frames_source": f"seqLength of {ini}"}
+    return MOTSequence(info=info,
+                       gt=read_mot_gt(gt, **frames) if gt.exists() else None,
+                       det=read_mot_det(det, conf_range, **frames) if det.exists() else None)

@@ -11,8 +11,11 @@ What a reader accepts (every format in this package, MOTChallenge, VisDrone and 
   hexadecimal and ``1_000`` are rejected, as are values that overflow to infinity;
 * integer columns (frame, id, categories, flags) hold integral values; ``3`` and ``3.0`` both mean 3,
   ``3.5`` is an error;
-* the frame column holds values >= 1 (frames are 1-based in all three formats), the width and height
-  columns values >= 0 (zero-size boxes are allowed).
+* the frame column holds values >= 1 (frames are 1-based in all three formats), and ``<= max_frame`` when
+  the reader knows the sequence length (MOTChallenge ``seqLength``); the width and height columns values
+  >= 0 (zero-size boxes are allowed); a column with a closed range (a detection's confidence in
+  ``[0, 1]``) values inside it;
+* a line shorter than the shortest accepted form is an error naming the first missing column.
 
 A format with optional trailing columns (MOTChallenge ``det.txt``) lists the column counts it accepts; the
 absent columns read as the placeholder :data:`MISSING` (-1), the value the formats themselves write for
@@ -37,6 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tracking_rl import atomic
 from tracking_rl.data.errors import DataFormatError
 
 MISSING = -1
@@ -54,6 +58,8 @@ class Layout:
     ``integers``: 0-based indices of the columns that must hold integers. ``frame``: index of the 1-based
     frame column. ``sizes``: indices of the width/height columns (must be >= 0). ``choices``:
     ``(index, allowed values)`` pairs for code columns (e.g. category) with a closed set of values.
+    ``ranges``: ``(index, low, high, note)`` for columns whose values must lie in ``[low, high]``; ``note`` is
+    appended to the error (what to do about it).
     """
 
     what: str
@@ -63,6 +69,7 @@ class Layout:
     frame: int = 0
     sizes: tuple[int, ...] = (4, 5)
     choices: tuple[tuple[int, frozenset[int]], ...] = ()
+    ranges: tuple[tuple[int, float, float, str], ...] = ()
 
     @property
     def expected(self) -> str:
@@ -112,15 +119,23 @@ def parse_number(token: str) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def read_table(path: str | Path, layout: Layout) -> np.ndarray:
+def _number(value: float) -> str:
+    return str(int(value)) if value == int(value) else repr(value)
+
+
+def read_table(path: str | Path, layout: Layout, *, max_frame: int | None = None,
+               max_frame_source: str = "") -> np.ndarray:
     """All records of ``path`` as a float64 array ``[N, len(layout.columns)]`` (file order).
 
     Raises :class:`DataFormatError` on the first malformed line and ``FileNotFoundError`` for a missing
     file. Integer columns come back as integral floats; convert them with ``astype(np.int64)``.
+    ``max_frame``: the last frame of the sequence (a larger frame is an error; ``max_frame_source`` says where
+    the limit comes from, e.g. ``"seqLength of .../seqinfo.ini"``).
     """
     path = check_file(path, layout.what)
     width = len(layout.columns)
     choices = dict(layout.choices)
+    ranges = {j: (lo, hi, note) for j, lo, hi, note in layout.ranges}
     rows: list[list[float]] = []
     for lineno, text in read_lines(path):
         fields = split_fields(text)
@@ -128,6 +143,9 @@ def read_table(path: str | Path, layout: Layout) -> np.ndarray:
             hint = ""
             if len(fields) == 1 and len(text.split()) > 1:
                 hint = " (fields must be separated by commas; whitespace-separated lines are not accepted)"
+            elif len(fields) < min(layout.counts):
+                j = len(fields)
+                hint = f" (column {j + 1}, {layout.columns[j]}, is missing)"
             raise DataFormatError(path, lineno, f"expected {layout.expected}, got {len(fields)}{hint}")
         row = []
         for j, token in enumerate(fields):
@@ -142,6 +160,10 @@ def read_table(path: str | Path, layout: Layout) -> np.ndarray:
             if j == layout.frame and value < 1:
                 raise DataFormatError(path, lineno, f"{col} must be >= 1 (frames are 1-based), got {token!r}; "
                                                     f"expected {layout.expected}")
+            if j == layout.frame and max_frame is not None and value > max_frame:
+                src = f" ({max_frame_source})" if max_frame_source else ""
+                raise DataFormatError(path, lineno, f"{col} must be <= {max_frame}, the sequence's last frame{src}, "
+                                                    f"got {token!r}; expected {layout.expected}")
             if j in layout.sizes and value < 0:
                 raise DataFormatError(path, lineno, f"{col} must be >= 0, got {token!r}; "
                                                     f"expected {layout.expected}")
@@ -149,6 +171,10 @@ def read_table(path: str | Path, layout: Layout) -> np.ndarray:
                 allowed = ", ".join(str(v) for v in sorted(choices[j]))
                 raise DataFormatError(path, lineno, f"{col} must be one of {allowed}, got {token!r}; "
                                                     f"expected {layout.expected}")
+            if j in ranges and not ranges[j][0] <= value <= ranges[j][1]:
+                lo, hi, note = ranges[j]
+                raise DataFormatError(path, lineno, f"{col} must be in [{_number(lo)}, {_number(hi)}], got {token!r}"
+                                                    f"{note}; expected {layout.expected}")
             row.append(value)
         row.extend([float(MISSING)] * (width - len(row)))
         rows.append(row)
@@ -200,5 +226,4 @@ def write_table(path: str | Path, columns: Sequence[tuple[str, np.ndarray, str]]
             raise ValueError(f"cannot write {what} {path}: row {i} has {name} = {values[i]!r}")
     fmts = [FORMATTERS[kind] for _, _, kind in columns]
     lines = [",".join(fmt(v) for fmt, v in zip(fmts, row)) + "\n" for row in zip(*arrays)]
-    with Path(path).open("w", encoding="utf-8", newline="\n") as fh:
-        fh.writelines(lines)
+    atomic.write_text(path, "".join(lines))

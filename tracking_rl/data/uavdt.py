@@ -33,6 +33,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from tracking_rl import atomic
 from tracking_rl.data.errors import DataFormatError
 from tracking_rl.data.regions import DROP_THRESHOLD, in_regions
 from tracking_rl.data.table import (
@@ -142,7 +143,7 @@ def write_uavdt_attributes(path: str | Path, attributes: Mapping[str, bool]) -> 
     if set(attributes) != set(ATTRIBUTE_NAMES):
         raise ValueError(f"attributes must have exactly the keys {ATTRIBUTE_NAMES}, got {sorted(attributes)}")
     line = ",".join("1" if attributes[name] else "0" for name in ATTRIBUTE_NAMES)
-    Path(path).write_text(line + "\n", encoding="utf-8", newline="\n")
+    atomic.write_text(path, line + "\n")
 
 
 def cars_only(tracks: Tracks) -> Tracks:

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import yaml
 
+from tracking_rl import atomic
 from tracking_rl.report import _select
 
 
@@ -66,9 +67,9 @@ def plot(root: Path, key: str = "train_return", group: str = "algo.name") -> Pat
     ax.set_title(f"{key}: mean over seeds, min-max band")
     fig.tight_layout()
     png = Path(root) / f"curves_{key}.png"
-    fig.savefig(png, dpi=110)
+    atomic.save_figure(fig, png, dpi=110)
     plt.close(fig)
-    with (Path(root) / f"curves_{key}.csv").open("w", newline="") as fh:
+    with atomic.writing(Path(root) / f"curves_{key}.csv") as tmp, tmp.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow([group, "runs", "frames", "mean", "min", "max"])
         w.writerows(table)

@@ -14,6 +14,18 @@ directory holding ``<seq>.txt`` per sequence in the MOTChallenge detection layou
 as UAVDT and VisDrone ship none usable here), or ``detector``: the chain's detector (``perception=nano |
 ultralytics``) run over the sequence's frames (:mod:`~tracking_rl.mot.frame_detector`). The image size comes from ``seqinfo.ini`` or the first frame,
 or ``data.image_size: [W, H]`` when the frames are not on disk.
+
+What is checked (each a clear error naming the file, and the line for a row):
+
+* ``mot``: every folder of the split is a sequence (has ``seqinfo.ini``); a stray folder is an error naming
+  it, unless ``data.sequences`` lists the sequences to read (plain files in the split are not looked at). A
+  ``gt`` or ``det`` row, or a ``<seq>.txt`` detection row, past ``seqLength`` is an error with file:line
+  (frames < 1 always are); with ``detections=detector`` the ``imDir`` folder must hold ``seqLength`` images;
+* every loaded sequence (training and evaluation alike: the reward and the metrics both need it) has a
+  non-empty ground-truth file;
+* detection files: a confidence in ``[0, 1]`` on every row (:func:`tracking_rl.data.mot.read_mot_det`); raw
+  detector scores (MOT17's DPM detections) must be rescaled first, or those sequences left out with
+  ``data.sequences``.
 """
 
 from __future__ import annotations
@@ -26,6 +38,7 @@ from envs.config import ConfigError
 from tracking_rl.data import mot as motfmt
 from tracking_rl.data import uavdt as uavdtfmt
 from tracking_rl.data import visdrone as visfmt
+from tracking_rl.data.errors import DataFormatError
 from tracking_rl.data.tracks import Tracks
 from tracking_rl.mot.sequence import Sequence
 
@@ -46,8 +59,10 @@ def _image_size(data, frame_dir: Path, name: str) -> tuple[int, int]:
 
 
 def _detections(data, name: str, own: Tracks | None, root: Path, frame_dir: Path | None = None,
-                predictor=None) -> tuple[Tracks, float]:
-    """The sequence's detections and the detector's seconds (0 unless the detector ran here)."""
+                predictor=None, info: motfmt.SeqInfo | None = None,
+                info_path: Path | None = None) -> tuple[Tracks, float]:
+    """The sequence's detections and the detector's seconds (0 unless the detector ran here); ``info``: the
+    sequence's ``seqinfo.ini`` (read from ``info_path``), whose ``seqLength`` bounds the frames."""
     src = data.get("detections", "det")
     if src == "detector":
         if predictor is None:
@@ -55,7 +70,11 @@ def _detections(data, name: str, own: Tracks | None, root: Path, frame_dir: Path
                               "ultralytics)")
         from tracking_rl.mot.frame_detector import detect_frames, frame_files
 
-        return detect_frames(predictor, frame_files(frame_dir))
+        files = frame_files(frame_dir)
+        if info is not None and len(files) != info.seq_length:
+            raise DataFormatError(info_path, None, f"seqLength is {info.seq_length} but {frame_dir} holds "
+                                                   f"{len(files)} frames; expected one image per frame")
+        return detect_frames(predictor, files)
     if src == "det":
         if own is None:
             raise FileNotFoundError(f"data.detections=det: sequence {name!r} has no det/det.txt under {root}; "
@@ -64,7 +83,15 @@ def _detections(data, name: str, own: Tracks | None, root: Path, frame_dir: Path
     path = Path(str(src)) / f"{name}.txt"
     if not path.is_file():
         raise FileNotFoundError(f"data.detections: expected the detection file {path} for sequence {name!r}")
-    return motfmt.read_mot_det(path), 0.0
+    if info is None:
+        return motfmt.read_mot_det(path), 0.0
+    return motfmt.read_mot_det(path, num_frames=info.seq_length, num_frames_source=f"seqLength of {info_path}"), 0.0
+
+
+def _require_gt(gt: Tracks, path: Path) -> None:
+    if not len(gt):
+        raise DataFormatError(path, None, "the ground-truth file has no rows; expected the sequence's annotations "
+                                          "(the reward and the metrics need them: an empty file would score HOTA 0)")
 
 
 def _num_frames(*tables: Tracks | None, frames: int = 0) -> int:
@@ -82,16 +109,32 @@ def _wanted(data, names: list[str], where: Path) -> list[str]:
     return [n for n in names if n in set(pick)]
 
 
+def _mot_names(data, split_dir: Path) -> list[str]:
+    """The sequence folders of a MOTChallenge split: every folder, each with a ``seqinfo.ini``; with
+    ``data.sequences`` set, the folders it lists (each must be a sequence), other folders aside."""
+    folders = sorted(p.name for p in split_dir.iterdir() if p.is_dir())
+    names = _wanted(data, folders, split_dir)
+    strays = [n for n in names if not (split_dir / n / "seqinfo.ini").is_file()]
+    if strays:
+        picked = "listed in data.sequences" if data.get("sequences") else "in the split"
+        raise FileNotFoundError(
+            f"data: {split_dir / strays[0]} is not a MOTChallenge sequence (no seqinfo.ini), but every folder "
+            f"{picked} must be one ({len(strays)} without: {strays}); move the stray folder out of {split_dir}, "
+            f"add its seqinfo.ini, or list the sequences to read with data.sequences=[...]")
+    return names
+
+
 def load_mot(data, split_dir: Path, predictor=None) -> list[Sequence]:
-    names = sorted(p.name for p in split_dir.iterdir() if (p / "seqinfo.ini").is_file())
     out = []
-    for name in _wanted(data, names, split_dir):
+    for name in _mot_names(data, split_dir):
         seq = motfmt.read_mot_sequence(split_dir / name)
+        gt_path = split_dir / name / "gt" / "gt.txt"
         if seq.gt is None:
-            raise FileNotFoundError(f"data: {split_dir / name / 'gt' / 'gt.txt'} is needed (ground truth of the reward "
-                                    "and the metrics)")
-        det, secs = _detections(data, name, seq.det, split_dir / name, split_dir / name / seq.info.im_dir, predictor)
-        n = _num_frames(seq.gt, det, frames=int(seq.info.seq_length))
+            raise FileNotFoundError(f"data: {gt_path} is needed (ground truth of the reward and the metrics)")
+        _require_gt(seq.gt, gt_path)
+        det, secs = _detections(data, name, seq.det, split_dir / name, split_dir / name / seq.info.im_dir, predictor,
+                                info=seq.info, info_path=split_dir / name / "seqinfo.ini")
+        n = int(seq.info.seq_length)  # every gt / det row lies in 1 .. seqLength (checked when read)
         out.append(Sequence(name, int(seq.info.im_width), int(seq.info.im_height), n, seq.gt, det,
                             classes=tuple(data.get("classes") or (1,)), detect_seconds=secs))
     return out
@@ -105,6 +148,7 @@ def load_visdrone(data, split_dir: Path, predictor=None) -> list[Sequence]:
     out = []
     for name in _wanted(data, names, ann):
         gt_all = visfmt.read_visdrone(ann / f"{name}.txt")
+        _require_gt(gt_all, ann / f"{name}.txt")
         regions = gt_all.select(np.isin(gt_all.category, list(visfmt.IGNORE_REGION_CATEGORIES)))
         gt = gt_all.objects()
         det, secs = _detections(data, name, None, split_dir, split_dir / "sequences" / name, predictor)
@@ -119,6 +163,7 @@ def load_uavdt(data, split_dir: Path, predictor=None) -> list[Sequence]:
     out = []
     for name in _wanted(data, names, split_dir):
         raw = uavdtfmt.read_uavdt_sequence(split_dir, name)
+        _require_gt(raw.gt, split_dir / f"{name}{uavdtfmt.GT_SUFFIX}")
         gt = uavdtfmt.cars_only(raw.gt)
         det, secs = _detections(data, name, None, split_dir, split_dir / name, predictor)
         w, h = _image_size(data, split_dir / name, name)

@@ -8,7 +8,9 @@ detections) pass without a step. An episode is one sequence: it ends (``terminat
 of its last frame, and the copy starts the next sequence of its source.
 
 * ``observation`` ``[B, OBS_DIM]``: :func:`~tracking_rl.mot.policy.encode` of the pending row;
-* ``action``: ``Categorical(2)``, the row's action (``tracking_rl.tracking.policy``: 0 keeps, 1 discards);
+* ``action``: ``Categorical(2)``, the row's action (``tracking_rl.tracking.policy``: 0 keeps, 1 discards); any
+  other value (negative, > 1, fractional, NaN) raises ``ValueError`` naming the copies and values
+  (:func:`~tracking_rl.transforms.discrete_action.check_categorical_action`);
 * ``reward``: :class:`~tracking_rl.mot.rewards.RewardBook` (per-frame ground-truth matching at IoU >= 0.5);
 * ``("mot", "kind")``: index of the row's kind in ``DECISION_KINDS``; ``("mot", "sequence")`` the sequence
   index in the source.
@@ -33,6 +35,7 @@ from tracking_rl.mot.rewards import RewardBook, RewardConfig
 from tracking_rl.mot.sequence import Sequence
 from tracking_rl.tracking.policy import DECISION_KINDS, ConstantPolicy
 from tracking_rl.tracking.tracker import Tracker, TrackerConfig
+from tracking_rl.transforms.discrete_action import check_categorical_action
 
 
 @dataclass
@@ -141,9 +144,8 @@ class MOTDecisionEnv(EnvBase):
         return out
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        action = tensordict.get("action").reshape(-1).cpu()
-        if ((action < 0) | (action > 1)).any():
-            raise ValueError(f"MOTDecisionEnv: action must be 0 or 1, got {action.tolist()}")
+        action = check_categorical_action(tensordict.get("action").reshape(-1), 2, what="MOTDecisionEnv: action",
+                                          detail=" (0 keeps, 1 discards)").cpu()
         reward = torch.zeros(*self.batch_size, 1)
         done = torch.zeros(*self.batch_size, 1, dtype=torch.bool)
         for b, play in enumerate(self._plays):

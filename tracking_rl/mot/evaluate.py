@@ -18,15 +18,16 @@ With ``tracker=rl`` the agent and its task settings come from ``checkpoint``; ov
 
 from __future__ import annotations
 
-import json
 import logging
 from pathlib import Path
 
 import hydra
 from omegaconf import DictConfig, ListConfig
 
+import tracking_rl.schema  # noqa: F401  (registers the config schema)
 from envs.config import ConfigError
-from tracking_rl.config import run_dir
+from tracking_rl import atomic
+from tracking_rl.config import run_dir, validate
 from tracking_rl.mot.evaluation import TRACKERS, run_tracker_on, score
 from tracking_rl.mot.sources import data_config, eval_sequences
 
@@ -100,8 +101,8 @@ def evaluate(cfg: DictConfig, out: Path, overrides: list[str] | None = None) -> 
             results[name].update(motmetrics_overall(sequences, preds))
         log.info("%s: %s", name, {k: results[name].get(k) for k in HEADLINE})
     flat = results[names[0]] if len(names) == 1 else {f"{n}/{k}": v for n, r in results.items() for k, v in r.items()}
-    (out / "eval.json").write_text(json.dumps(flat, indent=2, sort_keys=True))
-    (out / "report.md").write_text(f"# MOT evaluation: {len(sequences)} sequences\n\n" + report_table(results))
+    atomic.write_json(out / "eval.json", flat)
+    atomic.write_text(out / "report.md", f"# MOT evaluation: {len(sequences)} sequences\n\n" + report_table(results))
     return flat
 
 
@@ -109,7 +110,14 @@ def evaluate(cfg: DictConfig, out: Path, overrides: list[str] | None = None) -> 
 def main(cfg: DictConfig) -> float:
     from hydra.core.hydra_config import HydraConfig
 
-    flat = evaluate(cfg, run_dir(), list(HydraConfig.get().overrides.task))
+    from tracking_rl.evaluate import EVAL_OUTPUTS
+    from tracking_rl.errors import user_errors
+    from tracking_rl.rundir import open_run
+
+    with user_errors():
+        validate(cfg)
+    with user_errors(), open_run(run_dir(), cfg, outputs=EVAL_OUTPUTS, overwrite=bool(cfg.get("overwrite", False))) as out:
+        flat = evaluate(cfg, out, list(HydraConfig.get().overrides.task))
     key = cfg.objective if cfg.objective in flat else next((k for k in flat if k.endswith(f"/{cfg.objective}")), None)
     return float(flat[key]) if key else float("nan")
 

@@ -126,10 +126,9 @@ class PerceptionDataset(Dataset):
 
     def save(self, path: str | Path) -> Path:
         """Write the dataset to ``path`` (one ``torch.save`` file, parent folders created); returns the path."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        torch.save(self.state(), path)
-        return path
+        from tracking_rl import atomic
+
+        return atomic.save_torch(path, self.state())
 
     @classmethod
     def load(cls, path: str | Path) -> "PerceptionDataset":

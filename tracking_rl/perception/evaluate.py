@@ -24,6 +24,8 @@ import hydra
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+import tracking_rl.schema  # noqa: F401  (registers the config schema)
+from tracking_rl import atomic
 from tracking_rl.perception.dataset import render_dataset
 from tracking_rl.perception.metrics import perception_metrics
 
@@ -134,7 +136,7 @@ def plot_report(results: dict[str, dict], path: Path, title: str = "") -> Path:
     axes[0][0].legend(fontsize=7)
     fig.suptitle(title or "perception: boxes vs boxes fused with masks", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    atomic.save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -162,10 +164,9 @@ def evaluate(cfg: DictConfig, out: Path) -> dict[str, dict]:
         m.update(predictor=str(cfg.predictor), weights=weights, render=render)
         results[str(name)] = m
         log.info("%s: %s", name, json.dumps({k: m[k] for k in ("map_50", "map_50_95", "mask_iou", "occluded_share")}))
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "eval.json").write_text(json.dumps(results, indent=2, sort_keys=True))
+    atomic.write_json(out / "eval.json", results)
     md = to_markdown(results)
-    (out / "report.md").write_text(md)
+    atomic.write_text(out / "report.md", md)
     plot_report(results, out / "report.png", title=f"perception ({cfg.predictor}): boxes vs boxes fused with masks")
     print(md, flush=True)
     return results
@@ -174,8 +175,11 @@ def evaluate(cfg: DictConfig, out: Path) -> dict[str, dict]:
 @hydra.main(config_path="../../conf", config_name="perception_evaluate", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     from tracking_rl.config import run_dir
+    from tracking_rl.errors import user_errors
+    from tracking_rl.rundir import open_run
 
-    evaluate(cfg, run_dir())
+    with user_errors(), open_run(run_dir(), cfg, outputs=("eval.json",), overwrite=bool(cfg.get("overwrite", False))) as out:
+        evaluate(cfg, out)
 
 
 if __name__ == "__main__":

@@ -29,6 +29,9 @@ import hydra
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+import tracking_rl.schema  # noqa: F401  (registers the config schema)
+from tracking_rl import atomic
+
 log = logging.getLogger(__name__)
 
 
@@ -99,6 +102,8 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
 
     logging.getLogger("faster_coco_eval").setLevel(logging.WARNING)  # its per-call COCO summary tables
     run_dir.mkdir(parents=True, exist_ok=True)
+    if cfg.out and Path(cfg.out).exists() and not cfg.get("overwrite", False):  # before hours of training
+        raise FileExistsError(f"out: {cfg.out} already exists; choose another path, or overwrite=true to replace it")
     torch.set_num_threads(int(cfg.threads))
     torch.manual_seed(int(cfg.seed))
     t0 = time.perf_counter()
@@ -163,7 +168,7 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
             row[f"val_{name}_mask_iou"] = round(float(m["mask_iou"] or 0.0), 4)
         rows.append(row)
         log.info("epoch %d: %s", epoch + 1, json.dumps(row))
-        with curves.open("w", newline="") as f:
+        with atomic.writing(curves) as tmp, tmp.open("w", newline="") as f:
             wr = csv.DictWriter(f, fieldnames=list(rows[-1]))
             wr.writeheader()
             wr.writerows(rows)
@@ -193,15 +198,19 @@ def plot_curves(rows: list[dict], path: Path) -> None:
             b.plot(ep, [r[k] for r in rows], marker="o", label=k.removeprefix("val_"))
     b.set_xlabel("epoch"), b.set_ylabel("validation"), b.set_ylim(0, 1), b.legend(fontsize=7), b.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    atomic.save_figure(fig, path, dpi=120)
     plt.close(fig)
 
 
 @hydra.main(config_path="../../conf", config_name="perception_train", version_base="1.3")
 def main(cfg: DictConfig) -> float:
     from tracking_rl.config import run_dir
+    from tracking_rl.errors import user_errors
+    from tracking_rl.rundir import open_run
 
-    last = train(cfg, run_dir())
+    overwrite = bool(cfg.get("overwrite", False))
+    with user_errors(), open_run(run_dir(), cfg, outputs=(".hydra/config.yaml", "metrics.csv", "nano.pt"), overwrite=overwrite) as out:
+        last = train(cfg, out)
     return float(last.get(next(k for k in last if k.endswith("map_50")), 0.0))
 
 

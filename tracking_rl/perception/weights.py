@@ -11,7 +11,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import torch
+
+from tracking_rl import atomic
 
 from tracking_rl.perception.files import load_checked
 from tracking_rl.perception.nano import NanoDetSeg
@@ -28,13 +29,10 @@ class WeightsError(ValueError):
 
 def save_weights(path: str | Path, model: NanoDetSeg, input_width: int, meta: dict[str, Any] | None = None) -> Path:
     """Write ``model`` (its training-mode state: BatchNorm kept separate) to ``path``; returns the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     state = {k: v.detach().cpu().clone() for k, v in model.state_dict().items()}
-    torch.save({"format": FORMAT, "version": VERSION,
+    return atomic.save_torch(path, {"format": FORMAT, "version": VERSION,
                 "arch": {"num_classes": model.num_classes, "width": model.width, "num_protos": model.num_protos},
-                "input_width": int(input_width), "state_dict": state, "meta": dict(meta or {})}, path)
-    return path
+                "input_width": int(input_width), "state_dict": state, "meta": dict(meta or {})})
 
 
 def load_weights(path: str | Path | None = None) -> tuple[NanoDetSeg, int, dict[str, Any]]:

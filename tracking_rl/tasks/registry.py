@@ -67,8 +67,10 @@ def occlusion_stages(task: DictConfig, base) -> list:
 
 
 def make_gym_env(cfg: DictConfig, num_envs: int, seed: int) -> TransformedEnv:
-    from torchrl.data import Bounded
+    from torchrl.data import Bounded, Categorical
     from torchrl.envs import DoubleToFloat, GymEnv, SerialEnv
+
+    from tracking_rl.transforms.discrete_action import CategoricalActionCheck
 
     def one():
         return GymEnv(cfg.task.env_id, categorical_action_encoding=True, device=cfg.device)
@@ -85,6 +87,8 @@ def make_gym_env(cfg: DictConfig, num_envs: int, seed: int) -> TransformedEnv:
     if isinstance(action, Bounded):
         levels = cfg.task.action_levels
         stages.append(action_transform(cfg, [int(levels)] * action.shape[-1] if isinstance(levels, int) else list(levels)))
+    elif isinstance(action, Categorical):
+        stages.append(CategoricalActionCheck())  # gymnasium would wrap -1, truncate 0.7 or assert on 5
     stages += [RewardSum(), InitTracker()]
     env = TransformedEnv(base, Compose(*stages))
     env.set_seed(seed)
