@@ -1,0 +1,515 @@
+"""Every ``python -m tracking_rl...`` command the README shows runs as written, on a tiny budget.
+
+The commands are read from README.md itself: every line of a fenced code block that holds ``python -m
+tracking_rl`` (the set-up lines' ``.venv/bin/python -m tracking_rl.train`` after ``&&`` included), and every
+inline code span that is a whole command (an abbreviated one, ending in ``...``, is a reference to the lines
+around it, not a command). Each runs as one case, in a fresh directory, with this interpreter:
+
+* the command's own words, kept as written (quoting included), with its placeholders (``<run>``, ``<sweep>``,
+  ``data.root=PATH``, ...) replaced by artefacts this module makes first (a tiny training run, sweep,
+  perception training, and small MOTChallenge / VisDrone data sets written with the project's own writers),
+  copied into the case's directory under the same relative paths (``PLACEHOLDERS``);
+* then a tiny budget (``BUDGETS``, keyed by app and task; later overrides win in Hydra). The gymnasium lines
+  keep the default ``env.num_envs``.
+
+A case passes when the command exits 0, leaves the file it is meant to produce (``eval.json`` for train /
+evaluate / mot.evaluate, one per job for ``-m``, ``report.md`` for report, ``nano.pt`` for perception.train ...)
+and, for train, prints no warning. A command that cannot run here is an explicit skip in ``SKIPS``, with why.
+The guard test keeps the parser and the tables honest: no README command left out, no table entry unused.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+CONF = ROOT / "conf"
+APP = re.compile(r"(?:\S*/)?python\s+-m\s+(tracking_rl[\w.]*)")
+MENTION = re.compile(r"python\s+-m\s+tracking_rl")
+
+# ---------------------------------------------------------------------------------------------------------------
+# Tables
+# ---------------------------------------------------------------------------------------------------------------
+
+#: tests/test_train.py's TINY (copied: the README test must not move when that one does)
+TINY = ["env.num_envs=4", "env.max_steps=30", "collector.total_frames=400", "collector.frames_per_batch=40",
+        "collector.init_random_frames=80", "collector.learning_starts=80", "optim.updates_per_batch=2",
+        "optim.batch_size=32", "eval.episodes=3", "eval.train_episodes=2", "eval.every_frames=200",
+        "checkpointing.every_frames=200", "log.every_batches=2", "progress=false"]
+#: gymnasium: the default env.num_envs (8, or the experiment's), short episodes (tests/test_gym_task.py)
+GYM = [o for o in TINY if not o.startswith(("env.num_envs", "env.max_steps"))] + ["task.max_episode_steps=50"]
+#: task=mot: tests/test_mot_task.py's MOT without its experiment=mot_dddqn (the command names its own)
+MOT = ["scene.mot.frames=12", "env.num_envs=2", "collector.total_frames=256", "collector.frames_per_batch=64",
+       "collector.init_random_frames=64", "collector.learning_starts=64", "optim.updates_per_batch=2",
+       "optim.batch_size=32", "eval.episodes=2", "eval.train_episodes=1", "eval.every_frames=128",
+       "checkpointing.every_frames=128", "log.every_batches=1", "progress=false"]
+EVAL = ["env.max_steps=30", "eval.episodes=3"]
+#: tests/test_perception_train.py's TINY
+PERCEPTION_TRAIN = ["data.train_frames=48", "data.val_frames=16", "train.epochs=2", "train.batch_size=16",
+                    "train.warmup_steps=2", "model.width=8", "threads=1"]
+
+#: (app, task) -> the tiny budget appended to the command; task None: the app has no task
+BUDGETS: dict[tuple[str, str | None], list[str]] = {
+    ("tracking_rl.train", "ibvs"): TINY,
+    ("tracking_rl.train", "occlusion"): TINY,
+    ("tracking_rl.train", "gym"): GYM,
+    ("tracking_rl.train", "mot"): MOT,
+    ("tracking_rl.evaluate", "ibvs"): EVAL,
+    ("tracking_rl.evaluate", "occlusion"): EVAL,
+    ("tracking_rl.mot.evaluate", "mot"): ["scene.mot.frames=12", "eval.episodes=2"],
+    ("tracking_rl.perception.train", None): PERCEPTION_TRAIN,
+    ("tracking_rl.perception.evaluate", None): ["sets.standard.num_frames=8", "sets.crowded.num_frames=8",
+                                                "sets.default_res.num_frames=8"],
+    ("tracking_rl.report", None): [],
+    ("tracking_rl.mot.curves", None): [],
+    ("tracking_rl.bench", None): ["--quick"],
+}
+#: an override of the command -> more budget after the app's (the sweeper's own counts)
+EXTRA_BUDGETS: dict[str, list[str]] = {
+    "experiment=tune_td3": ["hydra.sweeper.n_trials=2"],
+}
+#: the task an app runs when the command names none (its config's default)
+DEFAULT_TASK = {"tracking_rl.mot.evaluate": "mot"}
+TASKLESS = ("tracking_rl.perception.train", "tracking_rl.perception.evaluate", "tracking_rl.report",
+            "tracking_rl.mot.curves", "tracking_rl.bench")
+
+#: (the command holds, placeholder, artefact, replacement): applied in order, the first that fits wins
+PLACEHOLDERS: list[tuple[str, str, str, str]] = [
+    ("tracking_rl.mot.evaluate", "outputs/train/<run>", "mot_run", "{path}"),
+    ("tracking_rl.mot.evaluate", "<...>", "mot_run", "{path}/checkpoints"),
+    ("perception.weights=outputs/perception_train/", "outputs/perception_train/<run>", "perception_run", "{path}"),
+    ("", "outputs/train/<run>", "ibvs_td3_run", "{path}"),
+    ("", "<ibvs_td3 run>", "ibvs_td3_run", "{path}"),
+    ("", "outputs/sweeps/<sweep>", "sweep", "{path}"),
+    ("data=visdrone", "data.root=PATH", "visdrone", "data.root={path}"),
+    ("data=visdrone", "DIR_OF_SEQ_TXT", "visdrone_detections", "{path}"),
+    ("data=mot17", "data.root=PATH", "mot17", "data.root={path}"),
+    ("perception=ultralytics", "PATH/TO/best.pt", "yolo_weights", "{path}"),
+]
+UNRESOLVED = re.compile(r"<[^<>]*>|\bPATH\b|DIR_OF_SEQ_TXT")
+
+
+def _ultralytics_missing() -> bool:
+    try:
+        import ultralytics  # noqa: F401
+    except ImportError:
+        return True
+    return False
+
+
+#: an override of the command -> (does it skip here?, why)
+SKIPS: dict[str, tuple] = {
+    "hydra/launcher=slurm": (lambda: True, "needs SLURM (issue 13 adds a single-node cluster fixture)"),
+    "perception=ultralytics": (_ultralytics_missing, ("needs the optional ultralytics extra "
+                                                      "(pip install 'tracking-rl[ultralytics]'): import ultralytics fails")),
+}
+
+#: app -> the file a (single) run leaves; a -m run leaves one eval.json per job
+PRODUCTS = {
+    "tracking_rl.train": "eval.json",
+    "tracking_rl.evaluate": "eval.json",
+    "tracking_rl.mot.evaluate": "eval.json",
+    "tracking_rl.report": "report.md",
+    "tracking_rl.perception.train": "nano.pt",
+    "tracking_rl.perception.evaluate": "report.md",
+    "tracking_rl.mot.curves": "curves_train_return.png",
+    "tracking_rl.bench": None,  # prints its JSON on stdout
+}
+WARNING = re.compile(r"warning", re.IGNORECASE)
+
+# ---------------------------------------------------------------------------------------------------------------
+# The README's commands
+# ---------------------------------------------------------------------------------------------------------------
+
+FENCE = re.compile(r"^```[^\n]*\n(.*?)^```", re.MULTILINE | re.DOTALL)
+
+
+def _cut(text: str) -> str:
+    """``text`` up to its first unquoted ``#`` comment (after a blank), ``&&``, ``;`` or ``|``."""
+    quote = None
+    for i, ch in enumerate(text):
+        if quote:
+            quote = None if ch == quote else quote
+        elif ch in "'\"":
+            quote = ch
+        elif (ch == "#" and (i == 0 or text[i - 1].isspace())) or ch in ";|" or text.startswith("&&", i):
+            return text[:i].strip()
+    return text.strip()
+
+
+def _normalise(text: str) -> str | None:
+    text = " ".join(text.split())
+    m = APP.search(text)
+    if not m:
+        return None
+    return _cut("python -m " + text[m.start(1):])
+
+
+def fenced_commands(readme: str) -> tuple[list[str], int]:
+    """The commands of the fenced code blocks, and how many times the blocks mention ``python -m tracking_rl``."""
+    cmds, mentions = [], 0
+    for block in FENCE.findall(readme):
+        mentions += len(MENTION.findall(block))
+        for line in block.splitlines():
+            if MENTION.search(line):
+                cmds.append(_normalise(line))
+    return cmds, mentions
+
+
+def inline_commands(readme: str) -> tuple[list[str], list[str], int]:
+    """Inline code spans outside the fenced blocks: (whole commands, abbreviated ones, mentions)."""
+    prose = FENCE.sub("", readme)
+    cmds, abbreviated, mentions = [], [], 0
+    for span in re.findall(r"`([^`]+)`", prose):
+        mentions += len(MENTION.findall(" ".join(span.split())))
+        cmd = _normalise(span) if " ".join(span.split()).startswith("python -m tracking_rl") else None
+        if cmd is None:
+            continue
+        (abbreviated if "..." in cmd.split() else cmds).append(cmd)  # "... tracker=rl ...": not a command
+    return cmds, abbreviated, mentions
+
+
+def readme_commands() -> list[str]:
+    text = README.read_text()
+    fenced, _ = fenced_commands(text)
+    inline, _, _ = inline_commands(text)
+    return list(dict.fromkeys(fenced + inline))  # README order, each command once
+
+
+COMMANDS = readme_commands()
+
+# ---------------------------------------------------------------------------------------------------------------
+# What a command needs: placeholders, budget, skip, expected jobs
+# ---------------------------------------------------------------------------------------------------------------
+
+
+def app_of(cmd: str) -> str:
+    return APP.match(cmd).group(1)
+
+
+def resolve(cmd: str) -> tuple[str, list[int]]:
+    """``cmd`` with each placeholder replaced by ``{artefact}`` markers, and the PLACEHOLDERS rows used."""
+    used = []
+    for i, (context, placeholder, artefact, replacement) in enumerate(PLACEHOLDERS):
+        if context in cmd and placeholder in cmd:
+            cmd = cmd.replace(placeholder, replacement.replace("{path}", "{" + artefact + "}"))
+            used.append(i)
+    return cmd, used
+
+
+def _last(args: list[str], key: str) -> str | None:
+    values = [a.split("=", 1)[1] for a in args if a.startswith(key + "=")]
+    return values[-1] if values else None
+
+
+def experiment_yaml(name: str) -> dict:
+    return yaml.safe_load((CONF / "experiment" / f"{name}.yaml").read_text()) or {}
+
+
+def experiment_task(name: str) -> str | None:
+    """The task an experiment config selects (following the experiments it includes)."""
+    for entry in experiment_yaml(name).get("defaults", []):
+        if isinstance(entry, dict) and "override /task" in entry:
+            return entry["override /task"]
+        if isinstance(entry, str) and entry != "_self_":
+            task = experiment_task(entry)
+            if task:
+                return task
+    return None
+
+
+def budget_key(cmd: str) -> tuple[str, str | None]:
+    app = app_of(cmd)
+    if app in TASKLESS:
+        return app, None
+    args = shlex.split(cmd)
+    task = _last(args, "task")
+    if task is None and _last(args, "experiment"):
+        task = experiment_task(_last(args, "experiment"))
+    return app, task or DEFAULT_TASK.get(app, "ibvs")
+
+
+def extra_budget(cmd: str) -> list[str]:
+    words = cmd.split()
+    return [o for key, extra in EXTRA_BUDGETS.items() if key in words for o in extra]
+
+
+def skip_reason(cmd: str) -> str | None:
+    words = cmd.split()
+    for key, (applies, reason) in SKIPS.items():
+        if key in words and applies():
+            return reason
+    return None
+
+
+def expected_jobs(args: list[str]) -> int:
+    """Jobs of a ``-m`` run: the product of the sweep's comma lists (the experiment's ``hydra.sweeper.params``
+    first, the command line after them, the last value of a key winning, as Hydra's basic sweeper does), or
+    Optuna's ``n_trials``."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    sweeper = {}
+    if _last(args, "experiment"):
+        sweeper = (experiment_yaml(_last(args, "experiment")).get("hydra") or {}).get("sweeper") or {}
+    if "n_trials" in sweeper:
+        return int(_last(args, "hydra.sweeper.n_trials") or sweeper["n_trials"])
+    items = [f"{k}={v}" for k, v in (sweeper.get("params") or {}).items()]
+    items += [a for a in args if "=" in a and not a.startswith(("-", "hydra"))]
+    sizes = {}
+    for o in OverridesParser.create().parse_overrides(items):
+        sizes[o.get_key_element()] = len(list(o.sweep_string_iterator())) if o.is_sweep_override() else 1
+    return math.prod(sizes.values())
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Artefacts the placeholders stand for, made once per module on first use
+# ---------------------------------------------------------------------------------------------------------------
+
+
+def _run(args: list[str], cwd: Path, timeout: float = 900) -> subprocess.CompletedProcess:
+    env = dict(os.environ, HYDRA_FULL_ERROR="1")
+    return subprocess.run([sys.executable, *args], cwd=cwd, env=env, capture_output=True, text=True,
+                          timeout=timeout, check=False)
+
+
+def _app(root: Path, module: str, *overrides: str) -> None:
+    proc = _run(["-m", module, *overrides], root)
+    assert proc.returncode == 0, f"artefact: {module} {' '.join(overrides)} failed:\n{proc.stderr[-4000:]}"
+
+
+def _new_dir(root: Path, parent: str, make) -> str:
+    before = set((root / parent).glob("*")) if (root / parent).is_dir() else set()
+    make()
+    new = sorted(set((root / parent).glob("*")) - before)
+    assert len(new) == 1, f"artefact: expected one new directory in {root / parent}, found {new}"
+    return str(new[0].relative_to(root))
+
+
+class Artefacts:
+    """Each artefact lives under ``root`` at a relative path; ``install`` copies it into a case's directory."""
+
+    def __init__(self, root: Path):
+        self.root = root
+        self.paths: dict[str, str] = {}
+
+    def path(self, name: str) -> str:
+        if name not in self.paths:
+            self.paths[name] = getattr(self, "make_" + name)()
+        return self.paths[name]
+
+    def install(self, name: str, cwd: Path) -> str:
+        rel = self.path(name)
+        src, dst = self.root / rel, cwd / rel
+        if not dst.exists():
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            (shutil.copytree if src.is_dir() else shutil.copy2)(src, dst)
+        return rel
+
+    # -- runs -----------------------------------------------------------------------------------------------
+    def make_ibvs_td3_run(self) -> str:
+        """``outputs/train/<run>``: experiment=ibvs_td3 on TINY (the resume line continues it with that budget)."""
+        return _new_dir(self.root, "outputs/train", lambda: _app(self.root, "tracking_rl.train", "experiment=ibvs_td3", *TINY))
+
+    def make_mot_run(self) -> str:
+        return _new_dir(self.root, "outputs/train", lambda: _app(self.root, "tracking_rl.train", "experiment=mot_dddqn", *MOT))
+
+    def make_sweep(self) -> str:
+        return _new_dir(self.root, "outputs/sweeps",
+                        lambda: _app(self.root, "tracking_rl.train", "-m", "algo=dqn", "seed=0,1", *TINY))
+
+    def make_perception_run(self) -> str:
+        rel = _new_dir(self.root, "outputs/perception_train",
+                       lambda: _app(self.root, "tracking_rl.perception.train", *PERCEPTION_TRAIN))
+        assert (self.root / rel / "nano.pt").is_file()
+        return rel
+
+    # -- data sets ------------------------------------------------------------------------------------------
+    def make_visdrone(self) -> str:
+        """VisDrone2019-MOT layout: simulated table4 sequences as annotations/<seq>.txt, frames in sequences/<seq>/,
+        and their noisy detections as a directory of MOTChallenge <seq>.txt files (``visdrone_detections``)."""
+        import cv2
+        import numpy as np
+
+        from envs.gym_wrapper import compose_config
+        from tracking_rl.data.mot import write_mot_det
+        from tracking_rl.data.tracks import Tracks
+        from tracking_rl.data.visdrone import write_visdrone
+        from tracking_rl.mot.sources import simulated
+
+        cfg = compose_config(["experiment=mot_dddqn", *MOT])
+        root, dets = self.root / "data" / "visdrone", self.root / "data" / "visdrone_detections"
+        dets.mkdir(parents=True)
+        for split, first in (("VisDrone2019-MOT-train", 0), ("VisDrone2019-MOT-val", 50)):
+            (root / split / "annotations").mkdir(parents=True)
+            for k in range(2):
+                seq = simulated(cfg, first + k)
+                gt, n = seq.gt, len(seq.gt)
+                cat = np.where(np.arange(n) % 7 == 0, 5, 4)  # vans and cars, both scored
+                region = Tracks(frame=[1], id=[-1], xywh=[[0, 0, 50, 50]], score=[0], category=[0])
+                rows = Tracks(frame=np.r_[gt.frame, region.frame], id=np.r_[gt.id, region.id],
+                              xywh=np.r_[gt.xywh, region.xywh], score=np.r_[np.ones(n), region.score],
+                              category=np.r_[cat, region.category])
+                name = f"uav{first + k:07d}_00000_v"
+                write_visdrone(root / split / "annotations" / f"{name}.txt", rows)
+                write_mot_det(dets / f"{name}.txt", seq.detections)
+                frames = root / split / "sequences" / name
+                frames.mkdir(parents=True)
+                blank = np.zeros((seq.height, seq.width, 3), np.uint8)
+                for f in range(1, seq.num_frames + 1):
+                    cv2.imwrite(str(frames / f"{f:07d}.jpg"), blank)
+        self.paths["visdrone_detections"] = str(dets.relative_to(self.root))
+        return str(root.relative_to(self.root))
+
+    def make_visdrone_detections(self) -> str:
+        self.path("visdrone")
+        return self.paths["visdrone_detections"]
+
+    def make_mot17(self) -> str:
+        """MOTChallenge layout, train/ and test/: rendered frames in img1/, their boxes as gt.txt and det.txt
+        (so ``data.detections=det`` and ``data.detections=detector`` both have what they read)."""
+        import cv2
+        import numpy as np
+
+        from tracking_rl.data.mot import (
+            SeqInfo,
+            write_mot_det,
+            write_mot_gt,
+            write_seqinfo,
+        )
+        from tracking_rl.data.tracks import Tracks
+        from tracking_rl.perception.dataset import render_dataset
+
+        ds = render_dataset(6, 128, 128, seed=4242, targets=(2, 4), occluders=0)
+        root = self.root / "data" / "mot17"
+        for split in ("train", "test"):
+            seq_dir = root / split / "REND-01"
+            for sub in ("img1", "gt", "det"):
+                (seq_dir / sub).mkdir(parents=True)
+            write_seqinfo(seq_dir / "seqinfo.ini", SeqInfo(name="REND-01", frame_rate=10.0, seq_length=6,
+                                                           im_width=128, im_height=128))
+            rows = []
+            for k in range(6):
+                img = ds.images[k].permute(1, 2, 0).numpy()[:, :, ::-1]
+                cv2.imwrite(str(seq_dir / "img1" / f"{k + 1:06d}.jpg"), img, [cv2.IMWRITE_JPEG_QUALITY, 98])
+                for j in range(int(ds.offsets[k]), int(ds.offsets[k + 1])):
+                    x1, y1, x2, y2 = ds.boxes[j].tolist()
+                    rows.append((k + 1, j + 1, x1, y1, x2 - x1, y2 - y1))
+            r = np.array(rows, np.float64)
+            ones = np.ones(len(r))
+            write_mot_gt(seq_dir / "gt" / "gt.txt", Tracks(frame=r[:, 0], id=r[:, 1], xywh=r[:, 2:6], score=ones,
+                                                          category=ones, visibility=ones))
+            write_mot_det(seq_dir / "det" / "det.txt", Tracks(frame=r[:, 0], id=-ones, xywh=r[:, 2:6], score=0.9 * ones))
+        return str(root.relative_to(self.root))
+
+    def make_yolo_weights(self) -> str:
+        """Your own YOLOv8 weights: an untrained yolov8n-seg built from its YAML (nothing downloaded)."""
+        os.environ.setdefault("YOLO_OFFLINE", "1")
+        from ultralytics import YOLO
+
+        path = self.root / "data" / "yolo" / "best.pt"
+        path.parent.mkdir(parents=True)
+        YOLO("yolov8n-seg.yaml").save(str(path))
+        return str(path.relative_to(self.root))
+
+
+@pytest.fixture(scope="module")
+def artefacts(tmp_path_factory):
+    return Artefacts(tmp_path_factory.mktemp("readme-artefacts"))
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Tests
+# ---------------------------------------------------------------------------------------------------------------
+
+
+def test_the_readme_command_list_and_its_tables_are_complete():
+    text = README.read_text()
+    fenced, mentions = fenced_commands(text)
+    assert fenced and len(fenced) >= mentions, f"{mentions} mentions of python -m tracking_rl, {len(fenced)} parsed"
+    inline, abbreviated, inline_mentions = inline_commands(text)
+    assert len(inline) + len(abbreviated) >= inline_mentions
+    assert all(c.startswith("python -m tracking_rl") and c.split()[2] in {a for a, _ in BUDGETS} for c in COMMANDS)
+    assert set(COMMANDS) == set(fenced) | set(inline) and len(COMMANDS) == len(set(COMMANDS))
+    # every command's placeholders are in the table, and every table row serves some command
+    used_placeholders, used_budgets, used_extra, used_skips = set(), set(), set(), set()
+    for cmd in COMMANDS:
+        resolved, rows = resolve(cmd)
+        assert not UNRESOLVED.search(re.sub(r"\{\w+\}", "", resolved)), f"unresolved placeholder in {cmd!r}"
+        used_placeholders.update(rows)
+        key = budget_key(cmd)
+        assert key in BUDGETS, f"no budget for {key} ({cmd!r})"
+        used_budgets.add(key)
+        used_extra.update(k for k in EXTRA_BUDGETS if k in cmd.split())
+        used_skips.update(k for k in SKIPS if k in cmd.split())
+    assert used_placeholders == set(range(len(PLACEHOLDERS))), \
+        f"unused PLACEHOLDERS rows: {[PLACEHOLDERS[i] for i in set(range(len(PLACEHOLDERS))) - used_placeholders]}"
+    assert used_budgets == set(BUDGETS), f"unused BUDGETS: {set(BUDGETS) - used_budgets}"
+    assert used_extra == set(EXTRA_BUDGETS), f"unused EXTRA_BUDGETS: {set(EXTRA_BUDGETS) - used_extra}"
+    assert used_skips == set(SKIPS), f"unused SKIPS: {set(SKIPS) - used_skips}"
+    assert set(PRODUCTS) == {a for a, _ in BUDGETS}
+
+
+ERROR_LINE = re.compile(r"^(error: |[\w.]*(Error|Exception)\b)")
+
+
+def first_error(stderr: str) -> str | None:
+    """The app's own ``error: ...`` line, else the first exception line of the traceback."""
+    lines = stderr.splitlines()
+    for line in lines:
+        if line.startswith("error: "):
+            return line
+    return next((line for line in lines if ERROR_LINE.match(line)), lines[-1] if lines else None)
+
+
+def _files(cwd: Path) -> dict[Path, int]:
+    return {p: p.stat().st_mtime_ns for p in cwd.rglob("*") if p.is_file()}
+
+
+@pytest.mark.parametrize("cmd", COMMANDS, ids=COMMANDS)
+def test_readme_command_runs_as_written(cmd, artefacts, tmp_path):
+    reason = skip_reason(cmd)
+    if reason:
+        pytest.skip(reason)
+    app = app_of(cmd)
+    template, _ = resolve(cmd)
+    names = re.findall(r"\{(\w+)\}", template)
+    paths = {name: artefacts.install(name, tmp_path) for name in names}
+    for name, path in paths.items():
+        template = template.replace("{" + name + "}", path)
+    args = shlex.split(template)[1:]  # drop "python": this interpreter runs it
+    args += BUDGETS[budget_key(cmd)] + extra_budget(cmd)
+    before = _files(tmp_path)
+    t0 = time.time()
+    proc = _run(args, tmp_path)
+    seconds = time.time() - t0
+    shown = "python " + shlex.join(args)
+    assert proc.returncode == 0, (f"{shown}\nexited {proc.returncode} after {seconds:.0f} s; first error line: "
+                                  f"{first_error(proc.stderr)!r}; stderr tail:\n"
+                                  f"{proc.stderr[-4000:]}\nstdout tail:\n{proc.stdout[-1500:]}")
+    after = _files(tmp_path)
+    made = sorted(p for p, t in after.items() if before.get(p) != t)
+    product = PRODUCTS[app]
+    if product is None:
+        json.loads(proc.stdout)  # bench: its JSON on stdout
+    else:
+        produced = [p for p in made if p.name == product]
+        if "-m" in args[2:]:  # a multirun (args[:2] is "-m <app>")
+            want = expected_jobs(args)
+            assert len(produced) == want, f"{shown}\nexpected {want} jobs with {product}, found {produced}"
+        else:
+            assert produced, f"{shown}\nleft no new {product}; files written: {[str(p) for p in made][:30]}"
+    if app == "tracking_rl.train":
+        warnings = [line for line in (proc.stdout + proc.stderr).splitlines() if WARNING.search(line)]
+        assert not warnings, f"{shown}\nwarnings in the log:\n" + "\n".join(warnings[:20])
