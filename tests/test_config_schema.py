@@ -217,3 +217,43 @@ def test_the_train_app_stops_at_start_up_naming_the_key(tmp_path, override, key)
     assert key in out, out
     assert "Traceback" not in out
     assert not (tmp_path / "run" / "checkpoints").exists()  # nothing was built
+
+
+def _defaults(cls) -> dict:
+    import dataclasses
+
+    out = {}
+    for f in dataclasses.fields(cls):
+        if f.default is not dataclasses.MISSING:
+            value = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            value = f.default_factory()
+        else:
+            continue
+        if dataclasses.is_dataclass(value):
+            continue  # nested sections are compared as their own pair
+        out[f.name] = list(value) if isinstance(value, tuple) else value
+    return out
+
+
+def _runtime_pairs():
+    from envs.camera import Camera
+    from envs.config import TargetConfig, UAVConfig
+    from tracking_rl import schema as S
+    from tracking_rl.mot.detections import ClutterConfig, NoisyDetectorConfig
+
+    return [(S.UAVConfig, UAVConfig), (S.CameraConfig, Camera), (S.TargetsConfig, TargetConfig),
+            (S.MOTDetector, NoisyDetectorConfig), (S.MOTClutter, ClutterConfig)]
+
+
+def test_the_schema_and_the_runtime_dataclasses_agree_on_every_default():
+    """The simulator's and the MOT stack's own dataclasses (built from the config at run time, usable without Hydra)
+    repeat the schema's defaults; this pins them together so that neither can drift. (The occluder section is not
+    a pair: its schema holds scene=occluders' values, the runtime class an empty scene's; nor is the association,
+    whose runtime ``TrackerConfig`` defaults to a plain single-stage tracker, nor the MOT reward, whose runtime
+    ``RewardConfig`` keeps ``horizon=30, coast_iou=0`` for its unit tests while the task uses 0 and 0.5.)"""
+    for schema_cls, runtime_cls in _runtime_pairs():
+        ours, theirs = _defaults(schema_cls), _defaults(runtime_cls)
+        assert set(ours) <= set(theirs), f"{schema_cls.__name__}: keys the runtime {runtime_cls.__name__} lacks"
+        differ = {k: (ours[k], theirs[k]) for k in ours if ours[k] != theirs[k]}
+        assert differ == {}, f"{schema_cls.__name__} vs {runtime_cls.__name__}"
