@@ -15,13 +15,9 @@ from tracking_rl import atomic
 from tracking_rl.rundir import RunDirError, RunDirInUse, RunLock, remove_stale_temporaries
 from tracking_rl.training import train
 
+from test_train import TINY  # the end-to-end tests' tiny budget (tests/ is on sys.path under pytest)
+
 ROOT = Path(__file__).resolve().parents[1]
-TINY = [
-    "env.num_envs=4", "env.max_steps=30", "collector.total_frames=400", "collector.frames_per_batch=40",
-    "collector.init_random_frames=80", "collector.learning_starts=80", "optim.updates_per_batch=2",
-    "optim.batch_size=32", "eval.episodes=3", "eval.train_episodes=2", "eval.every_frames=200",
-    "checkpointing.every_frames=200", "log.every_batches=2", "progress=false",
-]
 
 
 def app(*args, **kw):
