@@ -1,7 +1,7 @@
-# python -m tracking_rl.mot.evaluate: MOT trackers on identical detections, scored with TrackEval.
+# python -m tracking_rl.mot_evaluate: MOT trackers on identical detections, scored with TrackEval.
 defaults:
   - config
-  - base_mot_evaluate        # the schema (tracking_rl/schema.py, MOTEvaluateConfig): config's keys + tracker, motmetrics
+  - base_mot_evaluate        # the schema (tracking_rl/core/schema.py, MOTEvaluateConfig): config's keys + tracker, motmetrics
   - override task: mot
   - override scene: table4
   - override algo: dddqn

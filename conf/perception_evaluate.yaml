@@ -1,7 +1,7 @@
-# python -m tracking_rl.perception.evaluate [predictor=nano|classical] [weights=PATH] [key=value ...]
+# python -m tracking_rl.perception_evaluate [predictor=nano|classical] [weights=PATH] [key=value ...]
 # Held-out evaluation of a perception predictor on rendered frames: COCO box / mask mAP, mask IoU, and the
 # TP / FP / FN rates of the raw boxes against the boxes fused with the masks. Writes eval.json, report.md and
-# report.png to the run directory (tracking_rl/perception/evaluate.py).
+# report.png to the run directory (tracking_rl/perception_evaluate.py).
 predictor: nano       # nano (learned, tracking_rl/perception/weights/nano.pt) | classical (OpenCV, no learning)
 weights: null         # nano weights file; null = the shipped tracking_rl/perception/weights/nano.pt
 conf: 0.001           # the predictor's score threshold: low, so mAP sees the whole ranking
@@ -47,7 +47,7 @@ sets:                 # named held-out sets: render_dataset arguments (seed = se
     batch: 8
 
 hydra:
-  output_subdir: null   # the app writes .hydra/ once it holds the run directory (tracking_rl/rundir.py)
+  output_subdir: null   # the app writes .hydra/ once it holds the run directory (tracking_rl/core/rundir.py)
   run:
     dir: outputs/perception_eval/${now:%Y-%m-%d_%H-%M-%S}
   job:

@@ -1,4 +1,4 @@
-# python -m tracking_rl.perception.train: the nano detector + masks on rendered, labelled frames.
+# python -m tracking_rl.perception_train: the nano detector + masks on rendered, labelled frames.
 seed: 0
 threads: 2
 out: null               # the weights file; null: <run dir>/nano.pt
@@ -35,7 +35,7 @@ eval:
   max_det: 32
   score_threshold: 0.5
 hydra:
-  output_subdir: null   # the app writes .hydra/ once it holds the run directory (tracking_rl/rundir.py)
+  output_subdir: null   # the app writes .hydra/ once it holds the run directory (tracking_rl/core/rundir.py)
   run:
     dir: outputs/perception_train/${now:%Y-%m-%d_%H-%M-%S}
   job:

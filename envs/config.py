@@ -9,7 +9,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-from envs.camera import Camera
+from tracking_rl.geometry.camera import Camera
 from envs.dynamics import MOTION_MODELS
 
 

@@ -35,7 +35,7 @@ import torch
 
 from envs.config import ConfigError, as_container, build_dataclass, requirement
 from tracking_rl.data.tracks import Tracks
-from tracking_rl.mot.sequence import Sequence
+from tracking_rl.data.sequence import Sequence
 
 PREFIX = "scene.mot"
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import torch
 
-from envs.camera import backproject_to_ground, footprint_corners, project, project_boxes
+from tracking_rl.geometry.camera import backproject_to_ground, footprint_corners, project, project_boxes
 from envs.config import SimConfig
 from envs.dynamics import MOTION_MODELS, point_mass_step, target_step, uav_velocity_update
 from tracking_rl.geometry.occlusion import is_occluded

@@ -10,12 +10,12 @@ sys.path.insert(0, str(ROOT))
 os.environ.setdefault("HYDRA_FULL_ERROR", "1")
 torch.set_num_threads(2)
 
-import tracking_rl.schema  # noqa: E402,F401  (registers the config schema for tests that call hydra.compose directly)
+import tracking_rl.core.schema  # noqa: E402,F401  (registers the config schema for tests that call hydra.compose directly)
 
 
 @pytest.fixture
 def compose():
     """``compose(*overrides)``: the project's Hydra config, composed for real (no hydra app run)."""
-    from envs.gym_wrapper import compose_config
+    from tracking_rl.tasks.gymnasium import compose_config
 
     return lambda *overrides: compose_config(overrides)

@@ -10,7 +10,7 @@ import pytest
 
 with warnings.catch_warnings():
     # torchrl 0.15 warns about its *own* WeightUpdaterBase subclasses (VanillaWeightUpdater, ...) when torchrl.collectors is
-    # first imported (tracking_rl.training imports it); not our code, and it would otherwise fail under
+    # first imported (tracking_rl.experiment.training imports it); not our code, and it would otherwise fail under
     # -W error::DeprecationWarning / pyproject's "error::DeprecationWarning:torchrl.*"
     warnings.filterwarnings("ignore", message="Creating .* which inherits from WeightUpdaterBase", category=DeprecationWarning)
     import torchrl.collectors  # noqa: F401

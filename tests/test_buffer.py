@@ -2,7 +2,7 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
-from tracking_rl.buffers import make_buffer
+from tracking_rl.agents.buffers import make_buffer
 
 
 def test_prioritized_buffer_samples_updates_priorities_and_weights(compose):

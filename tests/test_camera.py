@@ -3,7 +3,7 @@ import math
 import pytest
 import torch
 
-from envs.camera import Camera, backproject_to_ground, footprint_corners, project, project_boxes
+from tracking_rl.geometry.camera import Camera, backproject_to_ground, footprint_corners, project, project_boxes
 
 
 def test_downward_camera_maps_world_axes_to_image_axes():

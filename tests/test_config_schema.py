@@ -1,4 +1,4 @@
-"""The config schema (tracking_rl/schema.py) and tracking_rl.config.validate: unknown keys, wrong types and
+"""The config schema (tracking_rl/core/schema.py) and tracking_rl.experiment.validate.validate: unknown keys, wrong types and
 out-of-range values end in one error that names the full key, at composition or at the first validation."""
 import glob
 import os
@@ -11,7 +11,7 @@ import torch
 from hydra.errors import ConfigCompositionException
 
 from envs.config import ConfigError
-from tracking_rl.config import validate
+from tracking_rl.experiment.validate import validate
 
 ROOT = Path(__file__).resolve().parents[1]
 EXPERIMENTS = sorted(Path(p).stem for p in glob.glob(str(ROOT / "conf" / "experiment" / "*.yaml")))
@@ -190,7 +190,7 @@ def test_ranges_and_choices(compose, overrides, message):
 def test_the_defaults_and_the_other_apps_compose(compose):
     assert compose().data is None
     validate(compose())
-    from envs.gym_wrapper import compose_config
+    from tracking_rl.tasks.gymnasium import compose_config
 
     mot = compose_config(["tracker=rl"], config_name="mot_evaluate")
     assert mot.tracker == "rl" and mot.task.name == "mot" and mot.scene.name == "table4" and mot.overwrite is False
@@ -237,9 +237,9 @@ def _defaults(cls) -> dict:
 
 
 def _runtime_pairs():
-    from envs.camera import Camera
+    from tracking_rl.geometry.camera import Camera
     from envs.config import TargetConfig, UAVConfig
-    from tracking_rl import schema as S
+    from tracking_rl.core import schema as S
     from tracking_rl.mot.detections import ClutterConfig, NoisyDetectorConfig
 
     return [(S.UAVConfig, UAVConfig), (S.CameraConfig, Camera), (S.TargetsConfig, TargetConfig),

@@ -6,7 +6,7 @@ from torchrl.envs.utils import check_env_specs
 
 from tests.test_train import TINY
 from tracking_rl.tasks import make_env
-from tracking_rl.training import train
+from tracking_rl.experiment.training import train
 
 GYM_TINY = [o for o in TINY if not o.startswith(("env.max_steps", "env.num_envs"))] + ["env.num_envs=1", "task.max_episode_steps=50"]
 

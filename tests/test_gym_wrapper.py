@@ -1,4 +1,4 @@
-"""``envs.gym_wrapper.UAVTrackingGymEnv`` (gymnasium id ``TrackingRL/IBVS-v0``) over the real TorchRL chain."""
+"""``tracking_rl.tasks.gymnasium.UAVTrackingGymEnv`` (gymnasium id ``TrackingRL/IBVS-v0``) over the real TorchRL chain."""
 import warnings
 
 import gymnasium
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import envs  # noqa: F401  (registers TrackingRL/IBVS-v0)
-from envs.gym_wrapper import ENV_ID, UAVTrackingGymEnv
+import tracking_rl.tasks  # noqa: F401  (registers TrackingRL/IBVS-v0)
+from tracking_rl.tasks.gymnasium import ENV_ID, UAVTrackingGymEnv
 
 # gymnasium's own advice, not API violations: the action is a physical velocity (m/s, not [-1, 1]) and the
 # IBVS state is unbounded (box jitter and false positives can put a box partly outside the image)
@@ -38,10 +38,10 @@ def test_registered_and_reimport_does_not_warn():
     import importlib
 
     assert ENV_ID in gymnasium.registry
-    assert gymnasium.registry[ENV_ID].entry_point == "envs.gym_wrapper:UAVTrackingGymEnv"
+    assert gymnasium.registry[ENV_ID].entry_point == "tracking_rl.tasks.gymnasium:UAVTrackingGymEnv"
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        importlib.reload(envs)
+        importlib.reload(tracking_rl.tasks)
 
 
 def test_check_env_passes(env):
@@ -84,7 +84,7 @@ def test_matches_the_torchrl_chain():
     import torch
     from torchrl.envs.utils import step_mdp
 
-    from envs.gym_wrapper import compose_config
+    from tracking_rl.tasks.gymnasium import compose_config
     from tracking_rl.tasks import make_env
 
     genv = UAVTrackingGymEnv(seed=3)

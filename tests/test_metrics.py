@@ -1,6 +1,6 @@
 import torch
 
-from tracking_rl.metrics import convergence_time, first_done_mask, median
+from tracking_rl.tasks.metrics import convergence_time, first_done_mask, median
 
 
 def _brute(err, alive, dt, thr, hold, horizon):

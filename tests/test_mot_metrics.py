@@ -27,7 +27,7 @@ from tracking_rl.mot.metrics import (
     motmetrics_summary,
     prepare,
 )
-from tracking_rl.mot.sequence import Sequence
+from tracking_rl.data.sequence import Sequence
 
 MM_DATA = Path(motmetrics.__file__).parent / "data"
 TUD = ("TUD-Campus", "TUD-Stadtmitte")

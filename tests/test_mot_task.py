@@ -20,7 +20,7 @@ from tracking_rl.mot.sources import eval_sequences, simulated
 from tracking_rl.tasks import make_env
 from tracking_rl.tracking.policy import ConstantPolicy
 from tracking_rl.tracking.tracker import Tracker
-from tracking_rl.training import train
+from tracking_rl.experiment.training import train
 
 MOT = ["experiment=mot_dddqn", "scene.mot.frames=12", "env.num_envs=2", "collector.total_frames=256",
        "collector.frames_per_batch=64", "collector.init_random_frames=64", "collector.learning_starts=64",
@@ -87,7 +87,7 @@ def test_every_dqn_family_algorithm_trains_on_mot(compose, tmp_path, overrides):
 
 def test_mot_evaluate_app_writes_results_and_reloads_the_agent(compose, tmp_path):
     from tracking_rl.data.mot import read_mot_results
-    from tracking_rl.mot.evaluate import evaluate
+    from tracking_rl.mot_evaluate import evaluate
 
     run = tmp_path / "run"
     results = train(compose(*MOT), run)
@@ -111,7 +111,7 @@ def test_mot_evaluate_app_writes_results_and_reloads_the_agent(compose, tmp_path
 
 
 def test_simulated_sequences_round_trip_through_motchallenge_folders(compose, tmp_path):
-    from tracking_rl.mot.evaluate import write_sequences
+    from tracking_rl.mot_evaluate import write_sequences
 
     cfg = compose(*MOT)
     seqs = eval_sequences(cfg, 2, 100_000)
@@ -165,13 +165,13 @@ def test_mot_config_errors_name_the_key(compose):
     with pytest.raises(ConfigError, match="task.association"):
         association_config(compose(*MOT, "task.association.match_iou=1.5").task)
     with pytest.raises(ConfigError, match="tracker"):
-        from tracking_rl.mot.evaluate import tracker_names
+        from tracking_rl.mot_evaluate import tracker_names
 
         tracker_names(["deepsort"])
 
 
 def test_training_curves_average_seeds_on_common_steps(tmp_path):
-    from tracking_rl.mot.curves import plot
+    from tracking_rl.mot_curves import plot
 
     for k, (algo, values) in enumerate([("dqn", [1, 2, 3]), ("dqn", [3, 4]), ("dddqn", [5, 6, 7])]):
         run = tmp_path / f"{k}"

@@ -10,7 +10,7 @@ from tracking_rl.perception.dataset import render_dataset
 from tracking_rl.perception.nano_predictor import NanoPredictor
 from tracking_rl.perception.predictor import check_predictions
 from tracking_rl.perception.weights import SHIPPED_WEIGHTS, load_weights
-from tracking_rl.transforms.learned_detect import LearnedDetectTransform
+from tracking_rl.perception.detect import LearnedDetectTransform
 
 FRESH_SEED = 424_242  # not a training seed (those are seed + k and seed + 1000 + k with seed 0)
 
@@ -114,7 +114,7 @@ def test_training_runs_with_nano_perception(compose, tmp_path):
     import json
 
     from tests.test_train import TINY
-    from tracking_rl.training import train
+    from tracking_rl.experiment.training import train
 
     train(compose("perception=nano", "camera=small", "algo=td3", *TINY), tmp_path)
     result = json.loads((tmp_path / "eval.json").read_text())

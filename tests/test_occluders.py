@@ -74,7 +74,7 @@ def test_rendered_pixels_respect_the_discs():
     assert (td["truth", "occluded"][:, 0] > 0.2).sum() >= 5
     assert (px - an).abs().mean() < 0.03 and (px - an).abs().max() < 0.12  # pixels against the analytic fraction
     # no target pixel where a disc's centre projects (disc tops cover the ground under them)
-    from envs.camera import project
+    from tracking_rl.geometry.camera import project
 
     w = env.world
     top = torch.cat([w.occ_centre, w.occ_height.unsqueeze(-1)], -1)

@@ -4,7 +4,7 @@ import math
 import pytest
 import torch
 
-from envs.camera import Camera, footprint_corners, project, project_boxes
+from tracking_rl.geometry.camera import Camera, footprint_corners, project, project_boxes
 from tracking_rl.geometry.occlusion import (
     depth_from_box_height,
     disc_shadow,

@@ -10,9 +10,9 @@ from torchrl.envs.utils import check_env_specs
 from envs.config import ConfigError
 from tests.test_train import TINY, run_app
 from tracking_rl.geometry.occlusion import is_occluded
-from tracking_rl.metrics import occlusion_intervals, visible_fraction
+from tracking_rl.tasks.metrics import occlusion_intervals, visible_fraction
 from tracking_rl.tasks import make_env
-from tracking_rl.training import train
+from tracking_rl.experiment.training import train
 from tracking_rl.transforms.occlusion_state import FEATURES, urgency
 
 CLEAN = ["perception.miss_prob=0", "perception.box_jitter=0", "perception.false_positives=0"]
@@ -165,7 +165,7 @@ def test_kalman_config_errors_name_the_key(compose):
 
 def test_scripted_dodger_sees_more_than_the_naive_follower(compose):
     from tracking_rl.agents.scripted import scripted_policy
-    from tracking_rl.evaluation import evaluate_policy
+    from tracking_rl.tasks.evaluation import evaluate_policy
 
     cfg = compose("experiment=occlusion_td3", "eval.episodes=40")
     follow, _ = evaluate_policy(cfg, scripted_policy("follow", cfg))

@@ -1,5 +1,5 @@
 """Held-out perception metrics: mask pasting, COCO matching, the metrics of a perfect predictor, the classical
-reference predictor and the ``tracking_rl.perception.evaluate`` app."""
+reference predictor and the ``tracking_rl.perception_evaluate`` app."""
 import json
 from pathlib import Path
 
@@ -186,7 +186,7 @@ def test_the_config_composes_with_the_held_out_sets():
 
 
 def test_the_app_writes_eval_json_report_md_and_png(tmp_path, capsys):
-    from tracking_rl.perception.evaluate import evaluate
+    from tracking_rl.perception_evaluate import evaluate
 
     res = evaluate(compose_app("predictor=classical", *TINY_SETS), tmp_path)
     saved = json.loads((tmp_path / "eval.json").read_text())
@@ -205,7 +205,7 @@ def test_the_app_writes_eval_json_report_md_and_png(tmp_path, capsys):
 
 
 def test_the_app_fails_on_missing_weights(tmp_path):
-    from tracking_rl.perception.evaluate import evaluate
+    from tracking_rl.perception_evaluate import evaluate
 
     with pytest.raises(FileNotFoundError, match="nano weights"):
         evaluate(compose_app(f"weights={tmp_path / 'none.pt'}", *TINY_SETS), tmp_path)

@@ -68,12 +68,12 @@ BUDGETS: dict[tuple[str, str | None], list[str]] = {
     ("tracking_rl.train", "mot"): MOT,
     ("tracking_rl.evaluate", "ibvs"): EVAL,
     ("tracking_rl.evaluate", "occlusion"): EVAL,
-    ("tracking_rl.mot.evaluate", "mot"): ["scene.mot.frames=12", "eval.episodes=2"],
-    ("tracking_rl.perception.train", None): PERCEPTION_TRAIN,
-    ("tracking_rl.perception.evaluate", None): ["sets.standard.num_frames=8", "sets.crowded.num_frames=8",
+    ("tracking_rl.mot_evaluate", "mot"): ["scene.mot.frames=12", "eval.episodes=2"],
+    ("tracking_rl.perception_train", None): PERCEPTION_TRAIN,
+    ("tracking_rl.perception_evaluate", None): ["sets.standard.num_frames=8", "sets.crowded.num_frames=8",
                                                 "sets.default_res.num_frames=8"],
     ("tracking_rl.report", None): [],
-    ("tracking_rl.mot.curves", None): [],
+    ("tracking_rl.mot_curves", None): [],
     ("tracking_rl.bench", None): ["--quick"],
 }
 #: an override of the command -> more budget after the app's (the sweeper's own counts)
@@ -81,14 +81,14 @@ EXTRA_BUDGETS: dict[str, list[str]] = {
     "experiment=tune_td3": ["hydra.sweeper.n_trials=2"],
 }
 #: the task an app runs when the command names none (its config's default)
-DEFAULT_TASK = {"tracking_rl.mot.evaluate": "mot"}
-TASKLESS = ("tracking_rl.perception.train", "tracking_rl.perception.evaluate", "tracking_rl.report",
-            "tracking_rl.mot.curves", "tracking_rl.bench")
+DEFAULT_TASK = {"tracking_rl.mot_evaluate": "mot"}
+TASKLESS = ("tracking_rl.perception_train", "tracking_rl.perception_evaluate", "tracking_rl.report",
+            "tracking_rl.mot_curves", "tracking_rl.bench")
 
 #: (the command holds, placeholder, artefact, replacement): applied in order, the first that fits wins
 PLACEHOLDERS: list[tuple[str, str, str, str]] = [
-    ("tracking_rl.mot.evaluate", "outputs/train/<run>", "mot_run", "{path}"),
-    ("tracking_rl.mot.evaluate", "<...>", "mot_run", "{path}/checkpoints"),
+    ("tracking_rl.mot_evaluate", "outputs/train/<run>", "mot_run", "{path}"),
+    ("tracking_rl.mot_evaluate", "<...>", "mot_run", "{path}/checkpoints"),
     ("perception.weights=outputs/perception_train/", "outputs/perception_train/<run>", "perception_run", "{path}"),
     ("", "outputs/train/<run>", "ibvs_td3_run", "{path}"),
     ("", "<ibvs_td3 run>", "ibvs_td3_run", "{path}"),
@@ -120,11 +120,11 @@ SKIPS: dict[str, tuple] = {
 PRODUCTS = {
     "tracking_rl.train": "eval.json",
     "tracking_rl.evaluate": "eval.json",
-    "tracking_rl.mot.evaluate": "eval.json",
+    "tracking_rl.mot_evaluate": "eval.json",
     "tracking_rl.report": "report.md",
-    "tracking_rl.perception.train": "nano.pt",
-    "tracking_rl.perception.evaluate": "report.md",
-    "tracking_rl.mot.curves": "curves_train_return.png",
+    "tracking_rl.perception_train": "nano.pt",
+    "tracking_rl.perception_evaluate": "report.md",
+    "tracking_rl.mot_curves": "curves_train_return.png",
     "tracking_rl.bench": None,  # prints its JSON on stdout
 }
 WARNING = re.compile(r"warning", re.IGNORECASE)
@@ -331,7 +331,7 @@ class Artefacts:
 
     def make_perception_run(self) -> str:
         rel = _new_dir(self.root, "outputs/perception_train",
-                       lambda: _app(self.root, "tracking_rl.perception.train", *PERCEPTION_TRAIN))
+                       lambda: _app(self.root, "tracking_rl.perception_train", *PERCEPTION_TRAIN))
         assert (self.root / rel / "nano.pt").is_file()
         return rel
 
@@ -342,7 +342,7 @@ class Artefacts:
         import cv2
         import numpy as np
 
-        from envs.gym_wrapper import compose_config
+        from tracking_rl.tasks.gymnasium import compose_config
         from tracking_rl.data.mot import write_mot_det
         from tracking_rl.data.tracks import Tracks
         from tracking_rl.data.visdrone import write_visdrone

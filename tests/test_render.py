@@ -6,7 +6,7 @@ import torch
 from torchrl.envs import Compose, TransformedEnv
 from torchrl.envs.utils import check_env_specs
 
-from envs.camera import backproject_to_ground, footprint_corners, project
+from tracking_rl.geometry.camera import backproject_to_ground, footprint_corners, project
 from envs.uav_env import UAVTrackingEnv
 from tracking_rl.transforms.render import RenderTransform, polygon_area
 

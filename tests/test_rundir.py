@@ -11,9 +11,9 @@ from pathlib import Path
 import pytest
 import torch
 
-from tracking_rl import atomic
-from tracking_rl.rundir import RunDirError, RunDirInUse, RunLock, remove_stale_temporaries
-from tracking_rl.training import train
+from tracking_rl.core import atomic
+from tracking_rl.core.rundir import RunDirError, RunDirInUse, RunLock, remove_stale_temporaries
+from tracking_rl.experiment.training import train
 
 from test_train import TINY  # the end-to-end tests' tiny budget (tests/ is on sys.path under pytest)
 
@@ -34,7 +34,7 @@ def snapshot(directory: Path) -> dict:
 def test_a_second_process_is_refused_naming_the_directory_and_the_holder(tmp_path):
     holder = subprocess.Popen([sys.executable, "-c", textwrap.dedent(f"""
         import sys, time
-        from tracking_rl.rundir import RunLock
+        from tracking_rl.core.rundir import RunLock
         lock = RunLock({str(tmp_path)!r}).acquire()
         print("held", flush=True)
         time.sleep(60)
@@ -51,18 +51,18 @@ def test_a_second_process_is_refused_naming_the_directory_and_the_holder(tmp_pat
 
 
 def test_a_stale_lock_is_taken_over_with_a_warning(tmp_path, caplog):
-    dead = subprocess.Popen([sys.executable, "-c", f"from tracking_rl.rundir import RunLock; RunLock({str(tmp_path)!r}).acquire(); "
+    dead = subprocess.Popen([sys.executable, "-c", f"from tracking_rl.core.rundir import RunLock; RunLock({str(tmp_path)!r}).acquire(); "
                              "import os, signal; os.kill(os.getpid(), signal.SIGKILL)"], cwd=ROOT)
     dead.wait()
     assert (tmp_path / ".lock").read_text() == str(dead.pid)
-    with caplog.at_level("WARNING", logger="tracking_rl.rundir"):
+    with caplog.at_level("WARNING", logger="tracking_rl.core.rundir"):
         lock = RunLock(tmp_path).acquire()
     assert f"taking over the stale lock of process {dead.pid}" in caplog.text
     assert (tmp_path / ".lock").read_text() == str(os.getpid())
     lock.release()
     assert (tmp_path / ".lock").read_text() == ""  # a clean exit leaves no pid behind
     caplog.clear()
-    with caplog.at_level("WARNING", logger="tracking_rl.rundir"):
+    with caplog.at_level("WARNING", logger="tracking_rl.core.rundir"):
         RunLock(tmp_path).acquire().release()
     assert "stale" not in caplog.text
 
@@ -172,7 +172,7 @@ def test_gymnasium_tasks_finish_at_the_default_number_of_copies(compose, tmp_pat
 # ---------------------------------------------------------------------------------------------- atomic files
 WRITER = textwrap.dedent("""
     import sys, torch
-    from tracking_rl import atomic
+    from tracking_rl.core import atomic
     kind, path = sys.argv[1], sys.argv[2]
     big = [torch.full((300_000,), float(i)) for i in range(2)]
     print("go", flush=True)
@@ -234,7 +234,7 @@ def test_bench_rejects_zero_threads():
 
 def test_every_file_the_package_writes_goes_through_the_atomic_helper():
     """A static guard: no ``write_text`` / ``write_bytes`` / ``savefig`` / ``torch.save`` / ``open(..., "w")`` in the
-    package outside ``tracking_rl/atomic.py``, except on the temporary path that ``atomic.writing`` yields (``tmp``)."""
+    package outside ``tracking_rl/core/atomic.py``, except on the temporary path that ``atomic.writing`` yields (``tmp``)."""
     import ast
 
     offenders = []

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from tracking_rl.training import train
+from tracking_rl.experiment.training import train
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = [

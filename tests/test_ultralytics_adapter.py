@@ -24,7 +24,7 @@ from torchrl.data import Composite, Unbounded  # noqa: E402
 from tracking_rl.perception.dataset import render_dataset  # noqa: E402
 from tracking_rl.perception.predictor import check_predictions  # noqa: E402
 from tracking_rl.perception.ultralytics_adapter import UltralyticsPredictor, box_grid_masks  # noqa: E402
-from tracking_rl.transforms.learned_detect import LearnedDetectTransform  # noqa: E402
+from tracking_rl.perception.detect import LearnedDetectTransform  # noqa: E402
 from tracking_rl.transforms.segment import box_bounds  # noqa: E402
 
 W, H = 128, 96

@@ -10,7 +10,7 @@ Prints one JSON object to stdout (``--out FILE`` also writes it):
   ``ratio`` = wrapped / raw steps/s;
 * ``render``: frames/s of ``tracking_rl.transforms.render.bench_render`` at 128x128 and 640x480 with 10
   targets (``null`` with a ``note`` when the renderer is missing or fails);
-* ``train``: one short ``tracking_rl.training.train`` run per algorithm (``dddqn``, DQN family; ``td3``, DDPG
+* ``train``: one short ``tracking_rl.experiment.training.train`` run per algorithm (``dddqn``, DQN family; ``td3``, DDPG
   family) in a temporary directory: frames/s of the whole run (collection, updates, final evaluation, plots,
   checkpoints) and gradient updates/s (time spent inside ``agent.update``);
 * ``tracking``: per target count (10, 30, 100), a whole ``tracking_rl.tracking.Tracker.step`` (Kalman
@@ -43,7 +43,7 @@ from typing import Callable, Sequence
 
 import torch
 
-from tracking_rl import atomic
+from tracking_rl.core import atomic
 
 DEFAULT_SIZES = (1, 64, 1024)
 RENDER_SIZES = ((128, 128), (640, 480))
@@ -53,7 +53,7 @@ TRACK_TARGETS = (10, 30, 100)
 
 
 def compose(overrides: Sequence[str] = ()):
-    from envs.gym_wrapper import compose_config
+    from tracking_rl.tasks.gymnasium import compose_config
 
     return compose_config(overrides)
 
@@ -361,7 +361,7 @@ def train_overrides(algo: str, quick: bool, threads: int) -> list[str]:
 
 def bench_train(algo: str, quick: bool, threads: int) -> dict:
     """Wall-clock throughput of one short ``train()`` run; updates/s from the time inside ``agent.update``."""
-    import tracking_rl.training as train_mod
+    import tracking_rl.experiment.training as train_mod
 
     cfg = compose(train_overrides(algo, quick, threads))
     timers = {"update_s": 0.0, "updates": 0, "eval_s": 0.0}

@@ -7,120 +7,21 @@ count per metric) and ``report.png`` (a bar per group and metric) into ``report.
 """
 from __future__ import annotations
 
-import csv
 import logging
-import math
 from pathlib import Path
 
 import hydra
-import yaml
-from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
-import tracking_rl.schema  # noqa: F401  (registers the config schema)
-from tracking_rl import atomic
-from tracking_rl.rundir import REPORT_LOCK, RunLock
+import tracking_rl.core.schema  # noqa: F401  (registers the config schema)
+from tracking_rl.core.errors import user_errors
+from tracking_rl.experiment.report import to_markdown, write_report
 
 log = logging.getLogger("tracking_rl.report")
 
 
-def _select(cfg: dict, key: str):
-    node = cfg
-    for part in key.split("."):
-        if not isinstance(node, dict) or part not in node:
-            return None
-        node = node[part]
-    return node
-
-
-def collect(root: Path) -> list[tuple[dict, dict]]:
-    """``(config, eval)`` pairs of every finished run under ``root``."""
-    runs = []
-    for ev in sorted(root.rglob("eval.json")):
-        conf = ev.parent / ".hydra" / "config.yaml"
-        try:
-            cfg = yaml.safe_load(conf.read_text()) if conf.is_file() else {}
-        except yaml.YAMLError as err:
-            raise ValueError(f"report: {conf} is not a readable config ({str(err).splitlines()[0]})") from None
-        results = atomic.read_json(ev, who="report")
-        if not isinstance(results, dict):
-            raise ValueError(f"report: {ev}: expected a JSON object of metrics, got {type(results).__name__}")
-        runs.append((cfg if isinstance(cfg, dict) else {}, results))
-    return runs
-
-
-def _label(value):
-    """A config value as a group label: lists (``task.features``) become their ``[a, b]`` text."""
-    return "[" + ", ".join(str(v) for v in value) + "]" if isinstance(value, list) else value
-
-
-def summarise(runs, group_by: list[str], metrics: list[str]) -> list[dict]:
-    groups: dict[tuple, list[dict]] = {}
-    for cfg, ev in runs:
-        groups.setdefault(tuple(_label(_select(cfg, k)) for k in group_by), []).append(ev)
-    rows = []
-    for key, evs in sorted(groups.items(), key=lambda kv: tuple(str(x) for x in kv[0])):
-        row = dict(zip(group_by, key))
-        row["runs"] = len(evs)
-        for m in metrics:
-            vals = [float(e[m]) for e in evs if m in e]
-            if not vals:
-                continue
-            mean = sum(vals) / len(vals)
-            std = math.sqrt(sum((v - mean) ** 2 for v in vals) / (len(vals) - 1)) if len(vals) > 1 else 0.0
-            row[f"{m}_mean"], row[f"{m}_std"] = mean, std
-        rows.append(row)
-    return rows
-
-
-def to_markdown(rows: list[dict], group_by: list[str], metrics: list[str]) -> str:
-    head = group_by + ["runs"] + metrics
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for r in rows:
-        cells = [str(r.get(k)) for k in group_by] + [str(r["runs"])]
-        for m in metrics:
-            cells.append(f"{r[m + '_mean']:.3f} ± {r[m + '_std']:.3f}" if f"{m}_mean" in r else "-")
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
-
-
-def write_report(root: Path, group_by: list[str], metrics: list[str]) -> list[dict]:
-    if not root.is_dir():
-        raise FileNotFoundError(f"report.dir: no directory at {root}")
-    runs = collect(root)
-    if not runs:
-        raise FileNotFoundError(f"report.dir: no eval.json under {root}")
-    rows = summarise(runs, group_by, metrics)
-    from tracking_rl.plots import plot_report
-
-    with RunLock(root, REPORT_LOCK):  # one report writer at a time (a sweep's callback, a user's report)
-        with atomic.writing(root / "report.csv") as tmp, tmp.open("w", newline="") as f:
-            cols: list[str] = []
-            for r in rows:
-                cols += [k for k in r if k not in cols]
-            w = csv.DictWriter(f, fieldnames=cols)
-            w.writeheader()
-            w.writerows(rows)
-        atomic.write_text(root / "report.md", to_markdown(rows, group_by, metrics))
-        plot_report(rows, group_by, metrics, root / "report.png")
-    return rows
-
-
-class ReportCallback(Callback):
-    """Hydra callback: when a multirun ends, write the report of its sweep directory (``report.group_by`` /
-    ``report.metrics`` of the experiment). Enable with ``hydra.callbacks.report._target_=tracking_rl.report.ReportCallback``."""
-
-    def on_multirun_end(self, config: DictConfig, **kwargs) -> None:
-        root = Path(config.hydra.sweep.dir)
-        group_by, metrics = list(config.report.group_by), list(config.report.metrics)
-        rows = write_report(root, group_by, metrics)
-        log.info("report of %s:\n%s", root, to_markdown(rows, group_by, metrics))
-
-
 @hydra.main(config_path="../conf", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    from tracking_rl.errors import user_errors
-
     rep = cfg.report
     with user_errors():
         if not rep.dir:

@@ -1,7 +1,7 @@
 """``python -m tracking_rl.train``: one training loop for every task and algorithm (a Hydra app).
 
 collect (TorchRL ``Collector``) -> replay buffer -> ``agent.update`` -> target update -> log / validate /
-checkpoint, then a final held-out evaluation that writes ``eval.json`` and the plots (``tracking_rl.training``).
+checkpoint, then a final held-out evaluation that writes ``eval.json`` and the plots (``tracking_rl.experiment.training``).
 With ``eval.select=best`` (default) the final evaluation uses the policy that scored best (``objective``) on the
 periodic validation episodes (``eval.val_seed``), which are disjoint from the held-out test episodes
 (``eval.seed``); ``eval.select=last`` takes the policy as it is at the end. The run directory holds the resolved
@@ -18,16 +18,16 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-import tracking_rl.schema  # noqa: F401  (registers the config schema)
-from tracking_rl.errors import user_errors
-from tracking_rl.rundir import RunLock
+import tracking_rl.core.schema  # noqa: F401  (registers the config schema)
+from tracking_rl.core.errors import user_errors
+from tracking_rl.core.rundir import RunLock
 
 
 @hydra.main(config_path="../conf", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> float:
     out = Path(HydraConfig.get().runtime.output_dir)
     with user_errors(), RunLock(out):
-        from tracking_rl.training import train  # start-up time: torch and TorchRL load once the directory is ours
+        from tracking_rl.experiment.training import train  # start-up time: torch and TorchRL load once the directory is ours
 
         results = train(cfg, out)
     return float(results[cfg.objective])

@@ -1,5 +1,5 @@
 # MOTChallenge folders: <root>/<split>/<SEQ>/{seqinfo.ini, gt/gt.txt, det/det.txt}  (task=mot data=mot17 data.root=PATH)
-defaults: [/schema/data/classes_data@_here_, _self_]   # keys and defaults: tracking_rl/schema.py (ClassesDataConfig)
+defaults: [/schema/data/classes_data@_here_, _self_]   # keys and defaults: tracking_rl/core/schema.py (ClassesDataConfig)
 format: mot
 root: null
 train_split: train

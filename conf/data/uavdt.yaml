@@ -1,5 +1,5 @@
 # UAVDT (MOT protocol, cars only): <root>/<split>/<seq>_gt_whole.txt, <seq>_gt_ignore.txt, frames in <seq>/  (data=uavdt)
-defaults: [/schema/data/data@_here_, _self_]   # keys and defaults: tracking_rl/schema.py (DataConfig)
+defaults: [/schema/data/data@_here_, _self_]   # keys and defaults: tracking_rl/core/schema.py (DataConfig)
 format: uavdt
 root: null
 train_split: train

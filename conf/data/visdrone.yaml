@@ -1,5 +1,5 @@
 # VisDrone2019-MOT: <root>/<split>/annotations/<seq>.txt and sequences/<seq>/*.jpg  (task=mot data=visdrone data.root=PATH)
-defaults: [/schema/data/classes_data@_here_, _self_]   # keys and defaults: tracking_rl/schema.py (ClassesDataConfig)
+defaults: [/schema/data/classes_data@_here_, _self_]   # keys and defaults: tracking_rl/core/schema.py (ClassesDataConfig)
 format: visdrone
 root: null
 train_split: VisDrone2019-MOT-train

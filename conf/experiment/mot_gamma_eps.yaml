@@ -13,4 +13,4 @@ hydra:
       algo.eps_end: 0.1,0.2,0.3
   callbacks:
     report:
-      _target_: tracking_rl.report.ReportCallback
+      _target_: tracking_rl.experiment.report.ReportCallback

@@ -14,4 +14,4 @@ hydra:
       seed: 0,1,2
   callbacks:
     report:
-      _target_: tracking_rl.report.ReportCallback
+      _target_: tracking_rl.experiment.report.ReportCallback

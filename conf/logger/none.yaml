@@ -1,2 +1,2 @@
-defaults: [/schema/logger/logger@_here_, _self_]   # keys and defaults: tracking_rl/schema.py (LoggerConfig)
+defaults: [/schema/logger/logger@_here_, _self_]   # keys and defaults: tracking_rl/core/schema.py (LoggerConfig)
 backend: none

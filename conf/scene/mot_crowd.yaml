@@ -1,5 +1,5 @@
 # 100 targets of about 40 x 40 px on a 1920 x 1080 image (envs/mot_scene.py preset crowd100), task=mot.
-defaults: [/schema/scene/mot@_here_, _self_]   # scene.mot: envs.mot_scene.MOTSceneConfig keys (checked by tracking_rl.config.validate)
+defaults: [/schema/scene/mot@_here_, _self_]   # scene.mot: envs.mot_scene.MOTSceneConfig keys (checked by tracking_rl.experiment.validate.validate)
 name: mot_crowd
 mot:
   width: 1920

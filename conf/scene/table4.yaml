@@ -1,6 +1,6 @@
 # Seed nisd_yolov8_nis_dddqn_uav_mot, Table 4: 10 objects of 100 x 100 px at 10 px/frame, 20% occlusion, 100 frames.
 # An image-plane scene (envs/mot_scene.py) for task=mot; targets leave the view and new ones enter.
-defaults: [/schema/scene/mot@_here_, _self_]   # scene.mot: envs.mot_scene.MOTSceneConfig keys (checked by tracking_rl.config.validate)
+defaults: [/schema/scene/mot@_here_, _self_]   # scene.mot: envs.mot_scene.MOTSceneConfig keys (checked by tracking_rl.experiment.validate.validate)
 name: table4
 mot:
   width: 1280

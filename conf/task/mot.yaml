@@ -6,7 +6,7 @@
 # (global package so that it can pick its scene and a DQN-family algo; scene=mot_crowd or algo=dqn on the command
 # line still win)
 defaults:
-  - /schema/task/mot@task      # keys and defaults (detector noise, association, rewards, fusion, baseline): tracking_rl/schema.py (MOTTask)
+  - /schema/task/mot@task      # keys and defaults (detector noise, association, rewards, fusion, baseline): tracking_rl/core/schema.py (MOTTask)
   - override /scene: table4
   - override /algo: dddqn
   - _self_

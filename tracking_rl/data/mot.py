@@ -38,7 +38,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from tracking_rl import atomic
+from tracking_rl.core import atomic
 from tracking_rl.data.errors import DataFormatError
 from tracking_rl.data.table import (
     Layout,

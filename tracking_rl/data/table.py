@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tracking_rl import atomic
+from tracking_rl.core import atomic
 from tracking_rl.data.errors import DataFormatError
 
 MISSING = -1

@@ -33,7 +33,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from tracking_rl import atomic
+from tracking_rl.core import atomic
 from tracking_rl.data.errors import DataFormatError
 from tracking_rl.data.regions import DROP_THRESHOLD, in_regions
 from tracking_rl.data.table import (

@@ -4,7 +4,7 @@ Groundwork for occlusion-aware tracking, after the thesis seed (``shared/seeds/
 occlusion_avoidance_aerial_tracking_thesis.txt``, sections 3.2-3.5 and chapter 5, Eq. 2), with each
 formula re-derived here (the seed has sign and x/y typos).
 
-Conventions (as ``envs.camera``): world z up, ground ``z = 0``. Occluders are horizontal discs
+Conventions (as ``tracking_rl.geometry.camera``): world z up, ground ``z = 0``. Occluders are horizontal discs
 (table tops) of centre ``O`` (xy), height ``0 < h`` and radius ``r``. The target is a point on the
 ground. Every function broadcasts over leading dimensions; functions taking several occluders expect
 them on a trailing axis ``K`` (``disc_centre [..., K, 2]``, ``disc_height [..., K]``,
@@ -35,7 +35,7 @@ import math
 
 import torch
 
-from envs.camera import R_WC_DOWN, Camera, backproject_to_ground
+from tracking_rl.geometry.camera import R_WC_DOWN, Camera, backproject_to_ground
 
 __all__ = [
     "disc_shadow",
@@ -204,7 +204,7 @@ def thesis_time_to_occlusion_linear(
 
     One disc per element (no ``K`` axis). ``Occ_bar`` is a single border point of the occluder,
     ``O + r * border_dir`` at height ``h``; expressed in the camera frame (``rot_wc``: ``R_WC``, default
-    nadir ``envs.camera.R_WC_DOWN``) it is scaled by ``lambda`` so that its world z is 0 (eq. 3.3-3.4:
+    nadir ``tracking_rl.geometry.camera.R_WC_DOWN``) it is scaled by ``lambda`` so that its world z is 0 (eq. 3.3-3.4:
     ``0 = z_c + lambda (R_WC Occ_bar^C)_z``; the seed's eq. 3.5 denominator has the sign flipped;
     nadir camera: ``lambda = z_c / (z_c - h)``), giving the shadow point ``L``; then eq. 3.1
     ``t = ||M - L|| / ||v_M||``. Typos fixed: eq. 3.2c's ``(x_Occ - r, y_Occ - r)`` is not on the rim
@@ -252,7 +252,7 @@ def thesis_time_to_occlusion_accel(
        ``Occ_2 = (x_Occ - r, y_Occ + r)``). Default ``u``: from the shadow centre ``S`` to the target, so
        that the line below is the tangent to the shadow disc at its point nearest the target.
     2. Shadows (eq. 3.13-3.18b): ``^C Occ_i = R_WC^T (Occ_i - C)`` (``rot_wc``: ``R_WC``, default nadir
-       ``envs.camera.R_WC_DOWN``); ``beta = (R_WC ^C Occ_i)_xy``, ``alpha = (R_WC ^C Occ_i)_z``,
+       ``tracking_rl.geometry.camera.R_WC_DOWN``); ``beta = (R_WC ^C Occ_i)_xy``, ``alpha = (R_WC ^C Occ_i)_z``,
        ``gamma = beta / alpha`` (eq. 3.18e-f), ``lambda_i = -z_c / alpha`` (eq. 3.15c) and
        ``L_i = C_xy - z_c gamma`` (eq. 3.16, 3.18a-b).
     3. Line ``(d)`` through ``L1, L2`` (eq. 3.18d): ``x + a y + b = 0`` with ``a = -(g1 - g1*) / (g2 - g2*)``,

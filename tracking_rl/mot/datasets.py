@@ -40,7 +40,7 @@ from tracking_rl.data import uavdt as uavdtfmt
 from tracking_rl.data import visdrone as visfmt
 from tracking_rl.data.errors import DataFormatError
 from tracking_rl.data.tracks import Tracks
-from tracking_rl.mot.sequence import Sequence
+from tracking_rl.data.sequence import Sequence
 
 FORMATS = ("mot", "visdrone", "uavdt")
 

@@ -38,7 +38,7 @@ import numpy as np
 from envs.config import ConfigError, as_container, build_dataclass, requirement
 from tracking_rl.data.table import MISSING
 from tracking_rl.data.tracks import Tracks
-from tracking_rl.mot.sequence import Sequence
+from tracking_rl.data.sequence import Sequence
 
 PREFIX = "task.detector"
 

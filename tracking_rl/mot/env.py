@@ -1,6 +1,6 @@
 """``MOTDecisionEnv``: the tracker's life-cycle decisions as a TorchRL environment, one decision per step.
 
-Each of the ``num_envs`` copies plays one :class:`~tracking_rl.mot.sequence.Sequence` at a time through its
+Each of the ``num_envs`` copies plays one :class:`~tracking_rl.data.sequence.Sequence` at a time through its
 own :class:`~tracking_rl.tracking.tracker.Tracker`, driven by ``Tracker.decisions`` (the generator form of
 ``Tracker.step``). A step answers the pending decision row; when a kind's batch is answered it goes to the
 tracker, which moves on to the next batch or the next frame. Frames with no decision (no tracks and no
@@ -32,7 +32,7 @@ from torchrl.envs import EnvBase
 
 from tracking_rl.mot.policy import OBS_DIM, encode
 from tracking_rl.mot.rewards import RewardBook, RewardConfig
-from tracking_rl.mot.sequence import Sequence
+from tracking_rl.data.sequence import Sequence
 from tracking_rl.tracking.policy import DECISION_KINDS, ConstantPolicy
 from tracking_rl.tracking.tracker import Tracker, TrackerConfig
 from tracking_rl.transforms.discrete_action import check_categorical_action

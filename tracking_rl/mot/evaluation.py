@@ -14,7 +14,7 @@ from __future__ import annotations
 from omegaconf import DictConfig
 
 from envs.config import ConfigError
-from tracking_rl.config import section
+from tracking_rl.core.config import section
 from tracking_rl.mot.play import PlayStats, play_sequence
 from tracking_rl.mot.policy import Fusion, QPolicy, q_network
 from tracking_rl.mot.rewards import RewardBook, RewardConfig

@@ -1,6 +1,6 @@
 """Detections from a detector over a sequence's frames on disk (``data.detections=detector``).
 
-The predictor is the chain's own (``perception=nano | ultralytics``, ``tracking_rl.tasks.perception.make_predictor``);
+The predictor is the chain's own (``perception=nano | ultralytics``, ``tracking_rl.perception.factory.make_predictor``);
 a detection's confidence is eq. (9) of seed nisd, ``C = P(class) P(object)``. Frames are read with OpenCV (BGR
 files, given to the predictor as RGB) in batches of ``batch``; the detector's wall time is returned too, for
 the evaluation's ``fps_detection``.

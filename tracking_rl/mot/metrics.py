@@ -194,7 +194,7 @@ def evaluate(sequences) -> dict[str, Any]:
 
 
 def evaluate_tracks(sequences, predictions: Mapping[str, Tracks]) -> dict[str, Any]:
-    """:func:`evaluate` for :class:`~tracking_rl.mot.sequence.Sequence` objects and the tracker's output
+    """:func:`evaluate` for :class:`~tracking_rl.data.sequence.Sequence` objects and the tracker's output
     ``{sequence name: Tracks}`` (one entry per sequence, no others), passing each sequence's ``num_frames``,
     ``classes`` and ``ignore`` regions."""
     sequences = list(sequences)

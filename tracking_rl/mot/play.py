@@ -17,7 +17,7 @@ import torch
 
 from tracking_rl.data.tracks import Tracks
 from tracking_rl.mot.rewards import RewardBook
-from tracking_rl.mot.sequence import Sequence
+from tracking_rl.data.sequence import Sequence
 from tracking_rl.tracking.runner import tracks_from_results
 from tracking_rl.tracking.tracker import answer_decisions
 

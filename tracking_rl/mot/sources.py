@@ -16,7 +16,8 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from envs.config import ConfigError
-from tracking_rl.mot.sequence import Sequence
+from tracking_rl.data.sequence import Sequence
+from tracking_rl.perception.factory import make_predictor
 
 TRAIN_OFFSET = 1_000_000
 TRAIN_STRIDE = 100_000
@@ -56,8 +57,6 @@ def frame_predictor(cfg: DictConfig):
     data = data_config(cfg)
     if data is None or data.get("detections") != "detector":
         return None
-    from tracking_rl.tasks.perception import make_predictor
-
     if cfg.perception.backend not in ("nano", "ultralytics"):
         raise ConfigError(f"data.detections=detector: needs perception=nano | ultralytics, got "
                           f"perception.backend={cfg.perception.backend}")

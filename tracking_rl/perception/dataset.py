@@ -126,7 +126,7 @@ class PerceptionDataset(Dataset):
 
     def save(self, path: str | Path) -> Path:
         """Write the dataset to ``path`` (one ``torch.save`` file, parent folders created); returns the path."""
-        from tracking_rl import atomic
+        from tracking_rl.core import atomic
 
         return atomic.save_torch(path, self.state())
 

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 
-from tracking_rl import atomic
+from tracking_rl.core import atomic
 
 from tracking_rl.perception.files import load_checked
 from tracking_rl.perception.nano import NanoDetSeg
@@ -44,7 +44,7 @@ def load_weights(path: str | Path | None = None) -> tuple[NanoDetSeg, int, dict[
     """
     path = Path(SHIPPED_WEIGHTS if path is None else path)
     state = load_checked(path, fmt=FORMAT, version=VERSION, keys=_KEYS, who="nano weights", kind="weights file",
-                         error=WeightsError, hint=", written by python -m tracking_rl.perception.train")
+                         error=WeightsError, hint=", written by python -m tracking_rl.perception_train")
     try:
         model = NanoDetSeg(**state["arch"])
         model.load_state_dict(state["state_dict"])

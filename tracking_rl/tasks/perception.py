@@ -13,42 +13,18 @@ from __future__ import annotations
 from omegaconf import DictConfig, OmegaConf
 
 from envs.config import ConfigError
-from tracking_rl.config import section
+from tracking_rl.core.config import section
 from tracking_rl.transforms.fuse import FuseTransform
+from tracking_rl.perception.factory import make_predictor, predictor_options as _options
 from tracking_rl.transforms.oracle_detect import OracleDetectTransform
 
 BACKENDS = ("oracle", "classical", "nano", "ultralytics")
-_CHAIN_KEYS = ("backend", "segment", "render", "fuse")
-
-
-def _options(cfg: DictConfig, drop=_CHAIN_KEYS) -> dict:
-    opts = OmegaConf.to_container(cfg, resolve=True)
-    return {k: (tuple(v) if isinstance(v, list) else v) for k, v in opts.items() if k not in drop}
 
 
 def _render(cfg: DictConfig, base_env):
     from tracking_rl.transforms.render import RenderTransform
 
     return RenderTransform(base_env.camera, base_env.world.R, base_env.world.K, **section(cfg, "render"))
-
-
-def make_predictor(cfg: DictConfig):
-    """The learned predictor of ``perception=nano|ultralytics`` (``tracking_rl.perception.predictor``)."""
-    opts = _options(cfg)
-    weights = opts.pop("weights", None)
-    try:
-        if cfg.backend == "nano":
-            from tracking_rl.perception.nano_predictor import NanoPredictor
-
-            return NanoPredictor.load(weights, segment=bool(cfg.get("segment", True)), **opts)
-        from tracking_rl.perception.ultralytics_adapter import UltralyticsPredictor
-
-        if weights is None:
-            raise ConfigError("perception.weights: perception=ultralytics needs the path of your own YOLOv8 .pt "
-                              "weights (nothing is downloaded), e.g. perception.weights=/path/yolov8n-seg.pt")
-        return UltralyticsPredictor(weights, segment=bool(cfg.get("segment", True)), **opts)
-    except TypeError as err:
-        raise ConfigError(f"perception ({cfg.backend}): {err}") from err
 
 
 def perception_transforms(cfg: DictConfig, base_env) -> list:
@@ -70,7 +46,7 @@ def perception_transforms(cfg: DictConfig, base_env) -> list:
 
             stages.append(SegmentTransform())
     elif backend in ("nano", "ultralytics"):
-        from tracking_rl.transforms.learned_detect import LearnedDetectTransform
+        from tracking_rl.perception.detect import LearnedDetectTransform
 
         stages = [_render(cfg, base_env), LearnedDetectTransform(make_predictor(cfg), segment=cfg.get("segment", True))]
     else:

@@ -7,7 +7,7 @@ from collections.abc import Iterable, Mapping
 import numpy as np
 import torch
 
-from tracking_rl.data.tracks import Tracks
+from tracking_rl.data.tracks import Tracks, detections_from_tracks
 from tracking_rl.tracking.boxes import xyxy_to_xywh
 
 
@@ -56,24 +56,3 @@ def tracks_from_results(results) -> Tracks:
         return Tracks.empty()
     return Tracks(frame=np.concatenate(frames), id=np.concatenate(ids), xywh=np.concatenate(boxes).reshape(-1, 4),
                   score=np.concatenate(scores))
-
-
-def detections_from_tracks(detections: Tracks, num_frames: int | None = None) -> list[tuple[np.ndarray, np.ndarray]]:
-    """A detection file's rows (``Tracks``, xywh, 1-based frames) as ``run_tracker`` input: one
-    ``(boxes_xyxy [N, 4], scores [N])`` per frame ``1 .. num_frames`` (default: the last frame present)."""
-    if len(detections) and detections.frame.min() < 1:
-        raise ValueError(f"detections_from_tracks: frame numbers are 1-based, found {detections.frame.min()}")
-    last = int(detections.frame.max()) if len(detections) else 0
-    num_frames = last if num_frames is None else int(num_frames)
-    if num_frames < last:
-        raise ValueError(f"detections_from_tracks: num_frames={num_frames} but detections reach frame {last}")
-    if len(detections) and (detections.score < 0).any():
-        raise ValueError("detections_from_tracks: a score is missing (-1); detections need a confidence")
-    xyxy = detections.xyxy
-    order = np.argsort(detections.frame, kind="stable")
-    bounds = np.searchsorted(detections.frame[order], np.arange(1, num_frames + 2))
-    out = []
-    for f in range(num_frames):
-        rows = order[bounds[f]:bounds[f + 1]]
-        out.append((xyxy[rows], detections.score[rows]))
-    return out

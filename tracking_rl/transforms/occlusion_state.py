@@ -31,7 +31,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.data import Unbounded
 
-from envs.camera import Camera, project
+from tracking_rl.geometry.camera import Camera, project
 from tracking_rl.geometry.occlusion import (
     depth_from_box_height,
     disc_shadow,

@@ -32,7 +32,7 @@ Appearance:
   precomputed noise bank at offsets drawn from ``self.generator`` (the env's generator: seeded runs repeat).
 
 Constructor: ``RenderTransform(camera, world_R=None, world_K=None, *, ...)`` with ``camera`` an
-``envs.camera.Camera`` (the env's ``env.camera``); ``world_R``/``world_K`` default to ``camera.rotation()`` and
+``tracking_rl.geometry.camera.Camera`` (the env's ``env.camera``); ``world_R``/``world_K`` default to ``camera.rotation()`` and
 ``camera.intrinsics()``, which is what ``envs.world.World`` uses. ``RenderTransform.from_env(env, **kw)`` does this.
 """
 from __future__ import annotations
@@ -46,7 +46,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite, Unbounded
 
-from envs.camera import Camera, footprint_corners, project
+from tracking_rl.geometry.camera import Camera, footprint_corners, project
 from tracking_rl.transforms.base import ChainTransform
 
 _SHIFT = 4  # fractional bits of the polygon coordinates given to OpenCV

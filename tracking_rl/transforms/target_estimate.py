@@ -17,7 +17,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.data import Categorical, Unbounded
 
-from envs.camera import Camera
+from tracking_rl.geometry.camera import Camera
 from tracking_rl.estimation import kalman
 from tracking_rl.geometry.occlusion import ground_point_from_box
 from tracking_rl.transforms.base import ChainTransform

@@ -6,7 +6,7 @@ from omegaconf import OmegaConf
 from tensordict import TensorDictBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from tracking_rl.metrics import convergence_time, first_done_mask, median, occlusion_intervals, visible_fraction
+from tracking_rl.tasks.metrics import convergence_time, first_done_mask, median, occlusion_intervals, visible_fraction
 from tracking_rl.tasks import make_env
 
 

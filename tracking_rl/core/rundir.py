@@ -28,9 +28,9 @@ from typing import Iterable, Iterator
 
 from omegaconf import DictConfig, OmegaConf
 
-from tracking_rl import atomic
+from tracking_rl.core import atomic
 
-log = logging.getLogger("tracking_rl.rundir")
+log = logging.getLogger("tracking_rl.core.rundir")
 
 LOCK = ".lock"
 REPORT_LOCK = ".report.lock"  # tracking_rl.report writing into a run or sweep directory
@@ -141,7 +141,7 @@ def clear_outputs(directory: Path, keep: Iterable[str] = ()) -> list[str]:
 
 
 def remove_stale_temporaries(directory: Path) -> list[Path]:
-    """Delete the temporary files (``tracking_rl.atomic``'s ``.<name>.<pid>.<random>.tmp``) that writers killed
+    """Delete the temporary files (``tracking_rl.core.atomic``'s ``.<name>.<pid>.<random>.tmp``) that writers killed
     mid-write left under ``directory``: those whose process is gone. Returns them."""
     gone = []
     for tmp in directory.rglob(".*.tmp"):

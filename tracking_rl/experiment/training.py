@@ -18,15 +18,15 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from torchrl.collectors import Collector
 
-from tracking_rl import atomic
-from tracking_rl import checkpoint as ckpt
+from tracking_rl.core import atomic
+from tracking_rl.experiment import checkpoint as ckpt
 from tracking_rl.agents.factory import make_agent
-from tracking_rl.buffers import TRANSITION_KEYS, make_buffer
-from tracking_rl.config import validate
-from tracking_rl.evaluation import evaluate_policy
-from tracking_rl.loggers import MetricsLog
-from tracking_rl.plots import plot_errors, plot_returns
-from tracking_rl.rundir import TRAIN_OUTPUTS, RunDirError, existing_outputs, open_run, write_hydra_files
+from tracking_rl.agents.buffers import TRANSITION_KEYS, make_buffer
+from tracking_rl.experiment.validate import validate
+from tracking_rl.tasks.evaluation import evaluate_policy
+from tracking_rl.experiment.loggers import MetricsLog
+from tracking_rl.tasks.plots import plot_errors, plot_returns
+from tracking_rl.core.rundir import TRAIN_OUTPUTS, RunDirError, existing_outputs, open_run, write_hydra_files
 from tracking_rl.tasks import make_env
 from envs.uav_env import UAVTrackingEnv
 
@@ -39,7 +39,7 @@ RESUMABLE = ("resume", "overwrite", "progress", "logger", "collector.total_frame
 
 def train(cfg: DictConfig, out: Path) -> dict:
     """Train and evaluate into the run directory ``out``, which this process holds for the whole run
-    (``tracking_rl.rundir.open_run``: a lock, and no overwriting of a run without ``resume`` or ``overwrite``)."""
+    (``tracking_rl.core.rundir.open_run``: a lock, and no overwriting of a run without ``resume`` or ``overwrite``)."""
     validate(cfg)
     out = Path(out)
     with open_run(out, cfg, resume=bool(cfg.resume), overwrite=bool(cfg.get("overwrite", False)), write_config=False):

@@ -1,8 +1,8 @@
-"""``python -m tracking_rl.mot.evaluate``: run MOT trackers over held-out sequences and score them.
+"""``python -m tracking_rl.mot_evaluate``: run MOT trackers over held-out sequences and score them.
 
-    python -m tracking_rl.mot.evaluate                                     # ByteTrack rules on 20 table4 sequences
-    python -m tracking_rl.mot.evaluate tracker=[rl,bytetrack,supervision] checkpoint=PATH/final.pt
-    python -m tracking_rl.mot.evaluate tracker=bytetrack data=visdrone data.root=PATH data.detections=DETS
+    python -m tracking_rl.mot_evaluate                                     # ByteTrack rules on 20 table4 sequences
+    python -m tracking_rl.mot_evaluate tracker=[rl,bytetrack,supervision] checkpoint=PATH/final.pt
+    python -m tracking_rl.mot_evaluate tracker=bytetrack data=visdrone data.root=PATH data.detections=DETS
 
 Every tracker sees identical detections. For each tracker the run directory gets ``<tracker>/<seq>.txt``
 (MOTChallenge results, 1-based frames) and, in ``eval.json``, TrackEval's HOTA, DetA, AssA, MOTA, MOTP,
@@ -24,14 +24,15 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, ListConfig
 
-import tracking_rl.schema  # noqa: F401  (registers the config schema)
+import tracking_rl.core.schema  # noqa: F401  (registers the config schema)
 from envs.config import ConfigError
-from tracking_rl import atomic
-from tracking_rl.config import run_dir, validate
+from tracking_rl.core import atomic
+from tracking_rl.core.config import run_dir
+from tracking_rl.experiment.validate import validate
 from tracking_rl.mot.evaluation import TRACKERS, run_tracker_on, score
 from tracking_rl.mot.sources import data_config, eval_sequences
 
-log = logging.getLogger("tracking_rl.mot.evaluate")
+log = logging.getLogger("tracking_rl.mot_evaluate")
 HEADLINE = ("HOTA", "DetA", "AssA", "MOTA", "MOTP", "IDF1", "IDSW", "Frag", "FP", "FN", "decision_accuracy",
             "fps_tracker")
 
@@ -73,8 +74,8 @@ def evaluate(cfg: DictConfig, out: Path, overrides: list[str] | None = None) -> 
     if "rl" in names:
         if not cfg.get("checkpoint"):
             raise ConfigError("checkpoint: tracker=rl needs a trained agent (checkpoint=outputs/.../checkpoints/final.pt)")
-        from tracking_rl import checkpoint as ckpt
-        from tracking_rl.evaluate import EVAL_ONLY, load_agent, merged_config
+        from tracking_rl.experiment import checkpoint as ckpt
+        from tracking_rl.experiment.policies import EVAL_ONLY, load_agent, merged_config
 
         payload = ckpt.load(cfg.checkpoint)
         keep = [o for o in (overrides or []) if not o.startswith((*EVAL_ONLY, "tracker"))]
@@ -106,13 +107,13 @@ def evaluate(cfg: DictConfig, out: Path, overrides: list[str] | None = None) -> 
     return flat
 
 
-@hydra.main(config_path="../../conf", config_name="mot_evaluate", version_base="1.3")
+@hydra.main(config_path="../conf", config_name="mot_evaluate", version_base="1.3")
 def main(cfg: DictConfig) -> float:
     from hydra.core.hydra_config import HydraConfig
 
-    from tracking_rl.evaluate import EVAL_OUTPUTS
-    from tracking_rl.errors import user_errors
-    from tracking_rl.rundir import open_run
+    from tracking_rl.experiment.policies import EVAL_OUTPUTS
+    from tracking_rl.core.errors import user_errors
+    from tracking_rl.core.rundir import open_run
 
     with user_errors():
         validate(cfg)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from tracking_rl import atomic
+from tracking_rl.core import atomic
 
 import matplotlib
 

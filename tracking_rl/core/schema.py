@@ -10,9 +10,9 @@ dataclass per option or family, so that each rejects the keys of the others), e.
 
 so a YAML file holds only what the option changes. Hydra then rejects at composition a key that is not in the
 schema (``algo.nosuch=1``) and a value of the wrong type (``algo.gamma=abc``), naming the full key;
-``tracking_rl.config.validate`` rejects keys added with ``+`` (``+algo.nosuch=1``), which Hydra lets through, and the
+``tracking_rl.experiment.validate.validate`` rejects keys added with ``+`` (``+algo.nosuch=1``), which Hydra lets through, and the
 value ranges a type cannot express. Import this module before Hydra composes (the apps and
-``envs.gym_wrapper.compose_config`` do): importing it registers the schema.
+``tracking_rl.tasks.gymnasium.compose_config`` do): importing it registers the schema.
 
 The value sets below (``ALGO_FAMILIES`` ...) are what ``validate`` checks string-valued choices against.
 """
@@ -396,7 +396,7 @@ class NanoPerception:
 
     backend: str = MISSING
     weights: Optional[str] = None       # null: tracking_rl/perception/weights/nano.pt; or a file from
-    #                                     python -m tracking_rl.perception.train
+    #                                     python -m tracking_rl.perception_train
     segment: bool = True
     max_det: int = 16
     conf: float = 0.25                  # score threshold, P(object) * P(class)
@@ -570,7 +570,7 @@ class _MOTEvaluateKeys:
     motmetrics: bool = True             # also py-motmetrics' overall MOTA / MOTP / IDF1 / IDSW in eval.json
 
 
-#: conf/mot_evaluate.yaml (python -m tracking_rl.mot.evaluate): Config's keys plus tracker and motmetrics. It is
+#: conf/mot_evaluate.yaml (python -m tracking_rl.mot_evaluate): Config's keys plus tracker and motmetrics. It is
 #: merged after ``config`` in that file's defaults list (a schema merged onto a config must be a subclass of its
 #: type), so Config's fields are MISSING here: a MISSING value does not replace the one ``config`` composed
 #: (the options chosen there, data=..., experiment=...).

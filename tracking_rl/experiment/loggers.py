@@ -10,7 +10,7 @@ import csv
 import math
 from pathlib import Path
 
-from tracking_rl import atomic
+from tracking_rl.core import atomic
 
 
 class MetricsLog:

@@ -1,4 +1,4 @@
-"""``python -m tracking_rl.perception.evaluate [predictor=nano|classical] [weights=PATH] [overrides]``.
+"""``python -m tracking_rl.perception_evaluate [predictor=nano|classical] [weights=PATH] [overrides]``.
 
 Held-out evaluation of learned perception (``conf/perception_evaluate.yaml``): renders each named set of
 ``sets`` with ``render_dataset`` from ``seed + seed_offset`` (training renders small seeds), runs the predictor
@@ -24,12 +24,12 @@ import hydra
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-import tracking_rl.schema  # noqa: F401  (registers the config schema)
-from tracking_rl import atomic
+import tracking_rl.core.schema  # noqa: F401  (registers the config schema)
+from tracking_rl.core import atomic
 from tracking_rl.perception.dataset import render_dataset
 from tracking_rl.perception.metrics import perception_metrics
 
-log = logging.getLogger("tracking_rl.perception.evaluate")
+log = logging.getLogger("tracking_rl.perception_evaluate")
 
 PREDICTORS = ("nano", "classical")
 ROWS = ("boxes", "fused")
@@ -172,11 +172,11 @@ def evaluate(cfg: DictConfig, out: Path) -> dict[str, dict]:
     return results
 
 
-@hydra.main(config_path="../../conf", config_name="perception_evaluate", version_base="1.3")
+@hydra.main(config_path="../conf", config_name="perception_evaluate", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    from tracking_rl.config import run_dir
-    from tracking_rl.errors import user_errors
-    from tracking_rl.rundir import open_run
+    from tracking_rl.core.config import run_dir
+    from tracking_rl.core.errors import user_errors
+    from tracking_rl.core.rundir import open_run
 
     with user_errors(), open_run(run_dir(), cfg, outputs=("eval.json",), overwrite=bool(cfg.get("overwrite", False))) as out:
         evaluate(cfg, out)

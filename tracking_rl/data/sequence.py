@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tracking_rl.data.tracks import Tracks
+from tracking_rl.data.tracks import Tracks, detections_from_tracks
 
 
 @dataclass(eq=False)
@@ -36,6 +36,4 @@ class Sequence:
 
     def frame_detections(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """Per frame ``1 .. num_frames``: ``(boxes_xyxy [N, 4], scores [N])`` (input of ``run_tracker``)."""
-        from tracking_rl.tracking.runner import detections_from_tracks
-
         return detections_from_tracks(self.detections, self.num_frames)

@@ -1,6 +1,6 @@
 """Config helpers: validation with errors that name the key, and the run directory.
 
-The keys, their types and defaults are the schema's (``tracking_rl/schema.py``): Hydra rejects at composition a key
+The keys, their types and defaults are the schema's (``tracking_rl/core/schema.py``): Hydra rejects at composition a key
 the schema does not have and a value of the wrong type. :func:`validate` (run by the apps before anything is built)
 rejects what composition lets through: keys added with ``+`` that the schema does not have, and the values a type
 cannot restrict (ranges, choices, keys that depend on each other), each with one line ``KEY: expected ..., got ...``.
@@ -15,7 +15,7 @@ from typing import Any
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from envs.config import ConfigError
-from tracking_rl import schema as S
+from tracking_rl.core import schema as S
 
 #: the option schemas whose discriminating key must hold this value (task.name, algo.family, ...)
 _DISCRIMINATOR = {
@@ -28,19 +28,6 @@ _DISCRIMINATOR = {
 _CHOICES = {"task.name": S.TASKS, "algo.family": S.ALGO_FAMILIES, "buffer.kind": S.BUFFER_KINDS,
             "perception.backend": S.PERCEPTION_BACKENDS}
 _GROUPS = ("task", "scene", "perception", "buffer", "algo", "logger", "data")
-
-
-def section(cfg: DictConfig, key: str) -> dict:
-    """``cfg.<key>`` (a dotted key) as a plain dict; ``{}`` when absent (e.g. configs saved before the key existed)."""
-    node = OmegaConf.select(cfg, key, default=None)
-    return OmegaConf.to_container(node, resolve=True) if node is not None else {}
-
-
-def run_dir() -> Path:
-    """The Hydra run (or sweep job) directory."""
-    from hydra.core.hydra_config import HydraConfig
-
-    return Path(HydraConfig.get().runtime.output_dir)
 
 
 # ---------------------------------------------------------------------------------------------------- helpers
@@ -131,7 +118,7 @@ def validate(cfg: DictConfig) -> None:
             continue
         node_type = OmegaConf.get_type(node)
         _need(dataclasses.is_dataclass(node_type), group,
-              "an option whose defaults list names its schema (tracking_rl/schema.py), e.g. "
+              "an option whose defaults list names its schema (tracking_rl/core/schema.py), e.g. "
               "[/schema/algo/ddpg@_here_, _self_]",
               OmegaConf.to_container(node))
         if node_type in _DISCRIMINATOR:

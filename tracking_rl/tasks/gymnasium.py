@@ -12,8 +12,9 @@ Spaces: observation ``Box(-inf, inf, (6,), float32)``, the IBVS state ``[e_x, e_
 action ``Box(-v_max, v_max, (3,), float32)``, the velocity command ``(v_x, v_y, v_z)`` in m/s. An action of
 the wrong shape, NaN/inf or outside the bounds raises ``ValueError`` (never clamped). ``terminated`` is true
 when the tracked target's centre leaves the image (that step's reward is ``task.lost_reward``, -100 by
-default); ``truncated`` after ``env.max_steps`` steps. Registered as ``TrackingRL/IBVS-v0`` (see ``envs/__init__``)::
+default); ``truncated`` after ``env.max_steps`` steps. Registered as ``TrackingRL/IBVS-v0`` when ``tracking_rl.tasks`` is imported::
 
+    import tracking_rl.tasks  # noqa: F401  (registers the id)
     env = gymnasium.make("TrackingRL/IBVS-v0", overrides=["scene=random_turns"], seed=3)
 """
 from __future__ import annotations
@@ -29,7 +30,7 @@ from omegaconf import DictConfig
 from torchrl.envs.utils import step_mdp
 
 ENV_ID = "TrackingRL/IBVS-v0"
-CONFIG_DIR = Path(__file__).resolve().parents[1] / "conf"
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "conf"
 
 
 def compose_config(overrides: Sequence[str] = (), config_name: str = "config") -> DictConfig:
@@ -41,7 +42,7 @@ def compose_config(overrides: Sequence[str] = (), config_name: str = "config") -
     from hydra.core.global_hydra import GlobalHydra
     from hydra.initialize import get_gh_backup, restore_gh_from_backup
 
-    import tracking_rl.schema  # noqa: F401  (registers the config schema)
+    import tracking_rl.core.schema  # noqa: F401  (registers the config schema)
 
     backup = get_gh_backup()
     GlobalHydra.instance().clear()
@@ -157,3 +158,10 @@ class UAVTrackingGymEnv(gym.Env):
             "uav_position": td.get(("uav", "position"))[0].detach().cpu().numpy().copy(),
         }
         return info
+
+
+def register() -> None:
+    """Register ``TrackingRL/IBVS-v0`` with gymnasium (once: a second call, or a reload, does nothing)."""
+    if ENV_ID not in gym.registry:  # re-registering makes gymnasium warn
+        # no max_episode_steps: the env truncates itself at env.max_steps, which overrides may change
+        gym.register(id=ENV_ID, entry_point=f"{__name__}:UAVTrackingGymEnv")

@@ -1,7 +1,7 @@
 """How the apps end on a user's mistake: one line naming the key, file or line, and exit status 2.
 
 The project's checks raise ``ValueError`` (``envs.config.ConfigError`` among them), ``FileNotFoundError``,
-``FileExistsError`` or ``tracking_rl.rundir.RunDirError`` with a message that names what is wrong and what was
+``FileExistsError`` or ``tracking_rl.core.rundir.RunDirError`` with a message that names what is wrong and what was
 expected. Inside ``with user_errors():`` such an error is written to the run's log file, printed
 to stderr as ``error: <message>``, and the process exits with status 2 instead of printing a traceback; any
 other exception is a bug and keeps its traceback. ``HYDRA_FULL_ERROR=1`` keeps every traceback, and in a
@@ -15,7 +15,7 @@ import os
 import sys
 from typing import Iterator
 
-from tracking_rl.rundir import RunDirError
+from tracking_rl.core.rundir import RunDirError
 
 log = logging.getLogger("tracking_rl")
 

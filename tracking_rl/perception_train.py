@@ -1,7 +1,7 @@
 """Train the nano detector + instance masks on frames the simulator renders and labels.
 
-    python -m tracking_rl.perception.train                      # conf/perception_train.yaml
-    python -m tracking_rl.perception.train train.epochs=2 data.train_frames=2000 out=my_nano.pt
+    python -m tracking_rl.perception_train                      # conf/perception_train.yaml
+    python -m tracking_rl.perception_train train.epochs=2 data.train_frames=2000 out=my_nano.pt
 
 1. Renders ``data.train_frames`` labelled frames per image size in ``data.sizes`` (``render_dataset``: seeded,
    domain-randomised textures, lighting, noise, scale (altitude), crowding, occluders) and ``data.val_frames``
@@ -29,8 +29,8 @@ import hydra
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-import tracking_rl.schema  # noqa: F401  (registers the config schema)
-from tracking_rl import atomic
+import tracking_rl.core.schema  # noqa: F401  (registers the config schema)
+from tracking_rl.core import atomic
 
 log = logging.getLogger(__name__)
 
@@ -202,11 +202,11 @@ def plot_curves(rows: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
-@hydra.main(config_path="../../conf", config_name="perception_train", version_base="1.3")
+@hydra.main(config_path="../conf", config_name="perception_train", version_base="1.3")
 def main(cfg: DictConfig) -> float:
-    from tracking_rl.config import run_dir
-    from tracking_rl.errors import user_errors
-    from tracking_rl.rundir import open_run
+    from tracking_rl.core.config import run_dir
+    from tracking_rl.core.errors import user_errors
+    from tracking_rl.core.rundir import open_run
 
     overwrite = bool(cfg.get("overwrite", False))
     with user_errors(), open_run(run_dir(), cfg, outputs=(".hydra/config.yaml", "metrics.csv", "nano.pt"), overwrite=overwrite) as out:

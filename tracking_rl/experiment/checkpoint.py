@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from tracking_rl import atomic
+from tracking_rl.core import atomic
 
 
 def rng_state() -> dict:

@@ -1,4 +1,4 @@
-"""``python -m tracking_rl.mot.curves SWEEP_DIR [--key train_return] [--group algo.name]``: training curves of a sweep.
+"""``python -m tracking_rl.mot_curves SWEEP_DIR [--key train_return] [--group algo.name]``: training curves of a sweep.
 
 The seed's Figs. 4-6 (reward per episode of DQN, DDQN and DDDQN), measured: every run under ``SWEEP_DIR``
 (``metrics.csv`` + ``.hydra/config.yaml``) is grouped by the ``--group`` config key; each group's curve of
@@ -15,8 +15,8 @@ from pathlib import Path
 
 import yaml
 
-from tracking_rl import atomic
-from tracking_rl.report import _select
+from tracking_rl.core import atomic
+from tracking_rl.experiment.report import _select
 
 
 def load_runs(root: Path, key: str, group: str) -> dict[str, list[dict[int, float]]]:

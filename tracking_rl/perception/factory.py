@@ -1,0 +1,34 @@
+"""``make_predictor``: the learned predictor a ``perception`` config names (``nano`` or ``ultralytics``)."""
+from __future__ import annotations
+
+from omegaconf import DictConfig, OmegaConf
+
+from envs.config import ConfigError
+
+#: the ``perception`` keys that configure the chain around the predictor, not the predictor itself
+CHAIN_KEYS = ("backend", "segment", "render", "fuse")
+
+
+def predictor_options(cfg: DictConfig, drop=CHAIN_KEYS) -> dict:
+    """The backend's own keys of ``cfg`` (a ``perception`` node) as keyword arguments (lists as tuples)."""
+    opts = OmegaConf.to_container(cfg, resolve=True)
+    return {k: (tuple(v) if isinstance(v, list) else v) for k, v in opts.items() if k not in drop}
+
+
+def make_predictor(cfg: DictConfig):
+    """The learned predictor of ``perception=nano|ultralytics`` (``tracking_rl.perception.predictor``)."""
+    opts = predictor_options(cfg)
+    weights = opts.pop("weights", None)
+    try:
+        if cfg.backend == "nano":
+            from tracking_rl.perception.nano_predictor import NanoPredictor
+
+            return NanoPredictor.load(weights, segment=bool(cfg.get("segment", True)), **opts)
+        from tracking_rl.perception.ultralytics_adapter import UltralyticsPredictor
+
+        if weights is None:
+            raise ConfigError("perception.weights: perception=ultralytics needs the path of your own YOLOv8 .pt "
+                              "weights (nothing is downloaded), e.g. perception.weights=/path/yolov8n-seg.pt")
+        return UltralyticsPredictor(weights, segment=bool(cfg.get("segment", True)), **opts)
+    except TypeError as err:
+        raise ConfigError(f"perception ({cfg.backend}): {err}") from err
