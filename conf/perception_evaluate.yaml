@@ -8,7 +8,7 @@ conf: 0.001           # the predictor's score threshold: low, so mAP sees the wh
 iou: 0.7              # the nano predictor's NMS IoU: 0.7 (YOLO's val setting) beat 0.5, 0.6, 0.8 on the validation frames; the chain uses 0.6 (fewer duplicates)
 max_det: 16           # detections per frame
 mask_size: 28         # classical predictor: box-grid mask side
-classical: {}         # classical predictor: ClassicalDetectTransform keywords (sat_threshold, min_area, ...), margin
+classical: {}         # classical predictor: ClassicalPredictor keywords: BlobDetector (sat_threshold, sat_full, min_area, open_size), margin
 batch: 64             # frames per predictor call
 seed: 300_000         # held-out: training renders small seeds; set k renders from seed + sets.<k>.seed_offset
 threads: 2            # torch intra-op threads

@@ -11,10 +11,7 @@ from typing import Any, Mapping
 
 from tracking_rl.geometry.camera import Camera
 from envs.dynamics import MOTION_MODELS
-
-
-class ConfigError(ValueError):
-    """A configuration value is unknown, missing or out of range."""
+from tracking_rl.core.config import ConfigError
 
 
 def requirement(prefix: str):

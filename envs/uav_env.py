@@ -50,6 +50,31 @@ class UAVTrackingEnv(EnvBase):
         if seed is not None:
             self.set_seed(seed)
 
+    # ------------------------------------------------------------------ what the chain and the loop may use
+    @property
+    def generator(self) -> torch.Generator:
+        """The simulator's random generator (seeded by ``set_seed``). The chain's transforms draw from it too
+        (``ChainTransform.generator``), so one seed drives the whole stack."""
+        return self.world.generator
+
+    @property
+    def rotation(self) -> torch.Tensor:
+        """The camera's world-to-camera rotation the simulator projects with (``camera.rotation()``)."""
+        return self.world.R
+
+    @property
+    def intrinsics(self) -> torch.Tensor:
+        """The camera's intrinsic matrix the simulator projects with (``camera.intrinsics()``)."""
+        return self.world.K
+
+    def sim_state(self) -> dict:
+        """The simulator's full state (UAV, targets, occluders, step counters, generator) for a checkpoint."""
+        return self.world.state_dict()
+
+    def load_sim_state(self, state: dict) -> None:
+        """Restore a :meth:`sim_state` (a resumed run continues the same episodes and random draws)."""
+        self.world.load_state_dict(state)
+
     # ------------------------------------------------------------------ specs
     def _make_specs(self) -> None:
         b, t, dev = self.batch_size, self.cfg.targets.num, self.device

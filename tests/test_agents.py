@@ -8,7 +8,7 @@ from torchrl.data import Categorical
 from torchrl.modules import QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate
 
-from tracking_rl.agents.factory import make_agent
+from tracking_rl.agents import make_agent
 from tracking_rl.agents.networks import DuelingQNet, dueling_q
 from tracking_rl.agents.buffers import TRANSITION_KEYS
 from tracking_rl.tasks import make_env

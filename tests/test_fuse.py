@@ -1,4 +1,5 @@
 import torch
+from tensordict import TensorDict
 
 from tracking_rl.transforms.fuse import FuseTransform, detection_confidence, mask_tight_boxes
 
@@ -26,8 +27,6 @@ def test_mask_tight_boxes_against_brute_force():
 
 
 def test_fuse_transform_without_masks_keeps_the_boxes():
-    from tensordict import TensorDict
-
     td = TensorDict({"detections": {"boxes": torch.rand(2, 3, 4), "obj_prob": torch.rand(2, 3), "cls_prob": torch.rand(2, 3)}}, [2])
     out = FuseTransform()(td.clone())
     assert torch.equal(out["detections", "fused_boxes"], td["detections", "boxes"])

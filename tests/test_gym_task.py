@@ -27,7 +27,7 @@ def test_gym_tasks_train_with_both_families(compose, tmp_path, env_id, algo):
 def test_gym_errors_name_the_key(compose):
     with pytest.raises(ValueError, match="task.env_id"):
         make_env(compose("task=gym", "task.env_id=NoSuchEnv-v9"))
-    from tracking_rl.agents.factory import make_agent
+    from tracking_rl.agents import make_agent
 
     cfg = compose("task=gym", "task.env_id=CartPole-v1", "algo=ddpg", "env.num_envs=1")
     with pytest.raises(ValueError, match="algo=ddpg needs a bounded continuous action"):

@@ -137,8 +137,15 @@ def test_truncates_at_max_steps():
     e.close()
 
 
-def test_rejects_discrete_algos_and_render_modes():
-    with pytest.raises(ValueError, match="algo"):
-        UAVTrackingGymEnv(overrides=["algo=dddqn"])
+def test_the_config_algo_does_not_change_the_env_and_other_tasks_are_rejected():
+    # the wrapper always feeds the velocity command the actor-critic way: algo=dddqn gives the same env
+    a, b = UAVTrackingGymEnv(overrides=["algo=dddqn"], seed=4), UAVTrackingGymEnv(overrides=["algo=td3"], seed=4)
+    assert a.action_space == b.action_space
+    oa, ob = rollout(a, 4, [np.full(3, 0.5, np.float32)] * 3), rollout(b, 4, [np.full(3, 0.5, np.float32)] * 3)
+    np.testing.assert_array_equal(oa[0], ob[0])
+    np.testing.assert_array_equal(oa[1], ob[1])
+    a.close(), b.close()
+    with pytest.raises(ValueError, match="task: UAVTrackingGymEnv wraps"):
+        UAVTrackingGymEnv(overrides=["task=gym"])
     with pytest.raises(ValueError, match="render_mode"):
         UAVTrackingGymEnv(render_mode="human")

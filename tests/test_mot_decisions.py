@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import torch
 
+from tracking_rl.agents.networks import q_net
 from tracking_rl.data.tracks import Tracks
 from tracking_rl.mot.policy import (
     ACCEPT,
@@ -14,6 +15,7 @@ from tracking_rl.mot.policy import (
     QPolicy,
     accept,
     encode,
+    encode_numpy,
     fusion_score,
     tracking_confidence,
 )
@@ -26,55 +28,57 @@ from tracking_rl.mot.rewards import (
     unmatched_track_rewards,
 )
 from tracking_rl.tracking import features as F
-from tracking_rl.tracking.association import box_iou_np
+from tracking_rl.tracking.association import box_iou
 from tracking_rl.tracking.policy import MATCHED, UNMATCHED_DETECTION, UNMATCHED_TRACK
 
 
 # ---------------------------------------------------------------------------------------------- encoding
 def test_encode_layout_and_kind_one_hot():
-    x = torch.zeros(2, F.NUM_FEATURES, dtype=torch.float64)
-    x[:, F.TRACK_AGE] = torch.tensor([0.0, np.e - 1])
+    x = np.zeros((2, F.NUM_FEATURES))
+    x[:, F.TRACK_AGE] = [0.0, np.e - 1]
     x[:, F.DET_SCORE] = 0.7
     x[:, F.STAGE] = 3
-    obs = encode(UNMATCHED_TRACK, x)
-    assert obs.shape == (2, OBS_DIM) and obs.dtype == torch.float32
+    obs = encode_numpy(UNMATCHED_TRACK, x)
+    assert obs.shape == (2, OBS_DIM) and obs.dtype == np.float32
     assert obs[:, F.TRACK_AGE].tolist() == pytest.approx([0.0, 1.0])  # log(1 + x)
     assert obs[:, F.DET_SCORE].tolist() == pytest.approx([0.7, 0.7])
     assert obs[:, F.STAGE].tolist() == pytest.approx([1.0, 1.0])
     assert obs[:, F.NUM_FEATURES:].tolist() == [[0, 1, 0], [0, 1, 0]]
+    # the torch network's input: the same numbers as a float32 tensor
+    t = encode(UNMATCHED_TRACK, x)
+    assert t.dtype == torch.float32 and np.array_equal(t.numpy(), obs)
     with pytest.raises(ValueError, match="unknown decision kind"):
-        encode("birth", x)
+        encode_numpy("birth", x)
     with pytest.raises(ValueError, match="expected \\[n, 16\\]"):
-        encode(MATCHED, torch.zeros(2, 5))
+        encode_numpy(MATCHED, np.zeros((2, 5)))
 
 
 # ---------------------------------------------------------------------------------------------- eq. 10, 11
 def test_tracking_confidence_is_the_seeds_ratio_for_positive_values():
-    q = torch.tensor([[2.0, 4.0], [3.0, 1.0]])
+    q = np.array([[2.0, 4.0], [3.0, 1.0]], np.float32)
     assert tracking_confidence(q, 0).tolist() == pytest.approx([0.5, 1.0])
-    assert tracking_confidence(q, torch.tensor([1, 1])).tolist() == pytest.approx([1.0, 1 / 3])
+    assert tracking_confidence(q, np.array([1, 1])).tolist() == pytest.approx([1.0, 1 / 3])
 
 
 def test_tracking_confidence_keeps_the_order_for_negative_values():
     # the plain ratio would give -4 / -2 = 2 > 1 to the worse action; the reciprocal gives 0.5
-    q = torch.tensor([[-4.0, -2.0], [-2.0, -2.0], [0.0, -3.0], [-1.0, 2.0]])
+    q = np.array([[-4.0, -2.0], [-2.0, -2.0], [0.0, -3.0], [-1.0, 2.0]], np.float32)
     got = tracking_confidence(q, 0)
     assert got.tolist() == pytest.approx([0.5, 1.0, 1.0, -0.5])
     # 1 exactly for a greedy action, below 1 otherwise, over random values
-    g = torch.Generator().manual_seed(0)
-    q = torch.randn(500, 2, generator=g) * 3
+    q = (np.random.default_rng(0).standard_normal((500, 2)) * 3).astype(np.float32)
     for a in (0, 1):
         c = tracking_confidence(q, a)
-        greedy = (q[:, a] >= q.amax(1)).numpy()
+        greedy = q[:, a] >= q.max(1)
         assert np.all(c[greedy] == 1.0) and np.all(c[~greedy] < 1.0)
 
 
 def test_fusion_score_and_accept():
-    c, qi = torch.tensor([0.9, 0.2, 0.6]), torch.tensor([0.1, 1.0, 0.5])
+    c, qi = np.array([0.9, 0.2, 0.6]), np.array([0.1, 1.0, 0.5])
     f = fusion_score(c, qi, 0.25)
     assert f.tolist() == pytest.approx([0.25 * 0.9 + 0.75 * 0.1, 0.25 * 0.2 + 0.75, 0.25 * 0.6 + 0.75 * 0.5])
     assert accept(f, 0.5).tolist() == [False, True, True]
-    assert accept(torch.tensor([0.5]), 0.5).tolist() == [False]  # strictly above (Algorithm 2: F_i > threshold)
+    assert accept(np.array([0.5]), 0.5).tolist() == [False]  # strictly above (Algorithm 2: F_i > threshold)
 
 
 class _FixedQ(torch.nn.Module):
@@ -90,8 +94,8 @@ class _FixedQ(torch.nn.Module):
 
 def test_qpolicy_greedy_fusion_and_alpha_one_is_a_confidence_threshold():
     q = [[1.0, 2.0], [2.0, 1.0], [1.5, 1.6]]
-    feats = torch.zeros(3, F.NUM_FEATURES, dtype=torch.float64)
-    feats[:, F.DET_SCORE] = torch.tensor([0.9, 0.1, 0.55])
+    feats = np.zeros((3, F.NUM_FEATURES))
+    feats[:, F.DET_SCORE] = [0.9, 0.1, 0.55]
     greedy = QPolicy(_FixedQ(q))
     assert greedy.decide(UNMATCHED_DETECTION, feats).tolist() == [1, 0, 1]
     # alpha = 1: accept (START = 0) iff C > threshold, whatever Q says
@@ -120,7 +124,7 @@ def test_label_detections_is_the_best_one_to_one_assignment_brute_force():
         det[:, 2:] = np.maximum(det[:, 2:], det[:, :2] + 1)
         ids = np.array([11, 12, 13, 14])
         labels = label_detections(det, gt, ids, 0.5)
-        iou = box_iou_np(det, gt)
+        iou = box_iou(det, gt)
         best, best_sum = None, -1.0  # brute force over all partial injections det -> gt among pairs IoU >= 0.5
         for perm in itertools.permutations(range(4)):
             pairs = [(d, perm[d]) for d in range(4) if iou[d, perm[d]] >= 0.5]
@@ -194,12 +198,10 @@ def test_reward_book_alive_horizon_and_identity_carry():
 
 @pytest.mark.parametrize("dueling", [False, True])
 def test_qpolicy_numpy_copy_gives_the_torch_networks_values(dueling):
-    from tracking_rl.agents.networks import q_net
-
     torch.manual_seed(0)
     net = q_net(OBS_DIM, 2, [32, 32], dueling)
     pol = QPolicy(net)
-    feats = torch.rand(50, F.NUM_FEATURES, dtype=torch.float64) * 5
+    feats = torch.rand(50, F.NUM_FEATURES, dtype=torch.float64).numpy() * 5
     for kind in (MATCHED, UNMATCHED_TRACK, UNMATCHED_DETECTION):
         with torch.no_grad():
             want = net(encode(kind, feats))

@@ -7,6 +7,8 @@ import numpy as np
 import pytest
 import torch
 
+from envs.mot_scene import simulate
+from tracking_rl.mot.detections import detect
 from tracking_rl.mot.reference import DEFAULTS, INSTALL, run_supervision_bytetrack
 
 trackers = pytest.importorskip("trackers", reason=f"needs `{INSTALL}`")
@@ -88,9 +90,6 @@ def test_low_scores_do_not_start_tracks_but_extend_them():
 
 
 def test_runs_on_a_simulated_sequence_without_warnings():
-    from envs.mot_scene import simulate
-    from tracking_rl.mot.detections import detect
-
     seq = detect(simulate({"frames": 40}, 1, 0), None, 0)[0]
     with warnings.catch_warnings():
         warnings.simplefilter("error")

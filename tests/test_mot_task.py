@@ -3,11 +3,19 @@ evaluation app, simulated sequences written and read back as MOTChallenge folder
 
 import json
 
+import cv2
 import numpy as np
 import pytest
 import torch
 from torchrl.envs.utils import check_env_specs
 
+from envs.config import ConfigError
+from tracking_rl.data import DataFormatError
+from tracking_rl.data.mot import SeqInfo, read_mot_results, write_mot_det, write_mot_gt, write_seqinfo
+from tracking_rl.data.tracks import Tracks
+from tracking_rl.data.visdrone import write_visdrone
+from tracking_rl.experiment.training import train
+from tracking_rl.mot.datasets import load_split
 from tracking_rl.mot.evaluation import (
     association_config,
     reward_config,
@@ -15,12 +23,14 @@ from tracking_rl.mot.evaluation import (
     score,
 )
 from tracking_rl.mot.play import play_sequence
-from tracking_rl.mot.rewards import RewardBook
-from tracking_rl.mot.sources import eval_sequences, simulated
+from tracking_rl.mot.rewards import RewardBook, label_detections
+from tracking_rl.mot.sources import TRAIN_OFFSET, eval_sequences, frame_predictor, simulated
+from tracking_rl.mot_curves import plot
+from tracking_rl.mot_evaluate import evaluate, tracker_names, write_sequences
+from tracking_rl.perception.dataset import render_dataset
 from tracking_rl.tasks import make_env
 from tracking_rl.tracking.policy import ConstantPolicy
 from tracking_rl.tracking.tracker import Tracker
-from tracking_rl.experiment.training import train
 
 MOT = ["experiment=mot_dddqn", "scene.mot.frames=12", "env.num_envs=2", "collector.total_frames=256",
        "collector.frames_per_batch=64", "collector.init_random_frames=64", "collector.learning_starts=64",
@@ -46,8 +56,6 @@ def test_decision_env_specs_and_rewards_match_the_evaluation_path(compose):
             break
         td = td["next"]
     # ... equals play_sequence of the same tracker with a constant policy and the same reward book
-    from tracking_rl.mot.sources import TRAIN_OFFSET
-
     assert seq_index == 0
     seq = simulated(cfg, TRAIN_OFFSET + seq_index)
     tracker = Tracker(seq.width, seq.height, ConstantPolicy(), config=association_config(cfg.task))
@@ -86,9 +94,6 @@ def test_every_dqn_family_algorithm_trains_on_mot(compose, tmp_path, overrides):
 
 
 def test_mot_evaluate_app_writes_results_and_reloads_the_agent(compose, tmp_path):
-    from tracking_rl.data.mot import read_mot_results
-    from tracking_rl.mot_evaluate import evaluate
-
     run = tmp_path / "run"
     results = train(compose(*MOT), run)
     cfg = compose(*MOT, "+tracker=[rl,bytetrack,supervision]", f"+checkpoint={run / 'checkpoints' / 'final.pt'}")
@@ -111,8 +116,6 @@ def test_mot_evaluate_app_writes_results_and_reloads_the_agent(compose, tmp_path
 
 
 def test_simulated_sequences_round_trip_through_motchallenge_folders(compose, tmp_path):
-    from tracking_rl.mot_evaluate import write_sequences
-
     cfg = compose(*MOT)
     seqs = eval_sequences(cfg, 2, 100_000)
     write_sequences(seqs, tmp_path / "train")
@@ -128,10 +131,6 @@ def test_simulated_sequences_round_trip_through_motchallenge_folders(compose, tm
 
 def test_training_on_a_visdrone_layout_on_disk(compose, tmp_path):
     """data=visdrone: annotations/<seq>.txt (10 columns), detections from a directory of MOTChallenge det files."""
-    from tracking_rl.data.mot import write_mot_det
-    from tracking_rl.data.tracks import Tracks
-    from tracking_rl.data.visdrone import write_visdrone
-
     cfg = compose(*MOT)
     dets = tmp_path / "dets"
     dets.mkdir()
@@ -158,21 +157,15 @@ def test_training_on_a_visdrone_layout_on_disk(compose, tmp_path):
 
 
 def test_mot_config_errors_name_the_key(compose):
-    from envs.config import ConfigError
-
     with pytest.raises(ConfigError, match="scene: task=mot needs a scene with a 'mot' section"):
         make_env(compose(*[o for o in MOT if not o.startswith("scene")], "scene=moving"))
     with pytest.raises(ConfigError, match="task.association"):
         association_config(compose(*MOT, "task.association.match_iou=1.5").task)
     with pytest.raises(ConfigError, match="tracker"):
-        from tracking_rl.mot_evaluate import tracker_names
-
         tracker_names(["deepsort"])
 
 
 def test_training_curves_average_seeds_on_common_steps(tmp_path):
-    from tracking_rl.mot_curves import plot
-
     for k, (algo, values) in enumerate([("dqn", [1, 2, 3]), ("dqn", [3, 4]), ("dddqn", [5, 6, 7])]):
         run = tmp_path / f"{k}"
         (run / ".hydra").mkdir(parents=True)
@@ -191,13 +184,6 @@ def test_training_curves_average_seeds_on_common_steps(tmp_path):
 def test_detections_from_the_nano_detector_over_frames_on_disk(compose, tmp_path):
     """data.detections=detector: the shipped nano detector runs over a MOTChallenge folder's img1/ frames;
     its detections (C = P(class) P(object)) find the rendered targets of the ground truth."""
-    import cv2
-
-    from tracking_rl.data.mot import SeqInfo, write_mot_gt, write_seqinfo
-    from tracking_rl.data.tracks import Tracks
-    from tracking_rl.mot.rewards import label_detections
-    from tracking_rl.perception.dataset import render_dataset
-
     ds = render_dataset(6, 128, 128, seed=4242, targets=(2, 4), occluders=0)
     for split in ("train", "test"):
         seq_dir = tmp_path / split / "REND-01"
@@ -234,11 +220,6 @@ def test_detections_from_the_nano_detector_over_frames_on_disk(compose, tmp_path
 def test_detector_frames_must_match_seq_length(compose, tmp_path):
     """data.detections=detector: an img1/ with more (or fewer) images than seqLength used to extend (or pad)
     the sequence; now it names seqinfo.ini."""
-    from tracking_rl.data import DataFormatError
-    from tracking_rl.data.mot import SeqInfo, write_seqinfo
-    from tracking_rl.mot.datasets import load_split
-    from tracking_rl.mot.sources import frame_predictor
-
     cfg = compose(*MOT, "perception=nano", "data=mot17", f"data.root={tmp_path}", "data.detections=detector")
     seq_dir = tmp_path / "test" / "REND-01"
     (seq_dir / "img1").mkdir(parents=True)

@@ -1,11 +1,14 @@
 """The nano detector's parts without trained weights: layout, decoding, NMS, masks, assignment, loss, weights files."""
 from __future__ import annotations
 
+import copy
 import math
 
 import pytest
 import torch
+from tensordict import TensorDict
 
+from tracking_rl.perception.dataset import render_dataset
 from tracking_rl.perception.loss import assign_cells, detection_loss
 from tracking_rl.perception.nano import (
     PROTO_STRIDE, STRIDE, NanoDetSeg, cell_centres, count_parameters, decode_boxes, fuse_conv_bn, postprocess, up2,
@@ -45,7 +48,6 @@ def test_fused_batchnorm_gives_the_same_outputs():
     x = torch.rand(2, 3, 64, 64)
     with torch.no_grad():
         a = m(x)
-        import copy
         b = fuse_conv_bn(copy.deepcopy(m))(x)
     for u, v in zip(a, b):
         assert torch.allclose(u, v, atol=1e-4)
@@ -119,8 +121,6 @@ def test_assignment_centre_sampling_small_boxes_and_overlaps():
 
 
 def test_loss_falls_when_overfitting_a_few_frames():
-    from tracking_rl.perception.dataset import render_dataset
-
     torch.manual_seed(0)
     ds = render_dataset(8, 64, 64, seed=3, targets=(1, 3), occluders=0, altitude=(6.0, 10.0))
     images, targets = ds.images, [ds.target(i) for i in range(len(ds))]
@@ -210,8 +210,6 @@ def test_fuse_detections_tightens_boxes_to_the_mask():
 
 
 def test_fuse_transform_reads_soft_masks_and_validates():
-    from tensordict import TensorDict
-
     det = TensorDict({
         "boxes": torch.tensor([[[0.0, 0.0, 8.0, 8.0]]]), "obj_prob": torch.tensor([[0.8]]),
         "cls_prob": torch.tensor([[0.5]]), "mask_prob": torch.full((1, 1, 2, 2), 0.7),

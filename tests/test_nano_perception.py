@@ -1,16 +1,23 @@
 """The shipped nano detector on freshly rendered frames, in the chain, and in training (``perception=nano``)."""
 from __future__ import annotations
 
+import json
+
 import pytest
 import torch
 from tensordict import TensorDict
+from torchrl.envs.utils import check_env_specs
 from torchvision.ops import box_iou
 
+from tests.test_train import TINY
+from tracking_rl.experiment.training import train
 from tracking_rl.perception.dataset import render_dataset
+from tracking_rl.perception.detect import DetectTransform
+from tracking_rl.perception.metrics import paste_masks
 from tracking_rl.perception.nano_predictor import NanoPredictor
 from tracking_rl.perception.predictor import check_predictions
 from tracking_rl.perception.weights import SHIPPED_WEIGHTS, load_weights
-from tracking_rl.perception.detect import LearnedDetectTransform
+from tracking_rl.tasks import make_env
 
 FRESH_SEED = 424_242  # not a training seed (those are seed + k and seed + 1000 + k with seed 0)
 
@@ -26,8 +33,6 @@ def frames():
 
 
 def _recall_and_mask_iou(out, ds):
-    from tracking_rl.perception.metrics import paste_masks
-
     hits, total, ious = 0, 0, []
     h, w = ds.images.shape[-2:]
     for i in range(len(ds)):
@@ -77,22 +82,18 @@ def test_default_resolution_frames_are_detected_at_the_model_scale(predictor):
 
 def test_learned_detect_transform_writes_the_contract(predictor, frames):
     td = TensorDict({"pixels": frames.images[:4]}, batch_size=[4])
-    t = LearnedDetectTransform(predictor)
+    t = DetectTransform(predictor)
     td = t.forward(td)
     direct = predictor(frames.images[:4])
     for k in ("boxes", "obj_prob", "mask_prob", "masks", "valid"):
         assert torch.equal(td["detections", k], direct[k])
-    boxes_only = LearnedDetectTransform(NanoPredictor.load(segment=False)).forward(
+    boxes_only = DetectTransform(NanoPredictor.load(segment=False)).forward(
         TensorDict({"pixels": frames.images[:4]}, batch_size=[4]))
     assert ("detections", "masks") not in boxes_only.keys(True)
     assert torch.allclose(boxes_only["detections", "boxes"], direct["boxes"])
 
 
 def test_nano_chain_in_the_env_and_fusion_modes(compose):
-    from torchrl.envs.utils import check_env_specs
-
-    from tracking_rl.tasks import make_env
-
     env = make_env(compose("perception=nano", "camera=small", "env.num_envs=2", "perception.fuse.mode=weighted",
                            "perception.fuse.weight=0.5", "perception.fuse.mask_threshold=0.5"), num_envs=2)
     check_env_specs(env, seed=0)
@@ -111,11 +112,6 @@ def test_nano_chain_in_the_env_and_fusion_modes(compose):
 
 
 def test_training_runs_with_nano_perception(compose, tmp_path):
-    import json
-
-    from tests.test_train import TINY
-    from tracking_rl.experiment.training import train
-
     train(compose("perception=nano", "camera=small", "algo=td3", *TINY), tmp_path)
     result = json.loads((tmp_path / "eval.json").read_text())
     assert result["episodes"] == 3 and 0.0 <= result["lost_rate"] <= 1.0

@@ -164,18 +164,21 @@ def test_kalman_config_errors_name_the_key(compose):
 
 
 def test_scripted_dodger_sees_more_than_the_naive_follower(compose):
-    from tracking_rl.agents.scripted import scripted_policy
-    from tracking_rl.tasks.evaluation import evaluate_policy
+    from tracking_rl.agents.scripted import action_adapter, scripted_policy
+    from tracking_rl.tasks import make_task
 
     cfg = compose("experiment=occlusion_td3", "eval.episodes=40")
-    follow, _ = evaluate_policy(cfg, scripted_policy("follow", cfg))
-    dodge, _ = evaluate_policy(cfg, scripted_policy("dodge", cfg))
+    task = make_task(cfg, action_adapter=action_adapter)
+    follow, _ = task.evaluate(scripted_policy("follow", cfg))
+    dodge, _ = task.evaluate(scripted_policy("dodge", cfg))
     assert follow["occlusion_events"] > 0.5 and follow["visible_fraction"] < 0.92  # the scene hides the target
     assert follow["mean_error"] < 0.06 and follow["lost_rate"] == 0.0  # ... from a follower that stays on it
     assert dodge["visible_fraction"] > follow["visible_fraction"] + 0.04
     assert dodge["occlusion_events"] < follow["occlusion_events"]
-    with pytest.raises(ValueError, match="DDPG-family"):
-        scripted_policy("dodge", compose("experiment=occlusion_td3", "algo=dddqn"))
+    # the scripted policy brings its own action adapter: the config's algo does not matter
+    dqn_cfg = compose("experiment=occlusion_td3", "algo=dddqn", "eval.episodes=40")
+    again, _ = make_task(dqn_cfg, action_adapter=action_adapter).evaluate(scripted_policy("follow", dqn_cfg))
+    assert again == follow
     with pytest.raises(ValueError, match="policy: expected one of"):
         scripted_policy("hover", cfg)
 

@@ -5,12 +5,16 @@ from pathlib import Path
 
 import pytest
 import torch
+from hydra import compose, initialize_config_dir
 from torchvision.ops import roi_align
 
 from tracking_rl.perception.classical_predictor import ClassicalPredictor
 from tracking_rl.perception.dataset import render_dataset
-from tracking_rl.perception.metrics import mask_iou, match_detections, paste_masks, perception_metrics
+from tracking_rl.perception.metrics import _at_fp, mask_iou, match_detections, paste_masks, perception_metrics
+from tracking_rl.perception.nano import NanoDetSeg
+from tracking_rl.perception.nano_predictor import NanoPredictor
 from tracking_rl.perception.predictor import check_predictions
+from tracking_rl.perception_evaluate import evaluate
 
 ROOT = Path(__file__).resolve().parents[1]
 M = 28
@@ -139,9 +143,6 @@ def test_dropping_every_other_box_halves_the_recall(frames):
 
 
 def test_the_untrained_nano_predictor_runs_through_the_metrics(frames):
-    from tracking_rl.perception.nano import NanoDetSeg
-    from tracking_rl.perception.nano_predictor import NanoPredictor
-
     torch.manual_seed(0)
     net = NanoDetSeg()
     m = perception_metrics(NanoPredictor(net, 128, conf=0.0), frames, batch=8)  # plumbing only: no skill
@@ -172,8 +173,6 @@ TINY_SETS = ["~sets", ("+sets={a:{num_frames:4,width:64,height:64,targets:[1,3],
 
 
 def compose_app(*overrides):
-    from hydra import compose, initialize_config_dir
-
     with initialize_config_dir(version_base="1.3", config_dir=str(ROOT / "conf")):
         return compose("perception_evaluate", overrides=list(overrides))
 
@@ -186,8 +185,6 @@ def test_the_config_composes_with_the_held_out_sets():
 
 
 def test_the_app_writes_eval_json_report_md_and_png(tmp_path, capsys):
-    from tracking_rl.perception_evaluate import evaluate
-
     res = evaluate(compose_app("predictor=classical", *TINY_SETS), tmp_path)
     saved = json.loads((tmp_path / "eval.json").read_text())
     assert set(saved) == {"a", "b"} == set(res)
@@ -205,16 +202,12 @@ def test_the_app_writes_eval_json_report_md_and_png(tmp_path, capsys):
 
 
 def test_the_app_fails_on_missing_weights(tmp_path):
-    from tracking_rl.perception_evaluate import evaluate
-
     with pytest.raises(FileNotFoundError, match="nano weights"):
         evaluate(compose_app(f"weights={tmp_path / 'none.pt'}", *TINY_SETS), tmp_path)
     assert not (tmp_path / "eval.json").exists()
 
 
 def test_the_fused_row_at_equal_false_positives():
-    from tracking_rl.perception.metrics import _at_fp
-
     # fused confidences and whether each detection is a true positive, over two frames
     ranked = [(torch.tensor([0.9, 0.6, 0.3]), torch.tensor([True, False, True])),
               (torch.tensor([0.8, 0.5, 0.0]), torch.tensor([True, True, False]))]

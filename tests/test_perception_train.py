@@ -8,8 +8,9 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from tests.test_train import ROOT
-from tracking_rl.perception_train import train
+from tracking_rl.perception.dataset import render_dataset
 from tracking_rl.perception.weights import load_weights
+from tracking_rl.perception_train import blur_batch, train
 
 TINY = ["data.train_frames=48", "data.val_frames=16", "train.epochs=2", "train.batch_size=16",
         "train.warmup_steps=2", "model.width=8", "threads=1"]
@@ -43,9 +44,6 @@ def test_tiny_training_writes_curves_and_weights_and_is_reproducible(tmp_path):
 
 
 def test_blur_augmentation_is_seeded_and_optional():
-    from tracking_rl.perception.dataset import render_dataset
-    from tracking_rl.perception_train import blur_batch
-
     images = render_dataset(4, 64, 64, seed=5, targets=(2, 3), occluders=0).images
     same = blur_batch(images, 0.0, (1.0, 1.0), torch.Generator().manual_seed(0))
     assert torch.equal(same, images)

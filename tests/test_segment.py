@@ -1,19 +1,21 @@
-"""SegmentTransform on rendered frames of the real env: masks agree with the renderer's instance map inside each
-detection box, invalid slots stay empty, and the whole chain passes the TorchRL spec check."""
+"""The classical masks (``OtsuSegmenter`` in ``ClassicalPredictor``, through ``DetectTransform``) on rendered frames
+of the real env: masks agree with the renderer's instance map inside each detection box, invalid slots stay
+empty, and the whole chain passes the TorchRL spec check."""
 import pytest
 import torch
 from torchrl.envs import Compose, TransformedEnv
 from torchrl.envs.utils import check_env_specs
 
 from envs.uav_env import UAVTrackingEnv
-from tracking_rl.transforms.classical_detect import ClassicalDetectTransform
+from tracking_rl.perception.classical import OtsuSegmenter, box_bounds, resize_mask
+from tracking_rl.perception.classical_predictor import ClassicalPredictor
+from tracking_rl.perception.detect import DetectTransform
 from tracking_rl.transforms.render import RenderTransform
-from tracking_rl.transforms.segment import SegmentTransform, box_bounds, resize_mask
 
 
 def make_env(num_envs=4, targets=3, seed=0, mask_size=28, **render_kw):
     base = UAVTrackingEnv({"num_envs": num_envs, "targets": {"num": targets}}, seed=seed)
-    chain = Compose(RenderTransform.from_env(base, **render_kw), ClassicalDetectTransform(), SegmentTransform(mask_size))
+    chain = Compose(RenderTransform.from_env(base, **render_kw), DetectTransform(ClassicalPredictor(mask_size=mask_size)))
     return base, TransformedEnv(base, chain)
 
 
@@ -62,6 +64,20 @@ def test_invalid_slots_have_empty_masks():
     assert masks.shape == (4, 16, 16, 16)
     assert not masks[~valid].any()
     assert masks[valid].flatten(1).any(-1).all()
+    assert "mask_prob" not in td["detections"].keys()  # hard masks: the chain carries "masks" alone
+
+
+def test_segmenter_edge_cases():
+    frame = torch.full((20, 30, 3), 100, dtype=torch.uint8).numpy()
+    frame[5:15, 10:20] = (200, 30, 30)
+    seg = OtsuSegmenter(8, margin=2)
+    assert seg(frame, [10.0, 5.0, 20.0, 15.0]).all()  # the box is the object
+    assert not seg(frame, [12.0, 7.0, 12.0, 9.0]).any()  # under a pixel wide: empty
+    half = seg(frame, [5.0, 5.0, 15.0, 15.0])  # the object fills the right half of the box
+    assert half[:, 4:].all() and not half[:, :4].any()
+    for bad in ({"mask_size": 0}, {"margin": 0}):
+        with pytest.raises(ValueError):
+            OtsuSegmenter(**{"mask_size": 8, **bad})
 
 
 @pytest.mark.parametrize("num_envs", [1, 8])

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-import torch
+from scipy.optimize import linear_sum_assignment
 
 from tracking_rl.data.tracks import Tracks
 from tracking_rl.tracking import (
@@ -22,18 +22,18 @@ from tracking_rl.tracking import (
     UnmatchedDetectionAction,
     UnmatchedTrackAction,
     box_iou,
-    box_iou_np,
     detections_from_tracks,
     linear_assignment,
-    linear_assignment_np,
     mask_iou,
     paired_mask_iou,
     run_tracker,
 )
+from tracking_rl.tracking import association
 from tracking_rl.tracking import features as F
+from tracking_rl.tracking.policy import check_actions
 
 W, H = 1280, 720
-t64 = lambda x: torch.tensor(x, dtype=torch.float64)
+f64 = lambda x: np.array(x, dtype=np.float64)
 
 
 # -------------------------------------------------------------------------------------------------
@@ -82,8 +82,8 @@ def step(tracker, boxes, scores=None, masks=None):
 # IoU and assignment
 # -------------------------------------------------------------------------------------------------
 def test_box_iou_hand_values():
-    a = t64([[0, 0, 10, 10], [0, 0, 10, 10], [-10, -10, 10, 10]])
-    b = t64([[5, 5, 15, 15], [0, 0, 10, 10], [2, 2, 4, 4], [10, 0, 20, 10], [30, 30, 40, 40]])
+    a = f64([[0, 0, 10, 10], [0, 0, 10, 10], [-10, -10, 10, 10]])
+    b = f64([[5, 5, 15, 15], [0, 0, 10, 10], [2, 2, 4, 4], [10, 0, 20, 10], [30, 30, 40, 40]])
     iou = box_iou(a, b)
     assert iou.shape == (3, 5)
     assert iou[0, 0].item() == pytest.approx(25 / 175)
@@ -97,21 +97,22 @@ def test_box_iou_hand_values():
 
 
 def test_box_iou_empty_and_degenerate():
-    b = t64([[0, 0, 1, 1], [2, 2, 3, 3]])
-    assert box_iou(torch.zeros(0, 4, dtype=torch.float64), b).shape == (0, 2)
-    assert box_iou(b, torch.zeros(0, 4, dtype=torch.float64)).shape == (2, 0)
-    assert box_iou(torch.zeros(0, 4), torch.zeros(0, 4)).shape == (0, 0)
-    point = t64([[5, 5, 5, 5]])
+    b = f64([[0, 0, 1, 1], [2, 2, 3, 3]])
+    assert box_iou(np.zeros((0, 4)), b).shape == (0, 2)
+    assert box_iou(b, np.zeros((0, 4))).shape == (2, 0)
+    assert box_iou(np.zeros((0, 4)), np.zeros((0, 4))).shape == (0, 0)
+    point = f64([[5, 5, 5, 5]])
     assert box_iou(point, point).item() == 0.0  # zero area: IoU 0, not NaN
+    assert box_iou(b, b).dtype == np.float64
 
 
 def test_mask_iou_box_frame_masks():
-    full = torch.ones(1, 8, 8, dtype=torch.bool)
-    a, b = t64([[0, 0, 10, 10]]), t64([[5, 0, 15, 10]])
+    full = np.ones((1, 8, 8), bool)
+    a, b = f64([[0, 0, 10, 10]]), f64([[5, 0, 15, 10]])
     # full masks on a grid aligned with the boxes: exactly the box IoU
     assert paired_mask_iou(a, full, b, full, resolution=30).item() == pytest.approx(1 / 3)
     assert paired_mask_iou(a, full, b, full).item() == pytest.approx(1 / 3, abs=1 / 32)
-    left = torch.zeros(1, 8, 8, dtype=torch.bool)
+    left = np.zeros((1, 8, 8), bool)
     left[:, :, :4] = True
     right = ~left
     assert paired_mask_iou(a, left, a, right).item() == 0.0
@@ -119,9 +120,9 @@ def test_mask_iou_box_frame_masks():
     # left half of [0, 10] is [0, 5]; right half of [5, 15] is [10, 15]: disjoint
     assert paired_mask_iou(a, left, b, right).item() == 0.0
     # masks of different resolutions, float masks thresholded at 0.5
-    assert paired_mask_iou(a, full, a, torch.ones(1, 28, 28) * 0.7).item() == 1.0
-    boxes_a = t64([[0, 0, 10, 10], [100, 100, 110, 110]])
-    m = mask_iou(boxes_a, full.expand(2, 8, 8), b, full)
+    assert paired_mask_iou(a, full, a, np.ones((1, 28, 28)) * 0.7).item() == 1.0
+    boxes_a = f64([[0, 0, 10, 10], [100, 100, 110, 110]])
+    m = mask_iou(boxes_a, np.broadcast_to(full, (2, 8, 8)), b, full)
     assert m.shape == (2, 1) and m[1, 0].item() == 0.0 and m[0, 0].item() == pytest.approx(1 / 3, abs=1 / 32)
     assert mask_iou(boxes_a[:0], full[:0], b, full).shape == (0, 1)
 
@@ -129,16 +130,16 @@ def test_mask_iou_box_frame_masks():
 def test_linear_assignment_hand_case_and_threshold():
     cost = np.array([[4.0, 1, 3], [2, 0, 5], [3, 2, 2]])
     m, ur, uc = linear_assignment(cost, threshold=10)
-    assert m.tolist() == [[0, 1], [1, 0], [2, 2]] and ur.numel() == 0 and uc.numel() == 0
+    assert m.tolist() == [[0, 1], [1, 0], [2, 2]] and ur.size == 0 and uc.size == 0
     # only (0,1)=1 and (1,1)=0 admissible: one match, the cheaper one
-    m, ur, uc = linear_assignment(torch.as_tensor(cost), threshold=1.5)
+    m, ur, uc = linear_assignment(cost, threshold=1.5)
     assert m.tolist() == [[1, 1]] and ur.tolist() == [0, 2] and uc.tolist() == [0, 2]
-    assert m.dtype == torch.int64
+    assert m.dtype == ur.dtype == uc.dtype == np.int64
     # equal to the threshold is admissible, above is never matched, even if that leaves everything unmatched
     m, _, _ = linear_assignment(np.array([[0.5, 0.9]]), threshold=0.5)
     assert m.tolist() == [[0, 0]]
     m, ur, uc = linear_assignment(np.array([[0.6, 0.9]]), threshold=0.5)
-    assert m.numel() == 0 and ur.tolist() == [0] and uc.tolist() == [0, 1]
+    assert m.size == 0 and ur.tolist() == [0] and uc.tolist() == [0, 1]
     # rectangular, with a forbidden (inf) entry
     m, ur, uc = linear_assignment(np.array([[0.1, np.inf, 0.3], [0.2, 0.1, 0.9]]), threshold=0.5)
     assert m.tolist() == [[0, 0], [1, 1]] and uc.tolist() == [2]
@@ -148,9 +149,9 @@ def test_linear_assignment_hand_case_and_threshold():
 
 def test_linear_assignment_empty():
     m, ur, uc = linear_assignment(np.zeros((0, 3)), threshold=1)
-    assert m.shape == (0, 2) and ur.numel() == 0 and uc.tolist() == [0, 1, 2]
-    m, ur, uc = linear_assignment(torch.zeros(2, 0), threshold=1)
-    assert m.shape == (0, 2) and ur.tolist() == [0, 1] and uc.numel() == 0
+    assert m.shape == (0, 2) and ur.size == 0 and uc.tolist() == [0, 1, 2]
+    m, ur, uc = linear_assignment(np.zeros((2, 0)), threshold=1)
+    assert m.shape == (0, 2) and ur.tolist() == [0, 1] and uc.size == 0
 
 
 # -------------------------------------------------------------------------------------------------
@@ -159,19 +160,19 @@ def test_linear_assignment_empty():
 def test_kalman_constant_velocity_and_coasting():
     km = KalmanBoxMotion()
     # two tracks at once: different sizes and velocities
-    z = lambda k: t64([[100 + 3.0 * k, 50 + 1.5 * k, 40, 60], [400 - 2.0 * k, 300, 80, 30 + 0.5 * k]])
+    z = lambda k: f64([[100 + 3.0 * k, 50 + 1.5 * k, 40, 60], [400 - 2.0 * k, 300, 80, 30 + 0.5 * k]])
     mean, cov = km.initiate(z(0))
     assert mean.shape == (2, 8) and cov.shape == (2, 8, 8)
     for k in range(1, 9):
         mean, cov = km.predict(mean, cov)
         mean, cov = km.update(mean, cov, z(k))
     mean, cov = km.predict(mean, cov)
-    assert (mean[:, :4] - z(9)).abs().max().item() < 1.0
-    assert mean[0, 4].item() == pytest.approx(3.0, abs=0.3)
+    assert np.abs(mean[:, :4] - z(9)).max() < 1.0
+    assert mean[0, 4] == pytest.approx(3.0, abs=0.3)
     # updating a subset equals updating all rows and keeping that subset (rows are independent)
     m_all, c_all = km.update(mean, cov, z(9))
     m1, c1 = km.update(mean[1:], cov[1:], z(9)[1:])
-    assert torch.allclose(m1, m_all[1:]) and torch.allclose(c1, c_all[1:])
+    assert np.allclose(m1, m_all[1:]) and np.allclose(c1, c_all[1:])
     # coasting: the uncertainty and the position covariance grow every frame
     u = [km.uncertainty(mean, cov)]
     tr = [cov[:, 0, 0] + cov[:, 1, 1]]
@@ -181,21 +182,21 @@ def test_kalman_constant_velocity_and_coasting():
         tr.append(cov[:, 0, 0] + cov[:, 1, 1])
     assert all((b > a).all() for a, b in zip(u, u[1:]))
     assert all((b > a).all() for a, b in zip(tr, tr[1:]))
-    assert torch.allclose(cov, cov.transpose(1, 2))
+    assert np.allclose(cov, cov.transpose(0, 2, 1))
     # scale free: the same motion at twice the size has the same normalised uncertainty
-    m2, c2 = km.initiate(t64([[100, 100, 40, 60], [100, 100, 80, 120]]))
+    m2, c2 = km.initiate(f64([[100, 100, 40, 60], [100, 100, 80, 120]]))
     m2, c2 = km.predict(m2, c2)
     u2 = km.uncertainty(m2, c2)
-    assert u2[0].item() == pytest.approx(u2[1].item())
+    assert u2[0] == pytest.approx(u2[1])
 
 
 def test_kalman_freeze_size_on_lost():
     km = KalmanBoxMotion()
-    mean = t64([[100, 100, 40, 60, 1, 1, -5, -5]])
-    cov = torch.eye(8, dtype=torch.float64)[None]
+    mean = f64([[100, 100, 40, 60, 1, 1, -5, -5]])
+    cov = np.eye(8)[None]
     m_free, _ = km.predict(mean, cov)
-    m_frozen, _ = km.predict(mean, cov, freeze_size=torch.tensor([True]))
-    assert m_free[0, 2].item() == 35 and m_frozen[0, 2].item() == 40 and m_frozen[0, 0].item() == 101
+    m_frozen, _ = km.predict(mean, cov, freeze_size=np.array([True]))
+    assert m_free[0, 2] == 35 and m_frozen[0, 2] == 40 and m_frozen[0, 0] == 101
 
 
 # -------------------------------------------------------------------------------------------------
@@ -210,7 +211,7 @@ def test_perfect_detections_one_id_per_target():
     for k, ((boxes, scores), perm) in enumerate(zip(frames, perms)):
         res = trk.step(boxes, scores)
         assert res.frame == k + 1 and len(res) == 8 and len(set(res.ids.tolist())) == 8
-        for tid, d, box in zip(res.ids.tolist(), res.det_index.tolist(), res.boxes.numpy()):
+        for tid, d, box in zip(res.ids.tolist(), res.det_index.tolist(), res.boxes):
             g = int(perm[d])
             assert track_of_gt.setdefault(g, tid) == tid  # never switches
             assert np.abs(box - gt[k, g]).max() < 3.0
@@ -235,7 +236,7 @@ def test_crossing_targets_keep_ids():
     ids_a, ids_b = set(), set()
     overlapped = False
     for k in range(n):
-        overlapped |= box_iou(t64(a[k:k + 1]), t64(b[k:k + 1])).item() > 0.3
+        overlapped |= box_iou(f64(a[k:k + 1]), f64(b[k:k + 1])).item() > 0.3
         order = [1, 0] if k % 2 else [0, 1]  # detection order changes
         res = step(trk, np.stack([a[k], b[k]])[order])
         assert len(res) == 2
@@ -281,8 +282,8 @@ def test_lost_track_terminated_after_max_time_lost():
         if frame == 16:
             rec = res.record[UNMATCHED_TRACK]
             row = rec.track_id.tolist().index(1)
-            assert rec.actions[row].item() == UnmatchedTrackAction.TERMINATE
-            assert rec.features[row, F.TIME_SINCE_UPDATE].item() == 6
+            assert rec.actions[row] == UnmatchedTrackAction.TERMINATE
+            assert rec.features[row, F.TIME_SINCE_UPDATE] == 6
     assert trk.tracks.id.tolist() == [2, 3]
 
 
@@ -307,8 +308,8 @@ def test_low_score_detection_matched_in_second_stage():
     res = step(trk, box[10:11], [0.3])  # low_thresh 0.1 < 0.3 < high_thresh 0.5
     assert res.ids.tolist() == [1] and res.scores.tolist() == [0.3]
     rec = res.record[MATCHED]
-    assert len(rec) == 1 and rec.features[0, F.STAGE].item() == 2
-    assert rec.features[0, F.DET_SCORE].item() == pytest.approx(0.3)
+    assert len(rec) == 1 and rec.features[0, F.STAGE] == 2
+    assert rec.features[0, F.DET_SCORE] == pytest.approx(0.3)
     # below low_thresh: never associated, the track coasts and the detection is rejected
     res = step(trk, box[11:12], [0.05])
     assert len(res) == 0 and len(res.record[MATCHED]) == 0
@@ -330,7 +331,7 @@ def test_empty_frames():
         assert res.record[kind].features.shape == (0, F.NUM_FEATURES)
     step(trk, [[10, 10, 50, 50], [100, 100, 150, 150]])
     step(trk, [[10, 10, 50, 50], [100, 100, 150, 150]])
-    res = trk.step(torch.zeros(0, 4), torch.zeros(0))
+    res = trk.step([], [])
     assert len(res) == 0 and len(trk.tracks) == 2
     assert res.record[UNMATCHED_TRACK].features[:, F.BOX_IOU].tolist() == [0.0, 0.0]
     res = step(trk, [[10, 10, 50, 50], [100, 100, 150, 150]])
@@ -360,8 +361,8 @@ def test_boxes_partly_outside_image():
         assert res.ids.tolist() == [1]
         if k:
             f = res.record[MATCHED].features[0]
-            assert f[F.BORDER_DIST].item() == pytest.approx(box[k, 0] / min(W, H))
-    assert box[-1, 0] < 0 and f[F.BORDER_DIST].item() < 0
+            assert f[F.BORDER_DIST] == pytest.approx(box[k, 0] / min(W, H))
+    assert box[-1, 0] < 0 and f[F.BORDER_DIST] < 0
 
 
 def test_custom_policy_rejecting_detections_starts_nothing():
@@ -370,7 +371,7 @@ def test_custom_policy_rejecting_detections_starts_nothing():
 
         def decide(self, kind, features):
             self.calls.append(kind)
-            return torch.full((features.shape[0],), UnmatchedDetectionAction.REJECT)
+            return np.full(features.shape[0], UnmatchedDetectionAction.REJECT)
 
     gt, dets = grid_scene(n_targets=5, n_frames=10)
     policy = RejectAll()
@@ -400,7 +401,7 @@ def test_policy_that_terminates_on_first_miss_and_ignores():
 def test_bad_policy_and_inputs_raise():
     class Bad:
         def decide(self, kind, features):
-            return torch.full((features.shape[0],), 7)
+            return np.full(features.shape[0], 7)
 
     with pytest.raises(ValueError, match="unmatched_detection"):
         step(Tracker(W, H, Bad()), [[0, 0, 10, 10]])
@@ -422,56 +423,56 @@ def test_decision_record_features():
     assert rec.actions.tolist() == [UnmatchedDetectionAction.START] * 2 and rec.track_id.tolist() == [1, 2]
     assert rec.features[:, F.CROWDING].tolist() == [1.0, 1.0]
     assert rec.features[:, F.MASK_IOU].tolist() == [-1.0, -1.0] and rec.features[:, F.HAS_MASK].sum() == 0
-    assert torch.isnan(rec.track_box).all()
+    assert np.isnan(rec.track_box).all()
     step(trk, box[1:2])  # track 2 coasts once, then stays missing (LOST)
     for k in range(2, 8):
         res = step(trk, box[k:k + 1])
         m = res.record[MATCHED]
         assert m.track_id.tolist() == [1] and m.det_index.tolist() == [0]
-        expected = box_iou(t64(box[k:k + 1]), m.track_box).item()
-        assert m.features[0, F.BOX_IOU].item() == pytest.approx(expected) and expected > 0.8
-        assert m.features[0, F.TRACK_AGE].item() == k
-        assert m.features[0, F.HIT_STREAK].item() == k and m.features[0, F.HITS].item() == k
-        assert m.features[0, F.TIME_SINCE_UPDATE].item() == 1 and m.features[0, F.IS_TRACKED].item() == 1
-        assert m.features[0, F.STAGE].item() == 1
-        assert m.features[0, F.DET_SCORE].item() == pytest.approx(0.9)
+        expected = box_iou(f64(box[k:k + 1]), m.track_box).item()
+        assert m.features[0, F.BOX_IOU] == pytest.approx(expected) and expected > 0.8
+        assert m.features[0, F.TRACK_AGE] == k
+        assert m.features[0, F.HIT_STREAK] == k and m.features[0, F.HITS] == k
+        assert m.features[0, F.TIME_SINCE_UPDATE] == 1 and m.features[0, F.IS_TRACKED] == 1
+        assert m.features[0, F.STAGE] == 1
+        assert m.features[0, F.DET_SCORE] == pytest.approx(0.9)
         u = res.record[UNMATCHED_TRACK]
-        assert u.track_id.tolist() == [2] and u.features[0, F.TIME_SINCE_UPDATE].item() == k
-        assert u.features[0, F.IS_LOST].item() == 1 and u.features[0, F.HIT_STREAK].item() == 0
+        assert u.track_id.tolist() == [2] and u.features[0, F.TIME_SINCE_UPDATE] == k
+        assert u.features[0, F.IS_LOST] == 1 and u.features[0, F.HIT_STREAK] == 0
     # target 1 coasting: frames-since-seen counts up and uncertainty grows
     tsu, unc = [], []
     for k in range(8, 12):
         res = step(trk, [])
         u = res.record[UNMATCHED_TRACK]
         row = u.track_id.tolist().index(1)
-        tsu.append(u.features[row, F.TIME_SINCE_UPDATE].item())
-        unc.append(u.features[row, F.UNCERTAINTY].item())
+        tsu.append(u.features[row, F.TIME_SINCE_UPDATE])
+        unc.append(u.features[row, F.UNCERTAINTY])
     assert tsu == [1, 2, 3, 4] and all(b > a for a, b in zip(unc, unc[1:]))
     res = step(trk, box[12:13])
-    assert res.ids.tolist() == [1] and res.record[MATCHED].features[0, F.TIME_SINCE_UPDATE].item() == 5
+    assert res.ids.tolist() == [1] and res.record[MATCHED].features[0, F.TIME_SINCE_UPDATE] == 5
     assert len(F.FEATURE_NAMES) == F.NUM_FEATURES == 16 and F.FEATURE_NAMES[F.BOX_IOU] == "BOX_IOU"
 
 
 def test_masks_feature_and_mask_cost():
     box = linear_boxes((300, 300), (2, 0), (40, 40), 6)
-    full = torch.ones(1, 16, 16, dtype=torch.bool)
+    full = np.ones((1, 16, 16), bool)
     trk = Tracker(W, H, ByteTrackPolicy(), config=TrackerConfig(two_stage=True, match_iou=0.2, mask_weight=0.5,
                                                                  fuse_score=True))
     for k in range(6):
         res = step(trk, box[k:k + 1], masks=full)
         assert res.ids.tolist() == [1]
     m = res.record[MATCHED]
-    assert m.features[0, F.HAS_MASK].item() == 1
-    iou = m.features[0, F.BOX_IOU].item()
-    assert m.features[0, F.MASK_IOU].item() == pytest.approx(iou, abs=2 / 32)
+    assert m.features[0, F.HAS_MASK] == 1
+    iou = m.features[0, F.BOX_IOU]
+    assert m.features[0, F.MASK_IOU] == pytest.approx(iou, abs=2 / 32)
     # a mask on the wrong half drops the mask IoU to 0 while the box IoU stays high
-    left = torch.zeros(1, 16, 16, dtype=torch.bool)
+    left = np.zeros((1, 16, 16), bool)
     left[:, :, :8] = True
     trk2 = Tracker(W, H, ByteTrackPolicy())
     step(trk2, [[0, 0, 40, 40]], masks=left)
     res = step(trk2, [[0, 0, 40, 40]], masks=~left)
-    assert res.record[MATCHED].features[0, F.MASK_IOU].item() == 0.0
-    assert res.record[MATCHED].features[0, F.BOX_IOU].item() == pytest.approx(1.0)
+    assert res.record[MATCHED].features[0, F.MASK_IOU] == 0.0
+    assert res.record[MATCHED].features[0, F.BOX_IOU] == pytest.approx(1.0)
 
 
 def test_detections_from_tracks_round_trip():
@@ -489,9 +490,9 @@ def test_detections_from_tracks_round_trip():
 
 
 # -------------------------------------------------------------------------------------------------
-# numpy forms of the primitives
+# the IoU's two paths and the assignment's components
 # -------------------------------------------------------------------------------------------------
-def test_box_iou_np_equals_box_iou_dense_and_sparse():
+def test_box_iou_sparse_path_equals_the_dense_path_and_the_formula(monkeypatch):
     rng = np.random.default_rng(5)
     for n, m in ((3, 4), (10, 12), (60, 50), (0, 3)):  # 60 x 50 pairs take the sparse path
         a = rng.uniform(0, 400, (n, 4))
@@ -499,20 +500,26 @@ def test_box_iou_np_equals_box_iou_dense_and_sparse():
         b = rng.uniform(0, 400, (m, 4))
         b[:, 2:] = b[:, :2] + rng.uniform(-5, 60, (m, 2)).clip(0)
         b[:min(n, m, 3)] = a[:min(n, m, 3)]
-        expected = box_iou(torch.from_numpy(a), torch.from_numpy(b)).numpy()
-        assert np.array_equal(box_iou_np(a, b), expected)
+        got = box_iou(a, b)
+        with monkeypatch.context() as mp:
+            mp.setattr(association, "SPARSE_IOU_PAIRS", 10**9)       # every size through the dense path
+            assert np.array_equal(box_iou(a, b), got)
+        for i in range(n):                                          # the definition, pair by pair
+            for j in range(m):
+                iw = max(min(a[i, 2], b[j, 2]) - max(a[i, 0], b[j, 0]), 0)
+                ih = max(min(a[i, 3], b[j, 3]) - max(a[i, 1], b[j, 1]), 0)
+                union = np.prod(a[i, 2:] - a[i, :2]) + np.prod(b[j, 2:] - b[j, :2]) - iw * ih
+                assert got[i, j] == pytest.approx(iw * ih / union if union > 0 else 0.0, abs=1e-12)
 
 
 def test_linear_assignment_components_match_the_full_problem():
     """The solver sees only the rows that compete for columns; the matching is the full problem's."""
-    from scipy.optimize import linear_sum_assignment
-
     rng = np.random.default_rng(2)
     for _ in range(50):
         n, m = rng.integers(1, 12, size=2)
         cost = rng.uniform(0, 1, (n, m))
         cost[rng.uniform(size=(n, m)) < 0.7] = np.inf  # sparse: many lone pairs
-        matches, ur, uc = linear_assignment_np(cost, threshold=0.8)
+        matches, ur, uc = linear_assignment(cost, threshold=0.8)
         allowed = cost <= 0.8
         r, c = linear_sum_assignment(np.where(allowed, cost, 1e6))
         keep = allowed[r, c]
@@ -532,12 +539,12 @@ class MixedPolicy:
 
     def decide(self, kind, features):
         if kind == MATCHED:
-            out = (features[:, F.DET_SCORE] * 1000).floor() % 5 == 0              # IGNORE_DETECTION
+            out = np.floor(features[:, F.DET_SCORE] * 1000) % 5 == 0              # IGNORE_DETECTION
         elif kind == UNMATCHED_TRACK:
             out = (features[:, F.TRACK_AGE] % 4 == 3) | (features[:, F.TIME_SINCE_UPDATE] > 4)  # TERMINATE
         else:
             out = features[:, F.DET_SCORE] < 0.55                                   # REJECT
-        return out.to(torch.int64)
+        return out.astype(np.int64)
 
 
 def noisy_frames(n_targets=12, n_frames=40, seed=4):
@@ -561,13 +568,14 @@ def noisy_frames(n_targets=12, n_frames=40, seed=4):
 def assert_same_result(a, b):
     assert a.frame == b.frame
     for name in ("ids", "boxes", "scores", "det_index"):
-        assert torch.equal(getattr(a, name), getattr(b, name)), name
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.dtype == y.dtype and np.array_equal(x, y), name
     for kind in (MATCHED, UNMATCHED_TRACK, UNMATCHED_DETECTION):
         da, db = a.record[kind], b.record[kind]
         for name in ("features", "actions", "track_id", "det_index"):
-            assert torch.equal(getattr(da, name), getattr(db, name)), (kind, name)
-        assert torch.equal(da.track_box.isnan(), db.track_box.isnan())
-        assert torch.equal(da.track_box.nan_to_num(), db.track_box.nan_to_num())
+            x, y = getattr(da, name), getattr(db, name)
+            assert x.dtype == y.dtype and np.array_equal(x, y), (kind, name)
+        assert np.array_equal(da.track_box, db.track_box, equal_nan=True)
 
 
 def test_decisions_generator_gives_the_same_frames_as_step():
@@ -586,8 +594,9 @@ def test_decisions_generator_gives_the_same_frames_as_step():
                 break
             kinds.append(pending.kind)
             n = len(pending)
-            assert n > 0 and pending.features.shape == (n, F.NUM_FEATURES)
-            assert pending.track_id.dtype == pending.det_index.dtype == torch.int64
+            assert n > 0 and pending.features.shape == (n, F.NUM_FEATURES) and pending.features.dtype == np.float64
+            assert pending.track_id.dtype == pending.det_index.dtype == np.int64
+            assert pending.track_box.shape == (n, 4) and pending.track_box.dtype == np.float64
             assert pending.track_id.shape == pending.det_index.shape == (n,)
             if pending.kind == MATCHED:
                 assert (pending.track_id > 0).all() and (pending.det_index >= 0).all()
@@ -596,13 +605,13 @@ def test_decisions_generator_gives_the_same_frames_as_step():
                 assert set(pending.track_id.tolist()) <= set(by_gen.tracks.id.tolist())
             else:
                 assert (pending.track_id == -1).all() and (pending.det_index >= 0).all()
-            actions = policy.decide(pending.kind, pending.features).numpy()  # numpy actions are fine too
+            actions = policy.decide(pending.kind, pending.features)
             seen[pending.kind] += int((actions == 1).sum())
         # the non-empty kinds, in the tracker's order
         nonempty = [k for k in (MATCHED, UNMATCHED_TRACK, UNMATCHED_DETECTION) if len(expected.record[k])]
         assert kinds == nonempty
         assert_same_result(result, expected)
-        assert torch.equal(by_gen.tracks.id, by_step.tracks.id) and by_gen.next_id == by_step.next_id
+        assert np.array_equal(by_gen.tracks.id, by_step.tracks.id) and by_gen.next_id == by_step.next_id
     assert all(seen.values()), seen  # IGNORE_DETECTION, TERMINATE and REJECT all happened
 
 
@@ -621,21 +630,21 @@ def test_decisions_empty_frame_yields_nothing():
     pending = next(gen)
     assert pending.kind == UNMATCHED_TRACK and pending.track_id.tolist() == [1] and pending.det_index.tolist() == [-1]
     with pytest.raises(StopIteration) as done:
-        gen.send(torch.tensor([UnmatchedTrackAction.COAST]))
+        gen.send(np.array([UnmatchedTrackAction.COAST]))
     assert done.value.value.frame == 2 and trk.tracks.state.tolist() == [TrackState.LOST]
 
 
 def test_decisions_bad_answers_and_abandoned_frames():
     trk = ByteTrackTracker(W, H)
     step(trk, [[10, 10, 50, 50]])
-    before = (trk.frame_id, trk.next_id, trk.tracks.mean.clone())
+    before = (trk.frame_id, trk.next_id, trk.tracks.mean.copy())
     # inputs are checked when the generator is made
     with pytest.raises(ValueError, match="NaN"):
         trk.decisions([[0, 0, np.nan, 1]], [0.9])
     gen = trk.decisions([[11, 10, 51, 50]], [0.9])
     assert next(gen).kind == MATCHED
     with pytest.raises(ValueError, match="matched"):
-        gen.send(torch.tensor([5]))
+        gen.send(np.array([5]))
     gen = trk.decisions([[11, 10, 51, 50]], [0.9])
     next(gen)
     with pytest.raises(ValueError, match=r"generator\.send"):
@@ -644,7 +653,7 @@ def test_decisions_bad_answers_and_abandoned_frames():
     gen = trk.decisions([[11, 10, 51, 50]], [0.9])
     next(gen)
     gen.close()
-    assert (trk.frame_id, trk.next_id) == before[:2] and torch.equal(trk.tracks.mean, before[2])
+    assert (trk.frame_id, trk.next_id) == before[:2] and np.array_equal(trk.tracks.mean, before[2])
     # a frame answered after the tracker moved on is refused
     stale = trk.decisions([[11, 10, 51, 50]], [0.9])
     next(stale)
@@ -689,10 +698,10 @@ def test_500_moving_detections():
         ids = res.ids.tolist()
         assert len(set(ids)) == len(ids) and len(set(res.det_index.tolist())) == len(ids)
         assert len(res) > 0.9 * n  # a few overlapping pairs may swap or miss, not more
-        assert torch.isfinite(res.boxes).all()
+        assert np.isfinite(res.boxes).all()
         # each output box (Kalman posterior) is near the detection it took
-        det = torch.as_tensor(boxes)[res.det_index]
-        assert (res.boxes - det).abs().max().item() < 5.0
+        det = boxes[res.det_index]
+        assert np.abs(res.boxes - det).max() < 5.0
         assert (box_iou(res.boxes, det).diagonal() > 0.7).all()
     assert res.record[MATCHED].features.shape[0] >= 0.9 * n and len(trk.tracks) < 1.1 * n
 
@@ -736,12 +745,12 @@ def test_box_wholly_outside_the_image_is_tracked_as_given():
         res = step(trk, box[k:k + 1])
         assert res.ids.tolist() == [1]
         rec = res.record[MATCHED] if k else res.record[UNMATCHED_DETECTION]
-        assert rec.features[0, F.BORDER_DIST].item() == pytest.approx(box[k, 0] / min(W, H))
-        assert rec.features[0, F.BORDER_DIST].item() < -80 / min(W, H)
-        assert (res.boxes - torch.as_tensor(box[k])).abs().max().item() < 2.0
+        assert rec.features[0, F.BORDER_DIST] == pytest.approx(box[k, 0] / min(W, H))
+        assert rec.features[0, F.BORDER_DIST] < -80 / min(W, H)
+        assert np.abs(res.boxes - box[k]).max() < 2.0
     # the track coasting further out keeps a negative border distance as an unmatched track
     res = step(trk, [])
-    assert res.record[UNMATCHED_TRACK].features[0, F.BORDER_DIST].item() < -80 / min(W, H)
+    assert res.record[UNMATCHED_TRACK].features[0, F.BORDER_DIST] < -80 / min(W, H)
 
 
 def test_degenerate_boxes_do_not_break_the_filter():
@@ -750,8 +759,8 @@ def test_degenerate_boxes_do_not_break_the_filter():
     trk = Tracker(W, H, ConstantPolicy(), config=TrackerConfig(match_iou=0.0, min_hits=1))
     for k in range(5):
         res = step(trk, [[100 + k, 100, 100 + k, 140], [300, 200 + k, 340, 200 + k]])
-        assert res.ids.tolist() == [1, 2] and torch.isfinite(res.boxes).all()
-        assert torch.isfinite(trk.tracks.cov).all()
+        assert res.ids.tolist() == [1, 2] and np.isfinite(res.boxes).all()
+        assert np.isfinite(trk.tracks.cov).all()
 
 
 def test_malformed_inputs_name_the_problem():
@@ -771,26 +780,47 @@ def test_malformed_inputs_name_the_problem():
     with pytest.raises(ValueError, match="boxes_xyxy is not an array of numbers"):
         trk.step([["a", 0, 10, 10]], [0.9])
     with pytest.raises(ValueError, match=r"masks has shape \(2, 8, 8\), expected \[1, M, M\]"):
-        trk.step([[0, 0, 10, 10]], [0.9], torch.ones(2, 8, 8, dtype=torch.bool))
+        trk.step([[0, 0, 10, 10]], [0.9], np.ones((2, 8, 8), bool))
     assert trk.frame_id == 0  # nothing was processed
-    trk.step([[0, 0, 10, 10]], [0.9], torch.ones(1, 8, 8, dtype=torch.bool))
+    trk.step([[0, 0, 10, 10]], [0.9], np.ones((1, 8, 8), bool))
     with pytest.raises(ValueError, match="same mask size"):
-        trk.step([[0, 0, 10, 10]], [0.9], torch.ones(1, 16, 16, dtype=torch.bool))
+        trk.step([[0, 0, 10, 10]], [0.9], np.ones((1, 16, 16), bool))
 
 
-def test_float32_tracker_and_tracks_snapshot():
+def test_outputs_are_numpy_and_the_tracks_a_snapshot():
     frames = noisy_frames(n_frames=15)
-    a, b = Tracker(W, H, MixedPolicy()), Tracker(W, H, MixedPolicy(), dtype=torch.float32)
+    a = Tracker(W, H, MixedPolicy())
     for boxes, scores in frames:
-        ra, rb = a.step(boxes, scores), b.step(boxes, scores)
-        assert torch.equal(ra.ids, rb.ids) and rb.boxes.dtype == torch.float32
-        assert rb.record[MATCHED].features.dtype == torch.float32
-        assert torch.allclose(ra.boxes.float(), rb.boxes)
+        res = a.step(boxes, scores)
+        assert res.ids.dtype == res.det_index.dtype == np.int64
+        assert res.boxes.dtype == res.scores.dtype == np.float64 and res.xywh.shape == res.boxes.shape
+        for kind in (MATCHED, UNMATCHED_TRACK, UNMATCHED_DETECTION):
+            rec = res.record[kind]
+            assert rec.features.dtype == np.float64 and rec.actions.dtype == rec.track_id.dtype == np.int64
     table = a.tracks
-    assert table.mean.dtype == torch.float64 and b.tracks.cov.dtype == torch.float32
-    # the table is a snapshot; assigning one replaces the tracker's tracks
-    ids = table.id.clone()
+    assert table.mean.dtype == table.cov.dtype == np.float64 and table.id.dtype == np.int64
+    # the table is a snapshot; assigning one replaces the tracker's tracks (with a copy)
+    ids = table.id.copy()
     a.step(*frames[0])
-    assert torch.equal(table.id, ids)
+    assert np.array_equal(table.id, ids)
     a.tracks = table.select(table.id == table.id[0])
-    assert a.tracks.id.tolist() == [ids[0].item()]
+    assert a.tracks.id.tolist() == [ids[0]]
+    a.tracks.state[:] = TrackState.REMOVED  # changing the snapshot does not change the tracker
+    assert a._tracks.state.tolist() != [TrackState.REMOVED]
+
+
+def test_check_actions_is_the_one_check_of_a_policy_answer():
+    assert check_actions(MATCHED, np.array([0, 1]), 2).tolist() == [0, 1]
+    assert check_actions(MATCHED, [True, False], 2).dtype == np.int64  # lists and bools are integers
+    assert check_actions(UNMATCHED_TRACK, 1, 1).tolist() == [1]        # one value for one row
+    actions = np.array([1, 0], np.int32)
+    checked = check_actions(UNMATCHED_DETECTION, actions, 2)
+    assert checked.dtype == np.int64 and checked is not actions
+    with pytest.raises(ValueError, match="float64 actions, expected integers"):
+        check_actions(MATCHED, np.array([0.0, 1.0]), 2)
+    with pytest.raises(ValueError, match=r"shape \(3,\), expected \(2,\)"):
+        check_actions(MATCHED, [0, 1, 1], 2)
+    with pytest.raises(ValueError, match=r"outside \{COAST=0, TERMINATE=1\}"):
+        check_actions(UNMATCHED_TRACK, [0, -1], 2)
+    with pytest.raises(ValueError, match="unknown decision kind"):
+        check_actions("birth", [0], 1)

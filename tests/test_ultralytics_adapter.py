@@ -2,7 +2,7 @@
 network): the predictor contract holds, boxes / scores / labels equal what ultralytics itself returns for the same
 frame read from a PNG file (so the RGB -> BGR hand-over is right), the box-grid masks equal a crop + resize of
 ultralytics' full-frame masks, padding and truncation, the load errors, and the adapter inside
-LearnedDetectTransform. Skipped where the optional ultralytics package is not installed."""
+DetectTransform. Skipped where the optional ultralytics package is not installed."""
 import os
 import socket
 import sys
@@ -21,11 +21,11 @@ import torch  # noqa: E402
 from tensordict import TensorDict  # noqa: E402
 from torchrl.data import Composite, Unbounded  # noqa: E402
 
+from tracking_rl.perception.classical import box_bounds  # noqa: E402
 from tracking_rl.perception.dataset import render_dataset  # noqa: E402
+from tracking_rl.perception.detect import DetectTransform  # noqa: E402
 from tracking_rl.perception.predictor import check_predictions  # noqa: E402
 from tracking_rl.perception.ultralytics_adapter import UltralyticsPredictor, box_grid_masks  # noqa: E402
-from tracking_rl.perception.detect import LearnedDetectTransform  # noqa: E402
-from tracking_rl.transforms.segment import box_bounds  # noqa: E402
 
 W, H = 128, 96
 OPTS = dict(conf=0.0, imgsz=128, max_det=16)  # an untrained model's confidences are tiny: keep every box
@@ -221,7 +221,7 @@ def test_missing_ultralytics_names_the_extra(monkeypatch, tmp_path):
 
 def test_inside_learned_detect_transform(seg_model, det_model, frames):
     p = UltralyticsPredictor(seg_model, **OPTS)
-    t = LearnedDetectTransform(p)
+    t = DetectTransform(p)
     assert t.segment
     td = t.forward(TensorDict({"pixels": frames}, batch_size=[2]))
     det = td["detections"]
@@ -232,6 +232,6 @@ def test_inside_learned_detect_transform(seg_model, det_model, frames):
     spec = t.transform_observation_spec(spec)
     assert spec["detections"].is_in(det)
     # a detect model in the same transform writes no masks
-    td = LearnedDetectTransform(UltralyticsPredictor(det_model, **OPTS)).forward(
+    td = DetectTransform(UltralyticsPredictor(det_model, **OPTS)).forward(
         TensorDict({"pixels": frames}, batch_size=[2]))
     assert "masks" not in td["detections"] and td["detections", "valid"].all()

@@ -362,10 +362,11 @@ def train_overrides(algo: str, quick: bool, threads: int) -> list[str]:
 def bench_train(algo: str, quick: bool, threads: int) -> dict:
     """Wall-clock throughput of one short ``train()`` run; updates/s from the time inside ``agent.update``."""
     import tracking_rl.experiment.training as train_mod
+    from tracking_rl.agents import agent_class
 
     cfg = compose(train_overrides(algo, quick, threads))
     timers = {"update_s": 0.0, "updates": 0, "eval_s": 0.0}
-    make_agent, evaluate_policy = train_mod.make_agent, train_mod.evaluate_policy
+    make_agent, make_task = train_mod.make_agent, train_mod.make_task
 
     def timed_make_agent(*args, **kwargs):
         agent = make_agent(*args, **kwargs)
@@ -381,21 +382,28 @@ def bench_train(algo: str, quick: bool, threads: int) -> dict:
         agent.update = timed_update
         return agent
 
-    def timed_evaluate(*args, **kwargs):
-        t0 = time.perf_counter()
-        try:
-            return evaluate_policy(*args, **kwargs)
-        finally:
-            timers["eval_s"] += time.perf_counter() - t0
+    def timed_make_task(*args, **kwargs):
+        task = make_task(*args, **kwargs)
+        evaluate = task.evaluate
 
-    train_mod.make_agent, train_mod.evaluate_policy = timed_make_agent, timed_evaluate
+        def timed_evaluate(*a, **kw):
+            t0 = time.perf_counter()
+            try:
+                return evaluate(*a, **kw)
+            finally:
+                timers["eval_s"] += time.perf_counter() - t0
+
+        task.evaluate = timed_evaluate
+        return task
+
+    train_mod.make_agent, train_mod.make_task = timed_make_agent, timed_make_task
     try:
         with tempfile.TemporaryDirectory(prefix="tracking_rl_bench_") as tmp:
             t0 = time.perf_counter()
             results = train_mod.train(cfg, Path(tmp))
             run_s = time.perf_counter() - t0
     finally:
-        train_mod.make_agent, train_mod.evaluate_policy = make_agent, evaluate_policy
+        train_mod.make_agent, train_mod.make_task = make_agent, make_task
     frames = int(results["train_frames"])
     return {
         "frames": frames,
@@ -407,7 +415,7 @@ def bench_train(algo: str, quick: bool, threads: int) -> dict:
         "eval_s": timers["eval_s"],
         "num_envs": int(cfg.env.num_envs),
         "batch_size": int(cfg.optim.batch_size),
-        "family": str(cfg.algo.family),
+        "agent": agent_class(cfg.algo).__name__,
     }
 
 

@@ -14,36 +14,34 @@ import logging
 from pathlib import Path
 
 import hydra
-from omegaconf import DictConfig, OmegaConf, open_dict
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig
 
 import tracking_rl.core.schema  # noqa: F401  (registers the config schema)
+from tracking_rl.agents import scripted
 from tracking_rl.core import atomic
-from tracking_rl.experiment import checkpoint as ckpt
-from tracking_rl.agents.factory import make_agent
 from tracking_rl.core.config import run_dir
-from tracking_rl.experiment.validate import validate
 from tracking_rl.core.errors import user_errors
-from tracking_rl.tasks.evaluation import evaluate_policy
-from tracking_rl.tasks.plots import plot_errors
 from tracking_rl.core.rundir import open_run
+from tracking_rl.experiment import checkpoint as ckpt
 from tracking_rl.experiment.policies import EVAL_ONLY, EVAL_OUTPUTS, load_agent, merged_config
-from tracking_rl.tasks import make_env
+from tracking_rl.experiment.validate import validate
+from tracking_rl.tasks import make_task
 
 log = logging.getLogger("tracking_rl.evaluate")
 
-def write_results(results: dict, traces: dict, out: Path, title: str) -> dict:
+def write_results(task, results: dict, traces: dict, out: Path, title: str) -> dict:
     atomic.write_json(out / "eval.json", results)
-    plot_errors(traces, out / "errors.png", title=f"{title}: normalised image error (evaluation)")
+    task.plots(traces, out, title=title)
     log.info("eval: %s", json.dumps(results))
     return results
 
 
 def evaluate_scripted(cfg: DictConfig, out: Path) -> dict:
     """``policy=follow|dodge``: a privileged scripted reference (``tracking_rl.agents.scripted``) on the task."""
-    from tracking_rl.agents.scripted import scripted_policy
-
-    results, traces = evaluate_policy(cfg, scripted_policy(cfg.policy, cfg))
-    return write_results(results, traces, out, f"scripted {cfg.policy}")
+    task = make_task(cfg, action_adapter=scripted.action_adapter)
+    results, traces = task.evaluate(scripted.scripted_policy(cfg.policy, cfg))
+    return write_results(task, results, traces, out, f"scripted {cfg.policy}")
 
 
 def evaluate_checkpoint(cfg: DictConfig, overrides: list[str], out: Path) -> dict:
@@ -52,14 +50,13 @@ def evaluate_checkpoint(cfg: DictConfig, overrides: list[str], out: Path) -> dic
     payload = ckpt.load(cfg.checkpoint)
     merged = merged_config(payload["config"], cfg, [o for o in overrides if not o.startswith(EVAL_ONLY)])
     agent, merged = load_agent(cfg.checkpoint, merged, payload)
-    results, traces = evaluate_policy(merged, agent.actor)
-    return write_results(results, traces, out, merged.algo.name)
+    task = make_task(merged)
+    results, traces = task.evaluate(agent.actor)
+    return write_results(task, results, traces, out, merged.algo.name)
 
 
 @hydra.main(config_path="../conf", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> float:
-    from hydra.core.hydra_config import HydraConfig
-
     with user_errors():
         validate(cfg)  # the command line's config; the checkpoint's own was checked when it was trained
     with user_errors(), open_run(run_dir(), cfg, outputs=EVAL_OUTPUTS, overwrite=bool(cfg.get("overwrite", False))) as out:

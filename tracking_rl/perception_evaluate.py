@@ -21,13 +21,23 @@ from pathlib import Path
 from typing import Any
 
 import hydra
+import matplotlib
 import torch
 from omegaconf import DictConfig, OmegaConf
 
 import tracking_rl.core.schema  # noqa: F401  (registers the config schema)
 from tracking_rl.core import atomic
+from tracking_rl.core.config import run_dir
+from tracking_rl.core.errors import user_errors
+from tracking_rl.core.rundir import open_run
+from tracking_rl.perception.classical_predictor import ClassicalPredictor
 from tracking_rl.perception.dataset import render_dataset
 from tracking_rl.perception.metrics import perception_metrics
+from tracking_rl.perception.nano_predictor import NanoPredictor
+from tracking_rl.perception.weights import SHIPPED_WEIGHTS
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
 
 log = logging.getLogger("tracking_rl.perception_evaluate")
 
@@ -41,12 +51,8 @@ COLUMNS = (("TP", "tp", "d"), ("FP", "fp", "d"), ("FN", "fn", "d"), ("precision"
 def make_predictor(cfg: DictConfig):
     """The predictor ``cfg.predictor`` names, built with ``cfg.conf`` / ``iou`` / ``max_det``."""
     if cfg.predictor == "nano":
-        from tracking_rl.perception.nano_predictor import NanoPredictor
-
         return NanoPredictor.load(cfg.weights, conf=float(cfg.conf), iou=float(cfg.iou), max_det=int(cfg.max_det))
     if cfg.predictor == "classical":
-        from tracking_rl.perception.classical_predictor import ClassicalPredictor
-
         node = cfg.get("classical")
         kw = OmegaConf.to_container(node, resolve=True) if node is not None else {}
         return ClassicalPredictor(max_det=int(cfg.max_det), mask_size=int(cfg.mask_size), **kw)
@@ -114,11 +120,6 @@ def to_markdown(results: dict[str, dict]) -> str:
 
 def plot_report(results: dict[str, dict], path: Path, title: str = "") -> Path:
     """``report.png``: FN rate and FP per frame, a bar for boxes and one for fused, grouped per set."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     names = list(results)
     fig, axes = plt.subplots(1, 2, figsize=(3.0 + 1.6 * len(names), 3.6), squeeze=False)
     width = 0.38
@@ -152,8 +153,6 @@ def evaluate(cfg: DictConfig, out: Path) -> dict[str, dict]:
     predictor = make_predictor(cfg)  # first: a missing weights file fails before anything is rendered
     weights = None
     if cfg.predictor == "nano":
-        from tracking_rl.perception.weights import SHIPPED_WEIGHTS
-
         weights = str(cfg.weights) if cfg.weights is not None else str(SHIPPED_WEIGHTS)
     results: dict[str, dict] = {}
     for name in cfg.sets:
@@ -174,10 +173,6 @@ def evaluate(cfg: DictConfig, out: Path) -> dict[str, dict]:
 
 @hydra.main(config_path="../conf", config_name="perception_evaluate", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    from tracking_rl.core.config import run_dir
-    from tracking_rl.core.errors import user_errors
-    from tracking_rl.core.rundir import open_run
-
     with user_errors(), open_run(run_dir(), cfg, outputs=("eval.json",), overwrite=bool(cfg.get("overwrite", False))) as out:
         evaluate(cfg, out)
 

@@ -25,12 +25,26 @@ import math
 import time
 from pathlib import Path
 
+import cv2
 import hydra
+import matplotlib
 import torch
 from omegaconf import DictConfig, OmegaConf
 
 import tracking_rl.core.schema  # noqa: F401  (registers the config schema)
 from tracking_rl.core import atomic
+from tracking_rl.core.config import run_dir as hydra_run_dir
+from tracking_rl.core.errors import user_errors
+from tracking_rl.core.rundir import open_run
+from tracking_rl.perception.dataset import render_dataset
+from tracking_rl.perception.loss import detection_loss
+from tracking_rl.perception.metrics import perception_metrics
+from tracking_rl.perception.nano import NanoDetSeg, count_parameters
+from tracking_rl.perception.nano_predictor import NanoPredictor
+from tracking_rl.perception.weights import save_weights
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
 
 log = logging.getLogger(__name__)
 
@@ -58,8 +72,6 @@ def flip_batch(images: torch.Tensor, targets: list[dict], gen: torch.Generator) 
 def blur_batch(images: torch.Tensor, prob: float, sigma: tuple[float, float], gen: torch.Generator) -> torch.Tensor:
     """Gaussian blur (``cv2.GaussianBlur``, std drawn uniformly in ``sigma`` px) of each frame with probability
     ``prob``: camera defocus and motion blur, which the renderer does not draw. Boxes and masks are unchanged."""
-    import cv2
-
     draw = torch.rand(images.shape[0], generator=gen) < prob
     stds = sigma[0] + (sigma[1] - sigma[0]) * torch.rand(images.shape[0], generator=gen)
     if not draw.any():
@@ -72,8 +84,6 @@ def blur_batch(images: torch.Tensor, prob: float, sigma: tuple[float, float], ge
 
 
 def render_sets(cfg: DictConfig, seed: int, frames: int):
-    from tracking_rl.perception.dataset import render_dataset
-
     d = cfg.data
     return [render_dataset(frames, int(w), int(h), seed + k, targets=tuple(d.targets), occluders=tuple(d.occluders),
                            altitude=tuple(d.altitude), num_classes=int(cfg.model.num_classes),
@@ -94,12 +104,6 @@ def batches(datasets, batch_size: int, gen: torch.Generator):
 
 
 def train(cfg: DictConfig, run_dir: Path) -> dict:
-    from tracking_rl.perception.loss import detection_loss
-    from tracking_rl.perception.metrics import perception_metrics
-    from tracking_rl.perception.nano import NanoDetSeg, count_parameters
-    from tracking_rl.perception.nano_predictor import NanoPredictor
-    from tracking_rl.perception.weights import save_weights
-
     logging.getLogger("faster_coco_eval").setLevel(logging.WARNING)  # its per-call COCO summary tables
     run_dir.mkdir(parents=True, exist_ok=True)
     if cfg.out and Path(cfg.out).exists() and not cfg.get("overwrite", False):  # before hours of training
@@ -182,11 +186,6 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
 
 
 def plot_curves(rows: list[dict], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     ep = [r["epoch"] for r in rows]
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.6))
     for k in ("train_loss", "train_box", "train_obj", "train_mask"):
@@ -204,12 +203,8 @@ def plot_curves(rows: list[dict], path: Path) -> None:
 
 @hydra.main(config_path="../conf", config_name="perception_train", version_base="1.3")
 def main(cfg: DictConfig) -> float:
-    from tracking_rl.core.config import run_dir
-    from tracking_rl.core.errors import user_errors
-    from tracking_rl.core.rundir import open_run
-
     overwrite = bool(cfg.get("overwrite", False))
-    with user_errors(), open_run(run_dir(), cfg, outputs=(".hydra/config.yaml", "metrics.csv", "nano.pt"), overwrite=overwrite) as out:
+    with user_errors(), open_run(hydra_run_dir(), cfg, outputs=(".hydra/config.yaml", "metrics.csv", "nano.pt"), overwrite=overwrite) as out:
         last = train(cfg, out)
     return float(last.get(next(k for k in last if k.endswith("map_50")), 0.0))
 

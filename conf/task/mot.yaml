@@ -12,3 +12,4 @@ defaults:
   - _self_
 task:
   name: mot
+  _target_: tracking_rl.tasks.mot.MOTTask

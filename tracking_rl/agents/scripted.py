@@ -18,6 +18,8 @@ import torch
 from tensordict.nn import TensorDictModule
 from torch import nn
 
+from tracking_rl.transforms.scale_action import NormalizedActionTransform
+
 POLICIES = ("follow", "dodge")
 
 
@@ -42,13 +44,16 @@ class ScriptedPolicy(nn.Module):
         return torch.cat([cmd.clamp(-1.0, 1.0), torch.zeros_like(cmd[..., :1])], -1)
 
 
+def action_adapter(levels=None) -> NormalizedActionTransform:
+    """The scripted policies' action reaches the task as the DDPG family's does: ``[-1, 1]`` per axis, scaled."""
+    return NormalizedActionTransform()
+
+
 def scripted_policy(name: str, cfg) -> TensorDictModule:
-    """``follow`` or ``dodge`` for ``cfg`` (its ``env.uav.v_max_xy``); the DDPG family's action scaling is required."""
+    """``follow`` or ``dodge`` for ``cfg`` (its ``env.uav.v_max_xy``), on a task built with :func:`action_adapter`
+    (``make_task(cfg, action_adapter)``), whatever ``cfg.algo`` says."""
     if name not in POLICIES:
         raise ValueError(f"policy: expected one of {POLICIES} (or a checkpoint=...), got {name!r}")
-    if cfg.algo.family != "ddpg":
-        raise ValueError(f"policy={name}: scripted policies emit continuous actions; use a DDPG-family algo "
-                         f"(algo=td3), got algo={cfg.algo.name}")
     module = ScriptedPolicy(cfg.env.uav.v_max_xy, dodge=name == "dodge")
     keys = [("targets", "position"), ("targets", "velocity"), ("uav", "position"),
             ("occluders", "centre"), ("occluders", "height"), ("occluders", "radius")]

@@ -14,7 +14,7 @@ schema (``algo.nosuch=1``) and a value of the wrong type (``algo.gamma=abc``), n
 value ranges a type cannot express. Import this module before Hydra composes (the apps and
 ``tracking_rl.tasks.gymnasium.compose_config`` do): importing it registers the schema.
 
-The value sets below (``ALGO_FAMILIES`` ...) are what ``validate`` checks string-valued choices against.
+The value sets below (``BUFFER_KINDS`` ...) are what ``validate`` checks string-valued choices against.
 """
 from __future__ import annotations
 
@@ -25,8 +25,6 @@ from typing import Any, Dict, List, Optional
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
-TASKS = ("ibvs", "occlusion", "gym", "mot")
-ALGO_FAMILIES = ("dqn", "ddpg")
 LOSS_FUNCTIONS = ("l1", "l2", "smooth_l1")
 TARGET_KINDS = ("soft", "hard")
 NOISE_KINDS = ("gaussian", "ou")
@@ -132,7 +130,8 @@ class ReportConfig:
 
     dir: Optional[str] = None
     group_by: List[str] = _list("task.name", "algo.name", "algo.gamma", "buffer.kind")
-    metrics: List[str] = _list("mean_return", "lost_rate", "convergence_time_median_s", "final_error_median")
+    # the eval.json keys to tabulate; null: the runs' tasks' defaults (Task.report_metrics)
+    metrics: Optional[List[str]] = None
 
 
 # ---------------------------------------------------------------------------------------------------- task=
@@ -152,6 +151,7 @@ class IBVSTask:
     """task=ibvs: image-based visual servoing (seed drl_ibvs_uav_ddpg_td3_per), keep one ground target centred."""
 
     name: str = MISSING
+    _target_: str = MISSING            # the Task class, set by conf/task/<name>.yaml
     desired_area_frac: float = 0.02     # desired box area A_d as a fraction of the image (e_a = sqrt(A / A_d) - 1)
     action_levels: List[int] = _list(5, 5, 3)  # DQN family: velocity grid per axis (vx, vy, vz) -> 75 actions
     lost_reward: float = -100.0         # and the episode ends when the target's centre leaves the image
@@ -189,6 +189,7 @@ class GymTask:
     """task=gym: any gymnasium task through TorchRL's GymEnv (task=gym task.env_id=CartPole-v1)."""
 
     name: str = MISSING
+    _target_: str = MISSING            # the Task class, set by conf/task/<name>.yaml
     env_id: str = "CartPole-v1"
     max_episode_steps: int = 500        # evaluation horizon
     action_levels: int = 5              # DQN family on a continuous task: levels per action axis
@@ -280,6 +281,7 @@ class MOTTask:
     """task=mot: a DQN-family agent makes the track life-cycle decisions ByteTrack hard-codes."""
 
     name: str = MISSING
+    _target_: str = MISSING            # the Task class, set by conf/task/<name>.yaml
     detector: MOTDetector = field(default_factory=MOTDetector)
     association: MOTAssociation = field(default_factory=MOTAssociation)
     reward: MOTReward = field(default_factory=MOTReward)
@@ -438,7 +440,7 @@ class DQNAlgo:
     """The DQN family (algo=dqn | ddqn | dddqn)."""
 
     name: str = MISSING
-    family: str = "dqn"
+    _target_: str = "tracking_rl.agents.value.ValueAgent"  # the Agent class of the family
     double: bool = False
     dueling: bool = False
     gamma: float = 0.99
@@ -469,7 +471,7 @@ class DDPGAlgo:
     """The DDPG family (algo=ddpg | td3 | per_ddpg)."""
 
     name: str = MISSING
-    family: str = "ddpg"
+    _target_: str = "tracking_rl.agents.actor_critic.ActorCriticAgent"  # the Agent class of the family
     td3: bool = False
     gamma: float = 0.99
     actor_lr: float = 3.0e-4

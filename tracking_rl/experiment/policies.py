@@ -6,7 +6,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from tracking_rl.agents.factory import make_agent
+from tracking_rl.agents import make_agent
 from tracking_rl.experiment import checkpoint as ckpt
 from tracking_rl.tasks import make_env
 

@@ -20,15 +20,13 @@ from torchrl.collectors import Collector
 
 from tracking_rl.core import atomic
 from tracking_rl.experiment import checkpoint as ckpt
-from tracking_rl.agents.factory import make_agent
+from tracking_rl.agents import make_agent
 from tracking_rl.agents.buffers import TRANSITION_KEYS, make_buffer
 from tracking_rl.experiment.validate import validate
-from tracking_rl.tasks.evaluation import evaluate_policy
 from tracking_rl.experiment.loggers import MetricsLog
-from tracking_rl.tasks.plots import plot_errors, plot_returns
+from tracking_rl.tasks.plots import plot_returns
 from tracking_rl.core.rundir import TRAIN_OUTPUTS, RunDirError, existing_outputs, open_run, write_hydra_files
-from tracking_rl.tasks import make_env
-from envs.uav_env import UAVTrackingEnv
+from tracking_rl.tasks import make_task
 
 log = logging.getLogger("tracking_rl.train")
 
@@ -93,7 +91,8 @@ def _train(cfg: DictConfig, out: Path) -> dict:
     write_hydra_files(out, cfg)
     torch.set_num_threads(int(cfg.threads))
     ckpt.seed_everything(int(cfg.seed))
-    env = make_env(cfg)
+    task = make_task(cfg)
+    env = task.make_env()
     agent = make_agent(cfg.algo, env)
     buffer = make_buffer(cfg.buffer, int(cfg.optim.batch_size))
     prioritized = cfg.buffer.kind == "prioritized"
@@ -123,7 +122,7 @@ def _train(cfg: DictConfig, out: Path) -> dict:
             trust_policy=True, auto_register_policy_transforms=False,
         )
         if resumed is not None:
-            load_env_state(env, resumed["env"])
+            task.load_env_state(env, resumed["env"])
             ckpt.set_rng_state(resumed["rng"])
             collector.reset()
 
@@ -154,7 +153,7 @@ def _train(cfg: DictConfig, out: Path) -> dict:
             bar.update(n)
         row = training_row(state, agent, losses) if state["batches"] % int(cfg.log.every_batches) == 0 else None
         if state["frames"] >= state["next_eval"]:
-            ev = validate_and_keep_best(cfg, agent, state, out)
+            ev = validate_and_keep_best(cfg, task, agent, state, out)
             row = row or {"frames": state["frames"], "updates": agent.num_updates}
             row.update({f"eval_{k}": v for k, v in ev.items()})
             if bar is not None:
@@ -163,12 +162,12 @@ def _train(cfg: DictConfig, out: Path) -> dict:
             metrics.write(row)
         if state["frames"] >= state["next_ckpt"] and state["frames"] < total:
             state["next_ckpt"] += int(cfg.checkpointing.every_frames)
-            save_checkpoint(last, cfg, agent, buffer, env, state)
+            save_checkpoint(last, cfg, agent, buffer, task.env_state(env), state)
             collector.reset()  # start fresh episodes, exactly as a resumed run does
     if bar is not None:
         bar.close()
     if collector is not None:
-        save_checkpoint(last, cfg, agent, buffer, env, state)  # before shutdown: a shut-down env has no state
+        save_checkpoint(last, cfg, agent, buffer, task.env_state(env), state)  # before shutdown: a shut-down env has no state
         collector.shutdown()
     metrics.close()
 
@@ -179,11 +178,11 @@ def _train(cfg: DictConfig, out: Path) -> dict:
         agent.loss.load_state_dict(final["agent"]["loss"])
         selected = state["best"]["frames"]
     atomic.save_torch(out / "checkpoints" / "final.pt", final)
-    results, traces = evaluate_policy(cfg, agent.actor)
+    results, traces = task.evaluate(agent.actor)
     results["train_frames"] = state["frames"]
     results["selected_frames"] = selected
     atomic.write_json(out / "eval.json", results)
-    plot_errors(traces, out / "errors.png", title=f"{cfg.algo.name}: normalised image error (held-out episodes)")
+    task.plots(traces, out, title=cfg.algo.name)
     plot_returns(state["episode_frames"], state["episode_returns"], out / "returns.png",
                  title=f"{cfg.task.name} / {cfg.algo.name}: return per training episode")
     log.info("eval: %s", json.dumps(results))
@@ -204,10 +203,10 @@ def training_row(state: dict, agent, losses: dict[str, list[float]]) -> dict:
     return row
 
 
-def validate_and_keep_best(cfg, agent, state: dict, out: Path) -> dict:
+def validate_and_keep_best(cfg, task, agent, state: dict, out: Path) -> dict:
     """Score the greedy policy on the validation episodes (seeds apart from training and from the held-out test);
     keep it as ``checkpoints/best.pt`` when it beats the best so far on ``cfg.objective``."""
-    ev, _ = evaluate_policy(cfg, agent.actor, episodes=int(cfg.eval.train_episodes), seed=int(cfg.eval.val_seed))
+    ev, _ = task.evaluate(agent.actor, episodes=int(cfg.eval.train_episodes), seed=int(cfg.eval.val_seed))
     if state["best"] is None or ev[cfg.objective] > state["best"]["value"]:
         state["best"] = {"value": ev[cfg.objective], "frames": state["frames"]}
         atomic.save_torch(out / "checkpoints" / "best.pt", policy_weights(cfg, agent))
@@ -221,24 +220,12 @@ def policy_weights(cfg, agent) -> dict:
             "config": OmegaConf.to_container(cfg, resolve=True)}
 
 
-def env_state(env) -> dict | None:
-    """The simulator's state and generator; ``None`` for environments that keep theirs elsewhere (gymnasium's
-    inside gymnasium, the MOT decision env's in its scenes, re-drawn from the seed): not saved."""
-    base = env.base_env
-    return base.world.state_dict() if isinstance(base, UAVTrackingEnv) else None
-
-
-def load_env_state(env, state: dict | None) -> None:
-    if state is not None:
-        env.base_env.world.load_state_dict(state)
-
-
-def save_checkpoint(path: Path, cfg, agent, buffer, env, state) -> None:
+def save_checkpoint(path: Path, cfg, agent, buffer, env_state: dict | None, state) -> None:
     ckpt.save(path, {
         "config": OmegaConf.to_container(cfg, resolve=True),
         "agent": agent.state_dict(),
         "buffer": buffer.state_dict(),
-        "env": env_state(env),
+        "env": env_state,
         "rng": ckpt.rng_state(),
         "train": dict(state),
     })

@@ -41,6 +41,7 @@ from tracking_rl.data import visdrone as visfmt
 from tracking_rl.data.errors import DataFormatError
 from tracking_rl.data.tracks import Tracks
 from tracking_rl.data.sequence import Sequence
+from tracking_rl.mot.frame_detector import detect_frames, frame_files, read_frame
 
 FORMATS = ("mot", "visdrone", "uavdt")
 
@@ -49,8 +50,6 @@ def _image_size(data, frame_dir: Path, name: str) -> tuple[int, int]:
     if data.get("image_size"):
         w, h = data.image_size
         return int(w), int(h)
-    from tracking_rl.mot.frame_detector import frame_files, read_frame
-
     if not frame_dir.is_dir():
         raise FileNotFoundError(f"data: no frames in {frame_dir} to read the image size of sequence {name!r}; "
                                 "set data.image_size=[W,H]")
@@ -68,8 +67,6 @@ def _detections(data, name: str, own: Tracks | None, root: Path, frame_dir: Path
         if predictor is None:
             raise ConfigError("data.detections=detector: needs a learned perception backend (perception=nano | "
                               "ultralytics)")
-        from tracking_rl.mot.frame_detector import detect_frames, frame_files
-
         files = frame_files(frame_dir)
         if info is not None and len(files) != info.seq_length:
             raise DataFormatError(info_path, None, f"seqLength is {info.seq_length} but {frame_dir} holds "

@@ -17,6 +17,11 @@ of its last frame, and the copy starts the next sequence of its source.
 
 Only the tracker bookkeeping runs per copy in Python (each copy has its own variable-size track table); the
 decision rows, features and rewards are computed batch-wise per frame.
+
+This is where the two data types meet: the tracker, its pending decisions, the encoded observations and the
+reward bookkeeping are numpy; a step turns the pending rows into the ``observation`` tensor once, and the
+agent's ``action`` tensor into numpy once, after checking it (the tracker checks the numpy actions it is
+sent, as it does any policy's).
 """
 
 from __future__ import annotations
@@ -30,7 +35,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from tracking_rl.mot.policy import OBS_DIM, encode
+from tracking_rl.mot.policy import OBS_DIM, encode_numpy
 from tracking_rl.mot.rewards import RewardBook, RewardConfig
 from tracking_rl.data.sequence import Sequence
 from tracking_rl.tracking.policy import DECISION_KINDS, ConstantPolicy
@@ -40,7 +45,8 @@ from tracking_rl.transforms.discrete_action import check_categorical_action
 
 @dataclass
 class _Play:
-    """One copy's position: the sequence, its tracker and frame generator, the pending batch and row."""
+    """One copy's position: the sequence, its tracker and frame generator, the pending batch (numpy, as the
+    tracker yields it), its encoded rows ``obs`` (float32 ``[n, OBS_DIM]``) and the row to answer next."""
 
     index: int
     sequence: Sequence
@@ -50,7 +56,7 @@ class _Play:
     frame: int = 0
     gen: object = None
     pending: object = None
-    obs: torch.Tensor | None = None
+    obs: np.ndarray | None = None
     row: int = 0
     actions: list = field(default_factory=list)
     rewards: list = field(default_factory=list)
@@ -100,7 +106,7 @@ class MOTDecisionEnv(EnvBase):
 
     def _begin_batch(self, play: _Play, pending) -> None:
         play.pending, play.row, play.actions, play.rewards = pending, 0, [], []
-        play.obs = encode(pending.kind, pending.features)
+        play.obs = encode_numpy(pending.kind, pending.features)
 
     def _advance(self, play: _Play, actions=None) -> bool:
         """Send ``actions`` for the pending batch (or start the sequence) and move to the next pending batch;
@@ -116,7 +122,7 @@ class MOTDecisionEnv(EnvBase):
                     play.gen = play.tracker.decisions(boxes, scores)
                     pending = next(play.gen)
                 else:
-                    pending = play.gen.send(torch.as_tensor(actions, dtype=torch.int64))
+                    pending = play.gen.send(np.array(actions, np.int64))
                     actions = None
                 self._begin_batch(play, pending)
                 return True
@@ -125,7 +131,7 @@ class MOTDecisionEnv(EnvBase):
                 play.gen = None
 
     def _observation(self) -> TensorDict:
-        obs = torch.stack([p.obs[p.row] for p in self._plays])
+        obs = torch.from_numpy(np.stack([p.obs[p.row] for p in self._plays]))
         kind = torch.tensor([DECISION_KINDS.index(p.pending.kind) for p in self._plays], dtype=torch.int64)
         seq = torch.tensor([p.index for p in self._plays], dtype=torch.int64)
         return TensorDict({"observation": obs, "mot": {"kind": kind, "sequence": seq}}, batch_size=self.batch_size,
@@ -144,22 +150,23 @@ class MOTDecisionEnv(EnvBase):
         return out
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        # the agent's tensor, checked once, as numpy from here on
         action = check_categorical_action(tensordict.get("action").reshape(-1), 2, what="MOTDecisionEnv: action",
-                                          detail=" (0 keeps, 1 discards)").cpu()
-        reward = torch.zeros(*self.batch_size, 1)
-        done = torch.zeros(*self.batch_size, 1, dtype=torch.bool)
+                                          detail=" (0 keeps, 1 discards)").cpu().numpy()
+        reward = np.zeros((*self.batch_size, 1), np.float32)
+        done = np.zeros((*self.batch_size, 1), bool)
         for b, play in enumerate(self._plays):
             play.actions.append(int(action[b]))
             p = play.pending
             k = slice(play.row, play.row + 1)
-            r = play.book.rewards(p.kind, p.track_id[k], p.det_index[k], np.array(play.actions[-1:]),
-                                  None if p.track_box is None else p.track_box[k])
-            reward[b, 0] = float(r[0])
+            r = play.book.rewards(p.kind, p.track_id[k], p.det_index[k], action[b:b + 1], p.track_box[k])
+            reward[b, 0] = r[0]
             play.row += 1
             if play.row == len(p.features) and not self._advance(play, play.actions):
                 done[b, 0] = True
-                play.obs, play.row = torch.zeros(1, OBS_DIM), 0  # placeholder until the reset
+                play.obs, play.row = np.zeros((1, OBS_DIM), np.float32), 0  # placeholder until the reset
         out = self._observation()
-        out.update({"reward": reward.to(self.device), "done": done.to(self.device), "terminated": done.to(self.device),
-                    "truncated": torch.zeros_like(done).to(self.device)})
+        done = torch.from_numpy(done).to(self.device)
+        out.update({"reward": torch.from_numpy(reward).to(self.device), "done": done, "terminated": done,
+                    "truncated": torch.zeros_like(done)})
         return out

@@ -11,13 +11,18 @@ Trackers (``tracker=``):
 
 from __future__ import annotations
 
+import time
+
 from omegaconf import DictConfig
 
 from envs.config import ConfigError
 from tracking_rl.core.config import section
 from tracking_rl.mot.play import PlayStats, play_sequence
 from tracking_rl.mot.policy import Fusion, QPolicy, q_network
+from tracking_rl.mot.reference import run_supervision_bytetrack
 from tracking_rl.mot.rewards import RewardBook, RewardConfig
+from tracking_rl.mot.sources import eval_sequences
+from tracking_rl.tracking.bytetrack import ByteTrackTracker
 from tracking_rl.tracking.tracker import Tracker, TrackerConfig
 
 TRACKERS = ("rl", "bytetrack", "supervision")
@@ -56,8 +61,6 @@ def make_tracker(cfg: DictConfig, name: str, width: int, height: int, actor=None
         assoc = association_config(task)
         return Tracker(width, height, QPolicy(q_network(actor), fusion_config(task), tracker_config=assoc), config=assoc)
     if name == "bytetrack":
-        from tracking_rl.tracking.bytetrack import ByteTrackTracker
-
         try:
             return ByteTrackTracker(width, height, **section(task, "baseline"))
         except TypeError as err:
@@ -69,14 +72,10 @@ def make_tracker(cfg: DictConfig, name: str, width: int, height: int, actor=None
 
 def run_tracker_on(cfg: DictConfig, name: str, sequences, actor=None, with_rewards: bool = True):
     """Run tracker ``name`` over ``sequences``: ``({sequence name: Tracks}, PlayStats)``."""
-    import time
-
     preds, total = {}, PlayStats()
     rewards = reward_config(cfg.task) if with_rewards else None
     for seq in sequences:
         if name == "supervision":
-            from tracking_rl.mot.reference import run_supervision_bytetrack
-
             t0 = time.perf_counter()
             preds[seq.name] = run_supervision_bytetrack(seq.frame_detections(), width=seq.width, height=seq.height,
                                                         **section(cfg.task, "supervision"))
@@ -104,7 +103,7 @@ def speed_metrics(stats: PlayStats) -> dict:
 
 def score(sequences, preds, stats: PlayStats) -> dict:
     """Flat ``eval.json`` numbers: TrackEval's combined and per-sequence metrics, decision rewards, speed."""
-    from tracking_rl.mot.metrics import evaluate_tracks, flat_metrics
+    from tracking_rl.mot.metrics import evaluate_tracks, flat_metrics  # lazy: optional extra (trackeval)
 
     out = flat_metrics(evaluate_tracks(sequences, preds))
     out["sequences"] = len(sequences)
@@ -123,8 +122,6 @@ def score(sequences, preds, stats: PlayStats) -> dict:
 def evaluate_mot_policy(cfg: DictConfig, actor, episodes: int, seed: int) -> tuple[dict, dict]:
     """``train.py``'s evaluation for ``task=mot``: the greedy agent (``tracker=rl``) on ``episodes`` held-out
     sequences from index ``seed`` on (or the data set's evaluation split)."""
-    from tracking_rl.mot.sources import eval_sequences
-
     sequences = eval_sequences(cfg, episodes, seed)
     preds, stats = run_tracker_on(cfg, "rl", sequences, actor)
     metrics = score(sequences, preds, stats)

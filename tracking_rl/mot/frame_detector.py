@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import cv2
 import numpy as np
 import torch
 
@@ -29,8 +30,6 @@ def frame_files(directory: Path) -> list[Path]:
 
 def read_frame(path: Path) -> np.ndarray:
     """An image file as an RGB ``[H, W, 3]`` uint8 array."""
-    import cv2
-
     img = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if img is None:
         raise ValueError(f"data: cannot read the image {path}")

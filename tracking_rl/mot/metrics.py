@@ -229,7 +229,7 @@ def motmetrics_summary(gt: Tracks, pred: Tracks, **prepare_kwargs) -> dict[str, 
     Precision``), but ``MOTP`` is motmetrics' mean **distance** ``1 - IoU`` over the matches, and a ratio
     with a zero denominator (e.g. an empty sequence) is NaN, motmetrics' convention, where TrackEval gives 0.
     """
-    import motmetrics as mm
+    import motmetrics as mm  # lazy: optional extra (motmetrics)
 
     data = prepare(gt, pred, **prepare_kwargs)
     acc = mm.MOTAccumulator(auto_id=True)
@@ -244,7 +244,7 @@ def motmetrics_overall(sequences, predictions: Mapping[str, Tracks]) -> dict[str
     accumulator over the sequences one after the other, ids kept apart per sequence (so the counts are sums,
     as TrackEval's combination). Keys ``motmetrics/<name>``; an empty dict when motmetrics is not installed."""
     try:
-        import motmetrics as mm
+        import motmetrics as mm  # lazy: optional extra (motmetrics)
     except ImportError:
         return {}
     acc = mm.MOTAccumulator(auto_id=True)

@@ -12,9 +12,6 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
-import numpy as np
-import torch
-
 from tracking_rl.data.tracks import Tracks
 from tracking_rl.mot.rewards import RewardBook
 from tracking_rl.data.sequence import Sequence
@@ -56,8 +53,7 @@ def play_sequence(tracker, sequence: Sequence, book: RewardBook | None = None) -
 
     def score(pending, actions):
         t = time.perf_counter()
-        r = book.rewards(pending.kind, pending.track_id, pending.det_index, np.asarray(torch.as_tensor(actions)),
-                         pending.track_box)
+        r = book.rewards(pending.kind, pending.track_id, pending.det_index, actions, pending.track_box)
         stats.decisions += len(r)
         stats.reward += float(r.sum())
         stats.right += int((r == book.cfg.correct).sum())

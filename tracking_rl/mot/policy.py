@@ -1,13 +1,16 @@
 """The learned life-cycle policy: a Q network over one decision's features, with the seed's fusion score.
 
-* :func:`encode` maps a batch of decision rows (:mod:`~tracking_rl.tracking.features`) of one kind to the
-  agent's observation: the 16 features with counts on a log scale, then a one-hot of the decision kind
+* :func:`encode_numpy` maps a batch of decision rows (:mod:`~tracking_rl.tracking.features`) of one kind to
+  the agent's observation: the 16 features with counts on a log scale, then a one-hot of the decision kind
   (``OBS_DIM`` = 19). The training environment and :class:`QPolicy` both call it, so the network sees the
-  same numbers in training and in tracking.
+  same numbers in training and in tracking; :func:`encode` is the same as a tensor, for a torch network.
 * :func:`tracking_confidence` is eq. (10), :func:`fusion_score` eq. (11) and :func:`accept` Algorithm 2 of
   seed ``nisd_yolov8_nis_dddqn_uav_mot``.
 * :class:`QPolicy` is a tracker policy (``decide(kind, features)``): greedy in Q, or, for the kinds named in
   :class:`Fusion`, "accept" (UPDATE / START / COAST) exactly when ``F_i > threshold``.
+
+Like the tracker, everything here is numpy (features in, actions out); torch is only the trained network
+(run as a numpy copy of its weights, :func:`numpy_q`) and :func:`encode`'s tensor.
 """
 
 from __future__ import annotations
@@ -16,7 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+from tensordict.nn import TensorDictModule
 
+from tracking_rl.agents.networks import DuelingQNet
 from tracking_rl.tracking import features as F
 from tracking_rl.tracking.policy import (
     DECISION_KINDS,
@@ -38,27 +43,21 @@ DISCARD = {MATCHED: int(MatchedAction.IGNORE_DETECTION), UNMATCHED_TRACK: int(Un
            UNMATCHED_DETECTION: int(UnmatchedDetectionAction.REJECT)}
 
 
-def _np(x) -> np.ndarray:
-    return x.detach().cpu().numpy() if isinstance(x, torch.Tensor) else np.asarray(x)
+def encode(kind: str, features: np.ndarray) -> torch.Tensor:
+    """:func:`encode_numpy` as a float32 tensor, the input of a torch Q network."""
+    return torch.from_numpy(encode_numpy(kind, features))
 
 
-def encode(kind: str, features) -> torch.Tensor:
-    """``[n, OBS_DIM]`` float32 tensor: the feature rows with :data:`LOG_COLUMNS` as ``log(1 + max(x, 0))``, the
-    association stage divided by 3, then the one-hot of ``kind`` (order :data:`DECISION_KINDS`); the numbers of
-    :func:`encode_numpy`, as a tensor."""
-    return torch.from_numpy(encode_numpy(kind, _np(features)))
-
-
-def tracking_confidence(q, action) -> np.ndarray:
-    """Seed eq. (10), ``Q_i = Q(s, a) / max_a' Q(s, a')``, for each row of ``q [n, A]`` (numpy or torch; numpy out).
+def tracking_confidence(q: np.ndarray, action) -> np.ndarray:
+    """Seed eq. (10), ``Q_i = Q(s, a) / max_a' Q(s, a')``, for each row of ``q [n, A]``.
 
     The ratio is the seed's only where ``max_a' Q > 0``. With negative values it inverts the order (a worse
     action would get a ratio above 1), so where ``max_a' Q <= 0`` we use the reciprocal ``max_a' Q / Q(s, a)``,
     which again lies in ``[0, 1]`` and is 1 exactly for the best action. In both cases ``Q_i = 1`` iff ``a`` is
     a greedy action and ``Q_i < 1`` otherwise (negative when ``Q(s, a) < 0 < max``).
     """
-    q = _np(q).astype(np.float64)
-    a = np.broadcast_to(_np(action).astype(np.int64), (q.shape[0],))
+    q = np.asarray(q, np.float64)
+    a = np.broadcast_to(np.asarray(action, np.int64), (q.shape[0],))
     qa = q[np.arange(q.shape[0]), a]
     best = q.max(1) if q.shape[0] else np.zeros(0)
     positive = qa / np.where(best > 0, best, 1.0)
@@ -67,14 +66,14 @@ def tracking_confidence(q, action) -> np.ndarray:
     return np.where(best > 0, positive, reciprocal)
 
 
-def fusion_score(confidence, q_confidence, alpha: float) -> np.ndarray:
+def fusion_score(confidence: np.ndarray, q_confidence: np.ndarray, alpha: float) -> np.ndarray:
     """Seed eq. (11): ``F_i = alpha C_i + (1 - alpha) Q_i``."""
-    return alpha * _np(confidence) + (1.0 - alpha) * _np(q_confidence)
+    return alpha * np.asarray(confidence) + (1.0 - alpha) * np.asarray(q_confidence)
 
 
-def accept(score, threshold: float) -> np.ndarray:
+def accept(score: np.ndarray, threshold: float) -> np.ndarray:
     """Seed Algorithm 2: accept object ``i`` iff ``F_i > threshold``."""
-    return _np(score) > threshold
+    return np.asarray(score) > threshold
 
 
 @dataclass(frozen=True)
@@ -99,8 +98,6 @@ class Fusion:
 
 def q_network(actor) -> torch.nn.Module:
     """The plain ``nn.Module`` (observation -> action values) inside a TorchRL ``QValueActor``."""
-    from tensordict.nn import TensorDictModule
-
     for module in actor.modules():
         if isinstance(module, TensorDictModule) and list(module.out_keys) == ["action_value"]:
             return module.module
@@ -130,8 +127,6 @@ def numpy_q(net: torch.nn.Module):
     """A numpy copy of ``net`` (an MLP of Linear / ReLU layers, or :class:`~tracking_rl.agents.networks.DuelingQNet`)
     as a function ``obs [n, OBS_DIM] float32 -> Q [n, A]``; ``None`` for any other architecture. The weights are
     copied now. At these sizes (a few rows, 128 units) numpy's call overhead is a fraction of torch's."""
-    from tracking_rl.agents.networks import DuelingQNet
-
     if isinstance(net, DuelingQNet):
         parts = [_mlp_numpy(m) for m in (net.trunk, net.value, net.advantage)]
         if any(p is None for p in parts):
@@ -149,7 +144,9 @@ def numpy_q(net: torch.nn.Module):
 
 
 def encode_numpy(kind: str, features: np.ndarray) -> np.ndarray:
-    """:func:`encode` as a numpy array (the tracking hot path calls this one)."""
+    """``[n, OBS_DIM]`` float32: the feature rows ``[n, NUM_FEATURES]`` with :data:`LOG_COLUMNS` as
+    ``log(1 + max(x, 0))``, the association stage divided by 3, then the one-hot of ``kind`` (order
+    :data:`DECISION_KINDS`)."""
     if kind not in DECISION_KINDS:
         raise ValueError(f"encode: unknown decision kind {kind!r}, expected one of {DECISION_KINDS}")
     x = np.asarray(features, np.float32)
@@ -178,18 +175,18 @@ class QPolicy:
         self.net, self.fusion, self.tracker_config = net, fusion, tracker_config
         self._numpy = numpy_q(net)
 
-    def q_values(self, kind: str, features) -> np.ndarray:
-        """``[n, 2]`` action values of the decision rows (numpy)."""
+    def q_values(self, kind: str, features: np.ndarray) -> np.ndarray:
+        """``[n, 2]`` action values of the decision rows ``[n, NUM_FEATURES]``."""
         if self._numpy is not None:
-            return self._numpy(encode_numpy(kind, _np(features)))
+            return self._numpy(encode_numpy(kind, features))
         with torch.inference_mode():
-            return _np(self.net(encode(kind, features)))
+            return self.net(encode(kind, features)).cpu().numpy()
 
-    def decide(self, kind: str, features) -> np.ndarray:
+    def decide(self, kind: str, features: np.ndarray) -> np.ndarray:
         """int64 ``[n]`` actions: greedy, or Algorithm 2 for the fusion's kinds."""
         q = self.q_values(kind, features)
         if self.fusion is None or kind not in self.fusion.kinds:
             return q.argmax(1)
-        c = _np(features)[:, F.DET_SCORE]
+        c = features[:, F.DET_SCORE]
         keep = accept(fusion_score(c, tracking_confidence(q, ACCEPT[kind]), self.fusion.alpha), self.fusion.threshold)
         return np.where(keep, ACCEPT[kind], DISCARD[kind]).astype(np.int64)

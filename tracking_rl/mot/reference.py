@@ -33,8 +33,8 @@ DEFAULTS = {"lost_track_buffer": 30, "frame_rate": 30.0, "track_activation_thres
 
 def _import():
     try:
-        import supervision as sv
-        from trackers import ByteTrackTracker
+        import supervision as sv  # lazy: optional extra (supervision)
+        from trackers import ByteTrackTracker  # lazy: optional extra (trackers)
     except ImportError as err:
         raise ImportError("the outside ByteTrack reference needs Roboflow's `trackers` package (with supervision); "
                           f"install it with `{INSTALL}` ({err})") from err

@@ -35,7 +35,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from tracking_rl.tracking.association import box_iou_np
+from tracking_rl.tracking.association import box_iou
 from tracking_rl.tracking.policy import (
     MATCHED,
     UNMATCHED_DETECTION,
@@ -83,7 +83,7 @@ def label_detections(det_xyxy: np.ndarray, gt_xyxy: np.ndarray, gt_ids: np.ndarr
     labels = np.full(det_xyxy.shape[0], -1, np.int64)
     if not len(labels) or not len(gt_ids):
         return labels
-    iou = box_iou_np(det_xyxy, np.asarray(gt_xyxy, np.float64).reshape(-1, 4))
+    iou = box_iou(det_xyxy, np.asarray(gt_xyxy, np.float64).reshape(-1, 4))
     rows, cols = linear_sum_assignment(np.where(iou >= iou_threshold, -iou, 0.0))
     ok = iou[rows, cols] >= iou_threshold
     labels[rows[ok]] = np.asarray(gt_ids, np.int64)[cols[ok]]
@@ -129,10 +129,6 @@ def next_presence(gt_frame: np.ndarray, gt_id: np.ndarray, num_frames: int) -> d
     return out
 
 
-def _np(x) -> np.ndarray:
-    return x.cpu().numpy() if hasattr(x, "cpu") else np.asarray(x)
-
-
 class RewardBook:
     """The bookkeeping one sequence needs to reward decisions: detection labels per frame, the label each
     track carries, and which targets appear in the coming frames.
@@ -140,7 +136,9 @@ class RewardBook:
     ``begin_frame(frame, det_xyxy)`` labels the frame's detections; ``rewards(kind, track_id, det_index,
     actions, track_box)`` rewards a batch of decisions of that frame (call the kinds in the tracker's order:
     matched first; ``track_box`` the predicted boxes, needed by unmatched tracks when ``coast_iou > 0``);
-    ``end_frame(record)`` takes the tracker's :class:`DecisionRecord` and updates the track labels.
+    ``end_frame(record)`` takes the tracker's :class:`DecisionRecord` and updates the track labels. Everything
+    is numpy, as the tracker's records are (``track_id``, ``det_index``, ``actions``: anything ``np.asarray``
+    turns into integers).
     """
 
     def __init__(self, gt, num_frames: int, cfg: RewardConfig):
@@ -185,7 +183,7 @@ class RewardBook:
             return True
         if box is None:
             raise ValueError("RewardBook.rewards: unmatched tracks need their predicted boxes when coast_iou > 0")
-        return bool(box_iou_np(np.asarray(box, np.float64)[None], here[None])[0, 0] >= self.cfg.coast_iou)
+        return bool(box_iou(np.asarray(box, np.float64)[None], here[None])[0, 0] >= self.cfg.coast_iou)
 
     def rewards(self, kind: str, track_id, det_index, actions, track_box=None) -> np.ndarray:
         actions = np.asarray(actions, np.int64)
@@ -208,12 +206,11 @@ class RewardBook:
     def end_frame(self, record) -> None:
         """Carry labels: an UPDATE with a labelled detection relabels its track; a START labels the new track."""
         m = record.matched
-        act = _np(m.actions)
-        for t, d in zip(_np(m.track_id)[act == MatchedAction.UPDATE], _np(m.det_index)[act == MatchedAction.UPDATE]):
+        update = m.actions == MatchedAction.UPDATE
+        for t, d in zip(m.track_id[update], m.det_index[update]):
             if self.det_label[d] >= 0:
                 self.track_label[int(t)] = int(self.det_label[d])
         u = record.unmatched_detection
-        act = _np(u.actions)
-        start = act == UnmatchedDetectionAction.START
-        for t, d in zip(_np(u.track_id)[start], _np(u.det_index)[start]):
+        start = u.actions == UnmatchedDetectionAction.START
+        for t, d in zip(u.track_id[start], u.det_index[start]):
             self.track_label[int(t)] = int(self.det_label[d])

@@ -16,7 +16,10 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from envs.config import ConfigError
+from envs.mot_scene import simulate
 from tracking_rl.data.sequence import Sequence
+from tracking_rl.mot.datasets import load_split
+from tracking_rl.mot.detections import detect
 from tracking_rl.perception.factory import make_predictor
 
 TRAIN_OFFSET = 1_000_000
@@ -43,9 +46,6 @@ def detector_config(cfg: DictConfig) -> dict:
 
 def simulated(cfg: DictConfig, index: int, name: str | None = None) -> Sequence:
     """Simulated sequence number ``index`` (scene and detection noise seeded by ``index``)."""
-    from envs.mot_scene import simulate
-    from tracking_rl.mot.detections import detect
-
     seq = simulate(scene_config(cfg), 1, seed=int(index))[0]
     seq = detect([seq], detector_config(cfg), seed=int(index))[0]
     seq.name = name or f"sim{index:07d}"
@@ -70,8 +70,6 @@ def train_stream(cfg: DictConfig, seed: int):
         base = TRAIN_OFFSET + int(seed) * TRAIN_STRIDE
         scene_config(cfg)  # fail now, not at the first reset
         return lambda i: simulated(cfg, base + i)
-    from tracking_rl.mot.datasets import load_split
-
     rng = np.random.default_rng(int(seed))
     orders: list[np.ndarray] = []
     sequences: list[Sequence] = []  # read at the first reset, not when an agent is merely rebuilt from its specs
@@ -92,6 +90,4 @@ def eval_sequences(cfg: DictConfig, count: int, seed: int) -> list[Sequence]:
     data = data_config(cfg)
     if data is None:
         return [simulated(cfg, int(seed) + k) for k in range(int(count))]
-    from tracking_rl.mot.datasets import load_split
-
     return load_split(data, "eval", frame_predictor(cfg))

@@ -38,6 +38,11 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from envs.uav_env import UAVTrackingEnv
+from tracking_rl.core import atomic
+from tracking_rl.perception.files import load_checked
+from tracking_rl.transforms.render import RenderTransform
+
 FORMAT = "tracking_rl.perception.dataset"
 VERSION = 1
 _PER_TARGET = ("boxes", "labels", "instance_ids", "amodal_boxes", "visible")
@@ -126,8 +131,6 @@ class PerceptionDataset(Dataset):
 
     def save(self, path: str | Path) -> Path:
         """Write the dataset to ``path`` (one ``torch.save`` file, parent folders created); returns the path."""
-        from tracking_rl.core import atomic
-
         return atomic.save_torch(path, self.state())
 
     @classmethod
@@ -138,8 +141,6 @@ class PerceptionDataset(Dataset):
         when it cannot be read as a ``torch.save`` file or is not a dataset of format ``FORMAT`` version
         ``VERSION`` with every expected key; both messages name the path.
         """
-        from tracking_rl.perception.files import load_checked
-
         state = load_checked(path, fmt=FORMAT, version=VERSION, keys=_KEYS, who="PerceptionDataset.load",
                              kind="dataset file", error=DatasetFormatError)
         try:
@@ -244,9 +245,6 @@ def render_dataset(
     Returns a ``PerceptionDataset``; its ``meta`` records these arguments and, under ``"batches"``, each batch's
     draws (first frame, frame count, targets, occluders, altitude sub-range, variant index, env seed).
     """
-    from envs.uav_env import UAVTrackingEnv
-    from tracking_rl.transforms.render import RenderTransform
-
     if not (isinstance(num_frames, int) and num_frames >= 1):
         raise ValueError(f"render_dataset.num_frames: expected an integer >= 1, got {num_frames!r}")
     if not (isinstance(batch, int) and batch >= 1):

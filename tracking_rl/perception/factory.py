@@ -1,9 +1,12 @@
-"""``make_predictor``: the learned predictor a ``perception`` config names (``nano`` or ``ultralytics``)."""
+"""``make_predictor``: the predictor a ``perception`` config names (``classical``, ``nano`` or ``ultralytics``)."""
 from __future__ import annotations
 
 from omegaconf import DictConfig, OmegaConf
 
 from envs.config import ConfigError
+from tracking_rl.perception.classical_predictor import ClassicalPredictor
+from tracking_rl.perception.nano_predictor import NanoPredictor
+from tracking_rl.perception.ultralytics_adapter import UltralyticsPredictor
 
 #: the ``perception`` keys that configure the chain around the predictor, not the predictor itself
 CHAIN_KEYS = ("backend", "segment", "render", "fuse")
@@ -16,19 +19,18 @@ def predictor_options(cfg: DictConfig, drop=CHAIN_KEYS) -> dict:
 
 
 def make_predictor(cfg: DictConfig):
-    """The learned predictor of ``perception=nano|ultralytics`` (``tracking_rl.perception.predictor``)."""
+    """The predictor of ``perception=classical|nano|ultralytics`` (``tracking_rl.perception.predictor``)."""
     opts = predictor_options(cfg)
-    weights = opts.pop("weights", None)
+    segment = bool(cfg.get("segment", True))
     try:
+        if cfg.backend == "classical":
+            return ClassicalPredictor(segment=segment, **opts)
+        weights = opts.pop("weights", None)
         if cfg.backend == "nano":
-            from tracking_rl.perception.nano_predictor import NanoPredictor
-
-            return NanoPredictor.load(weights, segment=bool(cfg.get("segment", True)), **opts)
-        from tracking_rl.perception.ultralytics_adapter import UltralyticsPredictor
-
+            return NanoPredictor.load(weights, segment=segment, **opts)
         if weights is None:
             raise ConfigError("perception.weights: perception=ultralytics needs the path of your own YOLOv8 .pt "
                               "weights (nothing is downloaded), e.g. perception.weights=/path/yolov8n-seg.pt")
-        return UltralyticsPredictor(weights, segment=bool(cfg.get("segment", True)), **opts)
+        return UltralyticsPredictor(weights, segment=segment, **opts)
     except TypeError as err:
         raise ConfigError(f"perception ({cfg.backend}): {err}") from err

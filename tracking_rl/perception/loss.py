@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import torch
 import torch.nn.functional as F
+from torchvision.ops import box_iou, generalized_box_iou_loss
 
 from tracking_rl.perception.nano import PROTO_STRIDE, STRIDE, NanoDetSeg, cell_centres, decode_boxes
 
@@ -71,8 +72,6 @@ def detection_loss(model: NanoDetSeg, head: torch.Tensor, protos: torch.Tensor, 
                    radius: float = 2.5) -> tuple[torch.Tensor, dict[str, float]]:
     """The total loss and its parts (module doc). ``targets``: per-image dicts with ``boxes``, ``labels`` and
     ``masks`` ``bool [n, H, W]`` at the network input's resolution (``PerceptionDataset`` labels)."""
-    from torchvision.ops import box_iou, generalized_box_iou_loss
-
     b, _, gh, gw = head.shape
     dev = head.device
     obj, cls, dist, coef = model.split(head)

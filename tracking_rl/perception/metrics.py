@@ -30,14 +30,14 @@ from tracking_rl.transforms.fuse import detection_confidence, fuse_detections
 def paste_masks(mask_prob: torch.Tensor, boxes: torch.Tensor, height: int, width: int) -> torch.Tensor:
     """Box-grid masks ``[n, M, M]`` -> full-frame maps ``float32 [n, height, width]``.
 
-    The inverse of the box-grid convention of ``SegmentTransform`` / the predictor contract: cell ``(i, j)`` of
-    box ``(x1, y1, x2, y2)`` covers ``x1 + [j, j + 1] w / M`` and ``y1 + [i, i + 1] h / M``, so its value sits at
-    the cell's centre. Each pixel ``(r, c)`` (covering ``[c, c + 1) x [r, r + 1)``) is sampled at its centre
-    ``(c + 0.5, r + 0.5)`` by bilinear interpolation between the cell centres (``F.grid_sample``,
-    ``align_corners=False``; between the box edge and the outermost cell centres the edge cells' values are
-    held), and is 0 when its centre lies outside the half-open box ``[x1, x2) x [y1, y2)``. So an all-ones grid
-    gives exactly 1 on the pixels whose centres lie in the box and 0 elsewhere; a box under a pixel may cover no
-    pixel centre and paste to all zeros.
+    The inverse of the box-grid convention of the predictor contract (``tracking_rl.perception.predictor``):
+    cell ``(i, j)`` of box ``(x1, y1, x2, y2)`` covers ``x1 + [j, j + 1] w / M`` and ``y1 + [i, i + 1] h / M``,
+    so its value sits at the cell's centre. Each pixel ``(r, c)`` (covering ``[c, c + 1) x [r, r + 1)``) is
+    sampled at its centre ``(c + 0.5, r + 0.5)`` by bilinear interpolation between the cell centres
+    (``F.grid_sample``, ``align_corners=False``; between the box edge and the outermost cell centres the edge
+    cells' values are held), and is 0 when its centre lies outside the half-open box ``[x1, x2) x [y1, y2)``. So
+    an all-ones grid gives exactly 1 on the pixels whose centres lie in the box and 0 elsewhere; a box under a
+    pixel may cover no pixel centre and paste to all zeros.
     """
     n = mask_prob.shape[0]
     dev = mask_prob.device
@@ -208,7 +208,7 @@ def perception_metrics(predictor, dataset, *, batch: int = 64, fuse_mode: str = 
     Labels are compared as given (a detection matches only ground truth of its label). Unlabelled remnants
     (targets under ``min_visible_px`` visible pixels) are not ignored: a detection of one is a false positive.
     """
-    from torchmetrics.detection import MeanAveragePrecision
+    from torchmetrics.detection import MeanAveragePrecision  # lazy: start-up time (seconds), only needed here
 
     segments = bool(getattr(predictor, "segments", False))
     max_det = int(predictor.max_det)

@@ -28,6 +28,8 @@ import math
 import torch
 import torch.nn.functional as F
 from torch import nn
+from torch.nn.utils.fusion import fuse_conv_bn_eval
+from torchvision.ops import nms, roi_align
 
 STRIDE = 8        # the prediction grid
 PROTO_STRIDE = 2  # the prototype maps
@@ -112,8 +114,6 @@ def count_parameters(model: nn.Module) -> int:
 
 def fuse_conv_bn(model: nn.Module) -> nn.Module:
     """Fold every ``Conv2d`` + ``BatchNorm2d`` pair of ``conv_bn`` blocks into one conv (inference only, in place)."""
-    from torch.nn.utils.fusion import fuse_conv_bn_eval
-
     for mod in model.modules():
         if isinstance(mod, nn.Sequential) and len(mod) == 3 and isinstance(mod[0], nn.Conv2d) \
                 and isinstance(mod[1], nn.BatchNorm2d):
@@ -134,8 +134,6 @@ def postprocess(model: NanoDetSeg, head: torch.Tensor, protos: torch.Tensor, *, 
     Masks: ``sigmoid(coef . RoIAlign(protos, box))`` on the ``mask_size`` box grid (one bilinear sample per cell:
     the prototypes are at stride 2, so a 28-cell grid over a box samples them more densely than they vary).
     """
-    from torchvision.ops import nms, roi_align
-
     b, _, gh, gw = head.shape
     dev = head.device
     obj, cls, dist, coef = model.split(head)

@@ -1,4 +1,7 @@
-"""The predictor contract: what a learned detector (the nano model, an ultralytics model) hands the chain.
+"""The predictor contract: what a detector (the classical one, the nano model, an ultralytics model) hands the chain.
+
+The chain runs every predictor through ``DetectTransform`` (``tracking_rl.perception.detect``); the perception
+evaluation calls it directly.
 
 A *predictor* is a callable ``predictor(images) -> dict`` with ``images`` ``uint8 [B, 3, H, W]`` RGB frames of
 any size, returning the padded detection contract of ``tracking_rl.transforms.detections`` for those frames
@@ -10,10 +13,12 @@ all zero):
   ``int64 [B, D]``, ``"valid"`` ``bool [B, D]``;
 * with masks (``predictor.segments`` true): ``"mask_prob"`` ``float32 [B, D, M, M]``, each detection's soft mask
   on an ``M x M`` grid spanning its box (``M = predictor.mask_size``; cell ``(i, j)`` covers
-  ``x1 + [j, j + 1] w / M``, ``y1 + [i, i + 1] h / M``, the ``SegmentTransform`` convention) and
+  ``x1 + [j, j + 1] w / M``, ``y1 + [i, i + 1] h / M``: the box-grid convention) and
   ``"masks"`` ``bool [B, D, M, M]`` = ``mask_prob >= 0.5``.
 
-Attributes every predictor has: ``max_det``, ``num_classes``, ``segments`` (bool), ``mask_size``.
+Attributes every predictor has: ``max_det``, ``num_classes``, ``segments`` (bool), ``mask_size``; optional:
+``soft_masks`` (bool, true when absent): false says the masks are hard, ``mask_prob`` being only ``masks`` as
+0.0 / 1.0 (the classical segmenter), so the chain carries ``masks`` alone.
 ``check_predictions`` validates a returned dict (shapes, dtypes), so an adapter's mistakes fail loudly.
 """
 from __future__ import annotations

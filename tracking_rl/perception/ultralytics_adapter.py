@@ -35,6 +35,7 @@ import os
 from pathlib import Path
 
 import torch
+from torchvision.ops import roi_align
 
 INSTALL_HINT = "pip install 'tracking-rl[ultralytics]'"
 TASKS = ("detect", "segment")
@@ -43,7 +44,7 @@ TASKS = ("detect", "segment")
 def _import_ultralytics():
     os.environ.setdefault("YOLO_OFFLINE", "1")
     try:
-        import ultralytics
+        import ultralytics  # lazy: the optional tracking-rl[ultralytics] extra
     except ImportError as e:
         raise ImportError(f"UltralyticsPredictor needs the optional ultralytics package: {INSTALL_HINT}") from e
     return ultralytics
@@ -52,7 +53,7 @@ def _import_ultralytics():
 def load_yolo(weights):
     """An ``ultralytics.YOLO`` from a checkpoint path, or ``weights`` itself when it is already a model."""
     ultralytics = _import_ultralytics()
-    from ultralytics.engine.model import Model
+    from ultralytics.engine.model import Model  # lazy: the optional tracking-rl[ultralytics] extra
 
     if isinstance(weights, Model):
         return weights
@@ -77,8 +78,6 @@ def load_yolo(weights):
 def box_grid_masks(full_masks: torch.Tensor, boxes: torch.Tensor, size: int) -> torch.Tensor:
     """Full-frame masks ``[N, H, W]`` (any dtype, values in ``[0, 1]``) and their boxes ``float [N, 4]`` xyxy
     pixels -> ``float32 [N, size, size]`` on the grid spanning each box (module doc; ``roi_align``, aligned)."""
-    from torchvision.ops import roi_align
-
     n = full_masks.shape[0]
     if n == 0:
         return torch.zeros((0, size, size), dtype=torch.float32, device=full_masks.device)

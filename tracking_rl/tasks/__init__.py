@@ -1,6 +1,11 @@
-"""Task factories: ``make_env(cfg, num_envs, seed)`` builds the whole transform chain a config names."""
+"""Tasks: one :class:`~tracking_rl.tasks.base.Task` class per task, chosen by ``task._target_``
+(``ibvs.IBVSTask``, ``occlusion.OcclusionTask``, ``gym.GymTask``, ``mot.MOTTask``), and the gymnasium view of the
+IBVS task (``TrackingRL/IBVS-v0``, registered on import)."""
 from __future__ import annotations
 
-from tracking_rl.tasks.registry import TASKS, make_env
+from tracking_rl.tasks import gymnasium as _gymnasium
+from tracking_rl.tasks.base import Task, make_env, make_task, task_class
 
-__all__ = ["TASKS", "make_env"]
+_gymnasium.register()
+
+__all__ = ["Task", "make_env", "make_task", "task_class"]

@@ -29,6 +29,10 @@ from gymnasium import spaces
 from omegaconf import DictConfig
 from torchrl.envs.utils import step_mdp
 
+from tracking_rl.agents.actor_critic import ActorCriticAgent
+from tracking_rl.tasks.base import make_task
+from tracking_rl.tasks.ibvs import IBVSTask
+
 ENV_ID = "TrackingRL/IBVS-v0"
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "conf"
 
@@ -72,24 +76,21 @@ class UAVTrackingGymEnv(gym.Env):
         self.render_mode = None
         self.overrides = list(overrides or [])
         cfg = compose_config(self.overrides)
-        if cfg.task.name != "ibvs":
-            raise ValueError(f"task.name: UAVTrackingGymEnv wraps the IBVS task, got task={cfg.task.name!r}")
-        if cfg.algo.family != "ddpg":
-            raise ValueError(
-                f"algo: UAVTrackingGymEnv needs the continuous velocity action (a DDPG-family algo, e.g. algo=td3), "
-                f"got algo={cfg.algo.name!r} (family {cfg.algo.family!r})"
-            )
-        from tracking_rl.tasks import make_env
-
+        # the velocity command goes in as the actor-critic family's does (normalised to [-1, 1]), whatever cfg.algo
+        task = make_task(cfg, action_adapter=ActorCriticAgent.action_adapter)
+        if not isinstance(task, IBVSTask):
+            raise ValueError(f"task: UAVTrackingGymEnv wraps the UAV servoing tasks (task=ibvs | occlusion), "
+                             f"got task={task.name!r}")
         self.cfg = cfg
-        self._env = make_env(cfg, num_envs=1, seed=int(seed))
+        self._env = task.make_env(num_envs=1, seed=int(seed))
         base = self._env.base_env
         self.max_steps = int(base.cfg.max_steps)
         space = base.action_spec.space  # physical units; the chain's agents see [-1, 1]
         self._low = space.low.reshape(-1, 3)[0].to(torch.float32)
         self._high = space.high.reshape(-1, 3)[0].to(torch.float32)
         self.action_space = spaces.Box(self._low.numpy().copy(), self._high.numpy().copy(), shape=(3,), dtype=np.float32)
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(6,), dtype=np.float32)
+        obs_dim = int(self._env.observation_spec["observation"].shape[-1])
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(obs_dim,), dtype=np.float32)
         self._td = None
         self._closed = False
 

@@ -1,9 +1,11 @@
-"""Association primitives: box IoU, mask IoU and thresholded linear assignment.
+"""Association primitives: box IoU, mask IoU and thresholded linear assignment, on numpy arrays.
 
-Boxes are ``xyxy`` (``x1, y1, x2, y2`` pixels), torch ``[N, 4]``; :func:`box_iou_np` and
-:func:`linear_assignment_np` are the numpy float64 forms the tracker calls every frame. IoU is pure
-geometry, so boxes partly (or wholly) outside the image need no clipping; a box of zero or negative extent
-has zero area and IoU 0 with everything (itself included).
+Everything here is numpy (float64 boxes, int64 indices), the tracker's per-frame form: at a few to a few
+hundred boxes a numpy op costs ~1 us where a CPU torch op costs ~5-10 us.
+
+Boxes are ``xyxy`` (``x1, y1, x2, y2`` pixels), ``[N, 4]``. IoU is pure geometry, so boxes partly (or
+wholly) outside the image need no clipping; a box of zero or negative extent has zero area and IoU 0 with
+everything (itself included).
 
 Masks: the representation of :class:`~tracking_rl.transforms.segment.SegmentTransform`. Each object's
 mask is a bool (or ``>= 0.5`` float) ``[M, M]`` grid spanning *its own box*: cell ``(i, j)`` covers rows
@@ -18,40 +20,21 @@ outside either box are background, so two objects with disjoint boxes have mask 
 from __future__ import annotations
 
 import numpy as np
-import torch
 from scipy.optimize import linear_sum_assignment
 
 MASK_IOU_RESOLUTION = 32
-
-
-def box_area(boxes: torch.Tensor) -> torch.Tensor:
-    """``[N]`` areas; negative extents count as 0."""
-    return (boxes[:, 2] - boxes[:, 0]).clamp_min(0) * (boxes[:, 3] - boxes[:, 1]).clamp_min(0)
-
-
-def box_iou(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """Pairwise IoU ``[N, M]`` of xyxy boxes ``a [N, 4]`` and ``b [M, 4]`` (``[N, 0]`` etc. when empty)."""
-    a = torch.as_tensor(a)
-    b = torch.as_tensor(b, dtype=a.dtype, device=a.device)
-    if a.shape[0] == 0 or b.shape[0] == 0:
-        return torch.zeros(a.shape[0], b.shape[0], dtype=a.dtype, device=a.device)
-    lt = torch.maximum(a[:, None, :2], b[None, :, :2])
-    rb = torch.minimum(a[:, None, 2:], b[None, :, 2:])
-    inter = (rb - lt).clamp_min(0).prod(-1)
-    union = box_area(a)[:, None] + box_area(b)[None, :] - inter
-    return torch.where(union > 0, inter / union.clamp_min(torch.finfo(a.dtype).tiny), torch.zeros_like(inter))
-
-
 _TINY = np.finfo(np.float64).tiny
-#: above this many pairs, :func:`box_iou_np` finishes only the pairs that overlap in x
+#: above this many pairs, :func:`box_iou` finishes only the pairs that overlap in x
 SPARSE_IOU_PAIRS = 1024
 
 
-def box_iou_np(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """:func:`box_iou` on numpy float arrays (the tracker's form): the same arithmetic, so the same values.
+def box_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Pairwise IoU ``[N, M]`` (float64) of xyxy boxes ``a [N, 4]`` and ``b [M, 4]`` (float64 arrays;
+    ``[N, 0]`` etc. when empty).
 
     Past :data:`SPARSE_IOU_PAIRS` pairs, the y extent, areas and ratio are computed only for the pairs whose
-    x extents overlap (in a tracking frame, a few per box), the rest being 0 anyway."""
+    x extents overlap (in a tracking frame, a few per box), the rest being 0 anyway; both paths do the same
+    arithmetic per pair, so they give the same values."""
     out = np.zeros((a.shape[0], b.shape[0]))
     if out.size == 0:
         return out
@@ -72,63 +55,61 @@ def box_iou_np(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-def _sample_masks(boxes, masks, gx, gy):
+def _sample_masks(boxes: np.ndarray, masks: np.ndarray, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
     """Values of ``masks [P, M, M]`` (box frame of ``boxes [P, 4]``) at grid points ``gx [P, G]``, ``gy``."""
     p = boxes.shape[0]
     mh, mw = masks.shape[-2:]
     w = boxes[:, 2] - boxes[:, 0]
     h = boxes[:, 3] - boxes[:, 1]
     ok = (w > 0) & (h > 0)
-    sx = torch.where(ok[:, None], (gx - boxes[:, :1]) / torch.where(ok, w, 1)[:, None], -1.0)
-    sy = torch.where(ok[:, None], (gy - boxes[:, 1:2]) / torch.where(ok, h, 1)[:, None], -1.0)
+    sx = np.where(ok[:, None], (gx - boxes[:, :1]) / np.where(ok, w, 1.0)[:, None], -1.0)
+    sy = np.where(ok[:, None], (gy - boxes[:, 1:2]) / np.where(ok, h, 1.0)[:, None], -1.0)
     inx = (sx >= 0) & (sx < 1)
     iny = (sy >= 0) & (sy < 1)
-    ix = (sx * mw).floor().clamp(0, mw - 1).long()
-    iy = (sy * mh).floor().clamp(0, mh - 1).long()
-    rows = torch.arange(p, device=boxes.device)[:, None, None]
+    ix = np.clip(np.floor(sx * mw), 0, mw - 1).astype(np.int64)
+    iy = np.clip(np.floor(sy * mh), 0, mh - 1).astype(np.int64)
+    rows = np.arange(p)[:, None, None]
     values = masks[rows, iy[:, :, None], ix[:, None, :]]                    # [P, G, G]
     return values & iny[:, :, None] & inx[:, None, :]
 
 
-def _as_bool_masks(masks: torch.Tensor) -> torch.Tensor:
-    masks = torch.as_tensor(masks)
-    return masks if masks.dtype == torch.bool else masks >= 0.5
+def _as_bool_masks(masks) -> np.ndarray:
+    masks = np.asarray(masks)
+    return masks if masks.dtype == bool else masks >= 0.5
 
 
-def paired_mask_iou(boxes_a: torch.Tensor, masks_a: torch.Tensor, boxes_b: torch.Tensor,
-                    masks_b: torch.Tensor, resolution: int = MASK_IOU_RESOLUTION) -> torch.Tensor:
-    """Mask IoU ``[P]`` of row ``k`` of ``a`` with row ``k`` of ``b``; box-frame masks ``[P, M, M]``
+def paired_mask_iou(boxes_a: np.ndarray, masks_a: np.ndarray, boxes_b: np.ndarray, masks_b: np.ndarray,
+                    resolution: int = MASK_IOU_RESOLUTION) -> np.ndarray:
+    """Mask IoU ``[P]`` (float64) of row ``k`` of ``a`` with row ``k`` of ``b``; box-frame masks ``[P, M, M]``
     (``M`` may differ between ``a`` and ``b``), sampled on a ``resolution^2`` grid over each union box."""
-    boxes_a = torch.as_tensor(boxes_a)
-    boxes_b = torch.as_tensor(boxes_b, dtype=boxes_a.dtype, device=boxes_a.device)
+    boxes_a, boxes_b = np.asarray(boxes_a, np.float64), np.asarray(boxes_b, np.float64)
     if boxes_a.shape[0] != boxes_b.shape[0]:
         raise ValueError(f"paired_mask_iou: {boxes_a.shape[0]} boxes in a but {boxes_b.shape[0]} in b")
-    p = boxes_a.shape[0]
-    if p == 0:
-        return torch.zeros(0, dtype=boxes_a.dtype, device=boxes_a.device)
+    if boxes_a.shape[0] == 0:
+        return np.zeros(0)
     masks_a, masks_b = _as_bool_masks(masks_a), _as_bool_masks(masks_b)
-    lo = torch.minimum(boxes_a[:, :2], boxes_b[:, :2])
-    hi = torch.maximum(boxes_a[:, 2:], boxes_b[:, 2:])
-    t = (torch.arange(resolution, dtype=boxes_a.dtype, device=boxes_a.device) + 0.5) / resolution
+    lo = np.minimum(boxes_a[:, :2], boxes_b[:, :2])
+    hi = np.maximum(boxes_a[:, 2:], boxes_b[:, 2:])
+    t = (np.arange(resolution, dtype=np.float64) + 0.5) / resolution
     gx = lo[:, :1] + t[None] * (hi[:, :1] - lo[:, :1])
     gy = lo[:, 1:] + t[None] * (hi[:, 1:] - lo[:, 1:])
     va = _sample_masks(boxes_a, masks_a, gx, gy)
     vb = _sample_masks(boxes_b, masks_b, gx, gy)
-    inter = (va & vb).sum((1, 2)).to(boxes_a.dtype)
-    union = (va | vb).sum((1, 2)).to(boxes_a.dtype)
-    return torch.where(union > 0, inter / union.clamp_min(1), torch.zeros_like(inter))
+    inter = (va & vb).sum((1, 2)).astype(np.float64)
+    union = (va | vb).sum((1, 2)).astype(np.float64)
+    return np.where(union > 0, inter / np.maximum(union, 1.0), 0.0)
 
 
-def mask_iou(boxes_a: torch.Tensor, masks_a: torch.Tensor, boxes_b: torch.Tensor, masks_b: torch.Tensor,
-             resolution: int = MASK_IOU_RESOLUTION) -> torch.Tensor:
-    """Pairwise mask IoU ``[N, M]``; only pairs whose boxes overlap are evaluated (others are 0)."""
-    boxes_a = torch.as_tensor(boxes_a)
+def mask_iou(boxes_a: np.ndarray, masks_a: np.ndarray, boxes_b: np.ndarray, masks_b: np.ndarray,
+             resolution: int = MASK_IOU_RESOLUTION) -> np.ndarray:
+    """Pairwise mask IoU ``[N, M]`` (float64); only pairs whose boxes overlap are evaluated (others are 0)."""
+    boxes_a, boxes_b = np.asarray(boxes_a, np.float64), np.asarray(boxes_b, np.float64)
     overlap = box_iou(boxes_a, boxes_b) > 0
-    out = torch.zeros(overlap.shape, dtype=boxes_a.dtype, device=boxes_a.device)
-    i, j = overlap.nonzero(as_tuple=True)
-    if i.numel():
-        out[i, j] = paired_mask_iou(boxes_a[i], torch.as_tensor(masks_a)[i], torch.as_tensor(boxes_b)[j],
-                                    torch.as_tensor(masks_b)[j], resolution)
+    out = np.zeros(overlap.shape)
+    i, j = np.nonzero(overlap)
+    if i.size:
+        out[i, j] = paired_mask_iou(boxes_a[i], np.asarray(masks_a)[i], boxes_b[j], np.asarray(masks_b)[j],
+                                    resolution)
     return out
 
 
@@ -165,8 +146,17 @@ def assign(allowed: np.ndarray, cost: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return rows[order], cols[order]
 
 
-def linear_assignment_np(cost: np.ndarray, threshold: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`linear_assignment` on a numpy ``cost [N, M]``, returning numpy int64 arrays."""
+def linear_assignment(cost, threshold: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Minimum-cost matching of rows to columns with no pair costing more than ``threshold``.
+
+    ``cost`` ``[N, M]`` (float array; ``+inf`` = forbidden, NaN is an error). Pairs above ``threshold``
+    are replaced by a prohibitive constant before ``scipy.optimize.linear_sum_assignment`` and dropped from
+    its result, so the matching maximises the number of admissible pairs, then minimises their total cost.
+    The solver only sees the parts of the problem where rows compete for columns (see :func:`assign`).
+
+    Returns int64 arrays ``(matches [K, 2] (row, col), unmatched_rows [N-K], unmatched_cols [M-K])``, each
+    sorted by row / index.
+    """
     c = np.asarray(cost, dtype=np.float64)
     if c.ndim != 2:
         raise ValueError(f"linear_assignment: cost must be a 2-D matrix, got shape {c.shape}")
@@ -180,20 +170,3 @@ def linear_assignment_np(cost: np.ndarray, threshold: float) -> tuple[np.ndarray
     free_rows[rows] = False
     free_cols[cols] = False
     return np.stack([rows, cols], axis=1), np.flatnonzero(free_rows), np.flatnonzero(free_cols)
-
-
-def linear_assignment(cost, threshold: float):
-    """Minimum-cost matching of rows to columns with no pair costing more than ``threshold``.
-
-    ``cost`` ``[N, M]`` (torch or numpy; ``+inf`` = forbidden, NaN is an error). Pairs above ``threshold``
-    are replaced by a prohibitive constant before ``scipy.optimize.linear_sum_assignment`` and dropped from
-    its result, so the matching maximises the number of admissible pairs, then minimises their total cost.
-    The solver only sees the parts of the problem where rows compete for columns (see :func:`assign`).
-
-    Returns ``(matches [K, 2] int64 (row, col), unmatched_rows [N-K] int64, unmatched_cols [M-K] int64)``
-    as torch tensors on the cost's device (numpy input: CPU), each sorted by row / index.
-    """
-    device = cost.device if isinstance(cost, torch.Tensor) else torch.device("cpu")
-    c = cost.detach().cpu().double().numpy() if isinstance(cost, torch.Tensor) else np.asarray(cost, float)
-    out = linear_assignment_np(c, threshold)
-    return tuple(torch.as_tensor(a, dtype=torch.int64, device=device) for a in out)

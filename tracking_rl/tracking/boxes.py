@@ -1,5 +1,4 @@
-"""Box format conversions (torch tensors or numpy arrays, any leading shape ``[..., 4]``; the result is of
-the input's kind).
+"""Box format conversions on numpy arrays of any leading shape ``[..., 4]``.
 
 * ``xyxy``: ``(x1, y1, x2, y2)`` = left, top, right, bottom in pixels (the tracker's input/output format);
 * ``xywh``: ``(left, top, width, height)`` (MOTChallenge files, :class:`~tracking_rl.data.tracks.Tracks`);
@@ -9,26 +8,21 @@ the input's kind).
 from __future__ import annotations
 
 import numpy as np
-import torch
 
 
-def _cat(parts, like):
-    return torch.cat(parts, -1) if isinstance(like, torch.Tensor) else np.concatenate(parts, -1)
-
-
-def xyxy_to_cxcywh(boxes):
+def xyxy_to_cxcywh(boxes: np.ndarray) -> np.ndarray:
     lo, hi = boxes[..., :2], boxes[..., 2:]
-    return _cat([(lo + hi) / 2, hi - lo], boxes)
+    return np.concatenate([(lo + hi) / 2, hi - lo], -1)
 
 
-def cxcywh_to_xyxy(boxes):
+def cxcywh_to_xyxy(boxes: np.ndarray) -> np.ndarray:
     centre, half = boxes[..., :2], boxes[..., 2:] / 2
-    return _cat([centre - half, centre + half], boxes)
+    return np.concatenate([centre - half, centre + half], -1)
 
 
-def xyxy_to_xywh(boxes):
-    return _cat([boxes[..., :2], boxes[..., 2:] - boxes[..., :2]], boxes)
+def xyxy_to_xywh(boxes: np.ndarray) -> np.ndarray:
+    return np.concatenate([boxes[..., :2], boxes[..., 2:] - boxes[..., :2]], -1)
 
 
-def xywh_to_xyxy(boxes):
-    return _cat([boxes[..., :2], boxes[..., :2] + boxes[..., 2:]], boxes)
+def xywh_to_xyxy(boxes: np.ndarray) -> np.ndarray:
+    return np.concatenate([boxes[..., :2], boxes[..., :2] + boxes[..., 2:]], -1)

@@ -19,7 +19,6 @@ second match, or at once on frame 1".
 from __future__ import annotations
 
 import numpy as np
-import torch
 
 from tracking_rl.tracking import features as F
 from tracking_rl.tracking.policy import (
@@ -67,9 +66,9 @@ class ByteTrackPolicy:
             fuse_score=self.fuse_score, min_hits=self.min_hits, activate_first_frame=True,
             report_lost=bool(report_lost))
 
-    def decide(self, kind: str, features: torch.Tensor) -> torch.Tensor:
-        device = features.device if isinstance(features, torch.Tensor) else torch.device("cpu")
-        f = features.detach().cpu().numpy() if isinstance(features, torch.Tensor) else np.asarray(features)
+    def decide(self, kind: str, features: np.ndarray) -> np.ndarray:
+        """int64 ``[n]`` actions for the feature rows ``[n, NUM_FEATURES]`` of one kind (see the module)."""
+        f = features
         if kind == MATCHED:
             actions = np.full(f.shape[0], int(MatchedAction.UPDATE))
         elif kind == UNMATCHED_TRACK:
@@ -80,14 +79,12 @@ class ByteTrackPolicy:
             actions = np.where(start, int(UnmatchedDetectionAction.START), int(UnmatchedDetectionAction.REJECT))
         else:
             raise ValueError(f"ByteTrackPolicy.decide: unknown decision kind {kind!r}")
-        return torch.from_numpy(actions.astype(np.int64)).to(device)
+        return actions.astype(np.int64, copy=False)
 
 
 class ByteTrackTracker(Tracker):
     """``Tracker`` driven by a :class:`ByteTrackPolicy` built from ``thresholds`` (its keyword arguments)."""
 
-    def __init__(self, width: float, height: float, *, motion=None, dtype: torch.dtype = torch.float64,
-                 device="cpu", **thresholds):
+    def __init__(self, width: float, height: float, *, motion=None, **thresholds):
         policy = ByteTrackPolicy(**thresholds)
-        super().__init__(width, height, policy, config=policy.tracker_config, motion=motion, dtype=dtype,
-                         device=device)
+        super().__init__(width, height, policy, config=policy.tracker_config, motion=motion)

@@ -30,8 +30,7 @@ detection's box when there is one, else the track's predicted box.
                              stage, 3 = tentative tracks); 0 otherwise
 ====  =====================  ==================================================================================
 
-The helpers below work on numpy float64 arrays (the tracker's per-frame form; a torch CPU tensor is
-accepted as input too). The tracker builds the columns of every track (:data:`TRACK_COLUMNS`,
+The helpers below work on numpy float64 arrays (the tracker's per-frame form). The tracker builds the columns of every track (:data:`TRACK_COLUMNS`,
 :func:`track_rows`) and of every detection (:data:`DETECTION_COLUMNS`, :func:`detection_rows`) once per
 frame; a decision's row is its track's row plus its detection's row (the two sets of columns are disjoint),
 then the columns of the pair or of the lone object (``BOX_IOU``, ``STAGE``, ...) and :func:`set_defaults`.
@@ -41,7 +40,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tracking_rl.tracking.association import box_iou_np
+from tracking_rl.tracking.association import box_iou
 from tracking_rl.tracking.state import TrackState
 
 FEATURE_NAMES = ("DET_SCORE", "BOX_IOU", "MASK_IOU", "HAS_MASK", "TRACK_AGE", "TIME_SINCE_UPDATE",
@@ -116,6 +115,6 @@ def detection_crowding(det_boxes: np.ndarray, threshold: float = CROWD_IOU,
     """``[N]``: for each detection, the number of *other* detections with IoU > ``threshold`` (``iou``:
     their IoU with each other, ``[N, N]``, if already computed)."""
     if iou is None:
-        iou = box_iou_np(np.asarray(det_boxes, dtype=np.float64), np.asarray(det_boxes, dtype=np.float64))
+        iou = box_iou(np.asarray(det_boxes, dtype=np.float64), np.asarray(det_boxes, dtype=np.float64))
     over = iou > threshold
     return (over.sum(-1) - over.diagonal()).astype(np.float64)   # not counting itself

@@ -22,17 +22,15 @@ Equations: ``x' = F x``, ``P' = F P F^T + Q`` with ``F = [[I, dt I], [0, I]]``; 
 ``z = [cx, cy, w, h]`` (``H = [I 0]``): ``S = P_zz + R``, ``K = P H^T S^-1``, ``x += K (z - H x)``,
 ``P -= K S K^T`` (then symmetrised).
 
-Every method takes a batch ``mean [T, 8]``, ``cov [T, 8, 8]`` and works on all rows at once (the tracker
-indexes the subset to update); no Python loop over tracks. The arithmetic is numpy float64: the ``*_np``
-methods take and return numpy arrays (what :class:`~tracking_rl.tracking.tracker.Tracker` calls: at a few
-to a few hundred tracks a numpy op costs ~1 us where a CPU torch op costs ~5-10 us); the methods without the
-suffix are the same on torch tensors (converted at the boundary; results in the input's dtype and device).
+Every method takes a batch ``mean [T, 8]``, ``cov [T, 8, 8]`` (numpy float64) and works on all rows at once
+(the tracker indexes the subset to update); no Python loop over tracks. The arithmetic is numpy float64, the
+form :class:`~tracking_rl.tracking.tracker.Tracker` works in: at a few to a few hundred tracks a numpy op
+costs ~1 us where a CPU torch op costs ~5-10 us.
 """
 
 from __future__ import annotations
 
 import numpy as np
-import torch
 
 from tracking_rl.tracking.boxes import cxcywh_to_xyxy
 
@@ -49,16 +47,6 @@ _OFF_I, _OFF_J = np.nonzero(~np.eye(MEASUREMENT_DIM, dtype=bool))     # off-diag
 _SIZE_OF_STATE = np.array([W, H, W, H, W, H, W, H])                    # the size that scales each component
 _SIZE_OF_MEASUREMENT = _SIZE_OF_STATE[:MEASUREMENT_DIM]
 _KEEP_SIZE_FIXED = np.array([1.0] * VW + [0.0, 0.0])                   # zeroes vw, vh
-
-
-def _np(x) -> np.ndarray:
-    if isinstance(x, torch.Tensor):
-        return x.detach().cpu().to(torch.float64).numpy()
-    return np.asarray(x, dtype=np.float64)
-
-
-def _torch(x: np.ndarray, like: torch.Tensor) -> torch.Tensor:
-    return torch.from_numpy(x).to(dtype=like.dtype, device=like.device)
 
 
 class KalmanBoxMotion:
@@ -81,7 +69,6 @@ class KalmanBoxMotion:
         self._initial_weights = self._weights(2, 10)
         self._process_weights = self._weights(1, 1)
 
-    # ------------------------------------------------------------------------------ numpy (the tracker's)
     def _noise_std(self, mean: np.ndarray, columns: np.ndarray, weights: np.ndarray) -> np.ndarray:
         """``weights * max(|s|, MIN_NOISE_SIZE)`` with ``s = mean[:, columns]`` (``w`` or ``h`` per column)."""
         return weights * np.maximum(np.abs(mean[:, columns]), MIN_NOISE_SIZE)
@@ -90,14 +77,14 @@ class KalmanBoxMotion:
         return np.array([position * self.std_weight_position] * MEASUREMENT_DIM
                         + [velocity * self.std_weight_velocity] * MEASUREMENT_DIM)
 
-    def initiate_np(self, measurement: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def initiate(self, measurement: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Measurements ``cxcywh [T, 4]`` -> ``mean [T, 8]`` (zero velocity), ``cov [T, 8, 8]``."""
         mean = np.concatenate([measurement, np.zeros_like(measurement)], axis=-1)
         std = self._noise_std(measurement, _SIZE_OF_STATE, self._initial_weights)
         return mean, (std * std)[:, :, None] * _EYE8
 
-    def predict_np(self, mean: np.ndarray, cov: np.ndarray,
-                   freeze_size: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def predict(self, mean: np.ndarray, cov: np.ndarray,
+                freeze_size: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """One step ahead for every row (new arrays). ``freeze_size`` (bool ``[T]``): rows whose size
         velocities ``vw, vh`` are zeroed first (ByteTrack does this for lost tracks, so a coasting box does
         not shrink to nothing)."""
@@ -106,17 +93,17 @@ class KalmanBoxMotion:
         q = self._noise_std(mean, _SIZE_OF_STATE, self._process_weights)
         return mean @ self._ft, self._f @ cov @ self._ft + (q * q)[:, :, None] * _EYE8
 
-    def project_np(self, mean: np.ndarray, cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def project(self, mean: np.ndarray, cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Predicted measurement ``[T, 4]`` and its covariance ``S = H P H^T + R`` ``[T, 4, 4]``."""
         r = self._noise_std(mean, _SIZE_OF_MEASUREMENT, self.std_weight_position)
         return mean[:, :MEASUREMENT_DIM], cov[:, :MEASUREMENT_DIM, :MEASUREMENT_DIM] + (r * r)[:, :, None] * _EYE4
 
-    def update_np(self, mean: np.ndarray, cov: np.ndarray,
-                  measurement: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def update(self, mean: np.ndarray, cov: np.ndarray,
+               measurement: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Correct every row with its measurement ``cxcywh [T, 4]`` (pass the matched subset); new arrays."""
         if mean.shape[0] == 0:
             return mean, cov
-        z_pred, s = self.project_np(mean, cov)
+        z_pred, s = self.project(mean, cov)
         pht = cov[:, :, :MEASUREMENT_DIM]                                         # P H^T [T, 8, 4]
         if s[:, _OFF_I, _OFF_J].any():
             gain = np.linalg.solve(s, pht.transpose(0, 2, 1)).transpose(0, 2, 1)  # K = P H^T S^-1 (S symmetric)
@@ -127,12 +114,12 @@ class KalmanBoxMotion:
         return mean, (cov + cov.transpose(0, 2, 1)) / 2
 
     @staticmethod
-    def boxes_xyxy_np(mean: np.ndarray) -> np.ndarray:
+    def boxes_xyxy(mean: np.ndarray) -> np.ndarray:
         """The state's box ``[T, 4]`` as ``x1, y1, x2, y2``."""
         return cxcywh_to_xyxy(mean[:, :MEASUREMENT_DIM])
 
     @staticmethod
-    def uncertainty_np(mean: np.ndarray, cov: np.ndarray) -> np.ndarray:
+    def uncertainty(mean: np.ndarray, cov: np.ndarray) -> np.ndarray:
         """Position uncertainty per track ``[T]``: ``sqrt(P_cx,cx + P_cy,cy) / sqrt(w h)``.
 
         The standard deviation of the centre (root of the trace of the position block) in units of the
@@ -142,37 +129,3 @@ class KalmanBoxMotion:
         trace = cov[:, CX, CX] + cov[:, CY, CY]
         size = np.maximum(np.sqrt(np.abs(mean[:, W]) * np.abs(mean[:, H])), 1e-6)
         return np.sqrt(trace) / size
-
-    # ------------------------------------------------------------------------------ torch wrappers
-    def initiate(self, measurement: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """:meth:`initiate_np` on tensors."""
-        mean, cov = self.initiate_np(_np(measurement))
-        return _torch(mean, measurement), _torch(cov, measurement)
-
-    def predict(self, mean: torch.Tensor, cov: torch.Tensor,
-                freeze_size: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
-        """:meth:`predict_np` on tensors."""
-        freeze = None if freeze_size is None else np.asarray(torch.as_tensor(freeze_size).cpu(), dtype=bool)
-        m, c = self.predict_np(_np(mean), _np(cov), freeze)
-        return _torch(m, mean), _torch(c, cov)
-
-    def project(self, mean: torch.Tensor, cov: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """:meth:`project_np` on tensors."""
-        z, s = self.project_np(_np(mean), _np(cov))
-        return _torch(z.copy(), mean), _torch(s, cov)
-
-    def update(self, mean: torch.Tensor, cov: torch.Tensor,
-               measurement: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """:meth:`update_np` on tensors."""
-        m, c = self.update_np(_np(mean), _np(cov), _np(measurement))
-        return _torch(m, mean), _torch(c, cov)
-
-    @staticmethod
-    def boxes_xyxy(mean: torch.Tensor) -> torch.Tensor:
-        """The state's box ``[T, 4]`` as ``x1, y1, x2, y2``."""
-        return cxcywh_to_xyxy(mean[:, :MEASUREMENT_DIM])
-
-    @staticmethod
-    def uncertainty(mean: torch.Tensor, cov: torch.Tensor) -> torch.Tensor:
-        """:meth:`uncertainty_np` on tensors."""
-        return _torch(KalmanBoxMotion.uncertainty_np(_np(mean), _np(cov)), mean)

@@ -11,8 +11,11 @@ Each frame the tracker forms three batches of candidate decisions and calls
 ``"unmatched_detection"``  detection left without a track              ``START=0``, ``REJECT=1``
 =========================  ==========================================  ==============================
 
-``features`` is a float tensor ``[n, NUM_FEATURES]`` laid out as in :mod:`~tracking_rl.tracking.features`;
-``actions`` must be ``[n]`` integers (a LongTensor, or anything ``torch.as_tensor`` takes) in ``{0, 1}``.
+``features`` is a float64 numpy array ``[n, NUM_FEATURES]`` laid out as in
+:mod:`~tracking_rl.tracking.features`; ``actions`` must be ``[n]`` integers in ``{0, 1}``, an int64 numpy
+array (:func:`check_actions` takes anything ``np.asarray`` turns into integers, and checks it once, where the
+actions enter the tracker). The whole tracker is numpy: torch appears only where the RL agent meets the
+TensorDict environment (:mod:`tracking_rl.mot.env`).
 A track whose pair is answered ``IGNORE_DETECTION`` is then asked about as an ``"unmatched_track"``; the
 ignored detection is discarded (it belonged to that track by association, so starting a track on it
 would duplicate the target).
@@ -20,7 +23,7 @@ would duplicate the target).
 A policy may also carry ``tracker_config`` (a :class:`~tracking_rl.tracking.tracker.TrackerConfig`): the
 association the tracker should run for it (e.g. ByteTrack's two stages); ``two_stage`` is read from it.
 A DQN agent is a policy whose ``decide`` runs a Q network on ``features`` (one head per kind, or the kind
-one-hot appended) and takes the arg-max / epsilon-greedy action.
+one-hot appended) and takes the arg-max / epsilon-greedy action (:class:`tracking_rl.mot.policy.QPolicy`).
 """
 
 from __future__ import annotations
@@ -29,7 +32,6 @@ import enum
 from typing import Protocol, runtime_checkable
 
 import numpy as np
-import torch
 
 MATCHED = "matched"
 UNMATCHED_TRACK = "unmatched_track"
@@ -59,7 +61,7 @@ NUM_ACTIONS = 2
 
 @runtime_checkable
 class Policy(Protocol):
-    def decide(self, kind: str, features: torch.Tensor) -> torch.Tensor: ...
+    def decide(self, kind: str, features: np.ndarray) -> np.ndarray: ...
 
 
 class ConstantPolicy:
@@ -70,27 +72,27 @@ class ConstantPolicy:
         self.actions = {MATCHED: int(matched), UNMATCHED_TRACK: int(unmatched_track),
                         UNMATCHED_DETECTION: int(unmatched_detection)}
 
-    def decide(self, kind: str, features: torch.Tensor) -> torch.Tensor:
-        return torch.full((features.shape[0],), self.actions[kind], dtype=torch.int64, device=features.device)
+    def decide(self, kind: str, features: np.ndarray) -> np.ndarray:
+        return np.full(features.shape[0], self.actions[kind], np.int64)
 
 
-def check_actions(kind: str, actions, n: int, device) -> torch.Tensor:
-    """``actions`` as int64 ``[n]`` on ``device``; ValueError naming ``kind`` if the shape or a value is wrong."""
+def check_actions(kind: str, actions, n: int) -> np.ndarray:
+    """``actions`` as a new int64 numpy array ``[n]``; ValueError naming ``kind`` if the type, the shape or a
+    value is wrong. Integer (or bool) arrays and lists are taken; a single value counts as ``[1]``."""
     if kind not in ACTIONS:
         raise ValueError(f"unknown decision kind {kind!r}, expected one of {DECISION_KINDS}")
-    if isinstance(actions, np.ndarray) and actions.dtype.kind in "iu" and actions.shape == (n,):
-        # the common numpy answer, checked in numpy (a few microseconds instead of a dozen torch calls)
-        if n and (actions.min() < 0 or actions.max() >= NUM_ACTIONS):
-            names = ", ".join(f"{m.name}={m.value}" for m in ACTIONS[kind])
-            raise ValueError(f"policy.decide({kind!r}) returned an action outside {{{names}}}")
-        return torch.from_numpy(actions.astype(np.int64, copy=False)).to(device)
-    a = torch.as_tensor(actions, device=device)
-    if a.dtype.is_floating_point or a.dtype.is_complex:
+    try:
+        a = np.asarray(actions)
+    except (TypeError, ValueError, RuntimeError) as err:
+        raise ValueError(f"policy.decide({kind!r}) returned {type(actions).__name__}, not an array of integers "
+                         f"({err})") from err
+    if a.dtype.kind not in "biu":
         raise ValueError(f"policy.decide({kind!r}) returned {a.dtype} actions, expected integers")
-    a = a.to(torch.int64).reshape(-1) if a.ndim <= 1 else a
+    if a.ndim <= 1:
+        a = a.reshape(-1)
     if a.shape != (n,):
         raise ValueError(f"policy.decide({kind!r}) returned shape {tuple(a.shape)}, expected ({n},)")
-    if n and ((a < 0) | (a >= NUM_ACTIONS)).any():
+    if n and (a.min() < 0 or a.max() >= NUM_ACTIONS):
         names = ", ".join(f"{m.name}={m.value}" for m in ACTIONS[kind])
         raise ValueError(f"policy.decide({kind!r}) returned an action outside {{{names}}}")
-    return a
+    return a.astype(np.int64)

@@ -5,7 +5,6 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 
 import numpy as np
-import torch
 
 from tracking_rl.data.tracks import Tracks, detections_from_tracks
 from tracking_rl.tracking.boxes import xyxy_to_xywh
@@ -49,9 +48,9 @@ def tracks_from_results(results) -> Tracks:
     frames, ids, boxes, scores = [], [], [], []
     for res in results:
         frames.append(np.full(len(res), res.frame, np.int64))
-        ids.append(res.ids.cpu().numpy())
-        boxes.append(xyxy_to_xywh(res.boxes).to(torch.float64).cpu().numpy())
-        scores.append(res.scores.to(torch.float64).cpu().numpy())
+        ids.append(res.ids)
+        boxes.append(xyxy_to_xywh(res.boxes))
+        scores.append(res.scores)
     if not frames:
         return Tracks.empty()
     return Tracks(frame=np.concatenate(frames), id=np.concatenate(ids), xywh=np.concatenate(boxes).reshape(-1, 4),

@@ -11,17 +11,16 @@ policy's decision, see :mod:`~tracking_rl.tracking.policy`)::
 
 Only TRACKED tracks updated on the current frame are reported as output.
 
-:class:`TrackTable` is the public form (torch tensors); the tracker works on :class:`TrackArrays`, the same
-fields as numpy arrays (float64), and converts at its boundary.
+:class:`TrackArrays` holds the tracks as parallel numpy arrays, the tracker's working form (it is numpy
+throughout; :attr:`~tracking_rl.tracking.tracker.Tracker.tracks` hands out a copy).
 """
 
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 
 import numpy as np
-import torch
 
 
 class TrackState(enum.IntEnum):
@@ -32,83 +31,20 @@ class TrackState(enum.IntEnum):
 
 
 @dataclass
-class TrackTable:
-    """The live tracks as parallel tensors, one row per track (``T`` rows).
+class TrackArrays:
+    """The live tracks as parallel numpy arrays, one row per track (``T`` rows).
 
     * ``id`` int64: track id (1, 2, ... in start order, never reused);
     * ``state`` int64: a :class:`TrackState` value;
-    * ``mean`` ``[T, 8]``, ``cov`` ``[T, 8, 8]``: Kalman state (:mod:`~tracking_rl.tracking.motion`);
+    * ``mean`` float64 ``[T, 8]``, ``cov`` ``[T, 8, 8]``: Kalman state (:mod:`~tracking_rl.tracking.motion`);
     * ``age`` int64: frames since the track started (0 on its first frame);
     * ``hits`` int64: frames with an update (the start counts as one);
     * ``hit_streak`` int64: consecutive updated frames up to the last one (0 after a coasted frame);
     * ``time_since_update`` int64: frames since the last update (0 right after one; the prediction adds 1);
-    * ``score`` float: confidence of the last detection used;
+    * ``score`` float64: confidence of the last detection used;
     * ``start_frame`` int64: frame the track started on;
     * ``mask`` bool ``[T, M, M]`` or ``None``: the last detection mask (box frame), ``has_mask`` bool ``[T]``.
     """
-
-    id: torch.Tensor
-    state: torch.Tensor
-    mean: torch.Tensor
-    cov: torch.Tensor
-    age: torch.Tensor
-    hits: torch.Tensor
-    hit_streak: torch.Tensor
-    time_since_update: torch.Tensor
-    score: torch.Tensor
-    start_frame: torch.Tensor
-    has_mask: torch.Tensor
-    mask: torch.Tensor | None = None
-
-    _PER_ROW = ("id", "state", "mean", "cov", "age", "hits", "hit_streak", "time_since_update", "score",
-                "start_frame", "has_mask")
-
-    @classmethod
-    def empty(cls, dtype=torch.float64, device="cpu") -> TrackTable:
-        long = dict(dtype=torch.int64, device=device)
-        real = dict(dtype=dtype, device=device)
-        return cls(id=torch.zeros(0, **long), state=torch.zeros(0, **long), mean=torch.zeros(0, 8, **real),
-                   cov=torch.zeros(0, 8, 8, **real), age=torch.zeros(0, **long), hits=torch.zeros(0, **long),
-                   hit_streak=torch.zeros(0, **long), time_since_update=torch.zeros(0, **long),
-                   score=torch.zeros(0, **real), start_frame=torch.zeros(0, **long),
-                   has_mask=torch.zeros(0, dtype=torch.bool, device=device), mask=None)
-
-    def __len__(self) -> int:
-        return self.id.shape[0]
-
-    def select(self, index) -> TrackTable:
-        """Rows ``index`` (bool mask or int indices) as a new table."""
-        kw = {f.name: getattr(self, f.name) for f in fields(self)}
-        for name in self._PER_ROW:
-            kw[name] = kw[name][index]
-        if self.mask is not None:
-            kw["mask"] = self.mask[index]
-        return TrackTable(**kw)
-
-    def cat(self, other: TrackTable) -> TrackTable:
-        """This table's rows followed by ``other``'s."""
-        kw = {name: torch.cat([getattr(self, name), getattr(other, name)]) for name in self._PER_ROW}
-        a, b = self.mask, other.mask
-        if a is None and b is None:
-            kw["mask"] = None
-        else:
-            size = (a if a is not None else b).shape[-2:]
-            if a is not None and b is not None and a.shape[-2:] != b.shape[-2:]:
-                raise ValueError(f"track masks are {tuple(a.shape[-2:])}, new masks {tuple(b.shape[-2:])}: "
-                                 "every frame must use the same mask size")
-            a = a if a is not None else torch.zeros(len(self), *size, dtype=torch.bool, device=self.id.device)
-            b = b if b is not None else torch.zeros(len(other), *size, dtype=torch.bool, device=self.id.device)
-            kw["mask"] = torch.cat([a, b])
-        return TrackTable(**kw)
-
-    def replace(self, **changes) -> TrackTable:
-        return replace(self, **changes)
-
-
-@dataclass
-class TrackArrays:
-    """:class:`TrackTable`'s fields as numpy arrays (reals float64, counters int64, ``has_mask`` bool,
-    ``mask`` bool ``[T, M, M]`` or ``None``): the tracker's working copy of its tracks."""
 
     id: np.ndarray
     state: np.ndarray
@@ -123,7 +59,8 @@ class TrackArrays:
     has_mask: np.ndarray
     mask: np.ndarray | None = None
 
-    _PER_ROW = TrackTable._PER_ROW
+    _PER_ROW = ("id", "state", "mean", "cov", "age", "hits", "hit_streak", "time_since_update", "score",
+                "start_frame", "has_mask")
     _INTS = ("id", "state", "age", "hits", "hit_streak", "time_since_update", "start_frame")
 
     @classmethod
@@ -157,22 +94,10 @@ class TrackArrays:
         b = b if b is not None else np.zeros((len(other), *size), bool)
         return TrackArrays(**kw, mask=np.concatenate([a, b]))
 
-    def to_table(self, dtype=torch.float64, device="cpu") -> TrackTable:
-        """A :class:`TrackTable` holding copies (later changes to these arrays do not reach it)."""
-        def t(x, dt):
-            return torch.from_numpy(np.array(x)).to(dtype=dt, device=device)
-
-        kw = {name: t(getattr(self, name), torch.int64) for name in self._INTS}
-        return TrackTable(**kw, mean=t(self.mean, dtype), cov=t(self.cov, dtype), score=t(self.score, dtype),
-                          has_mask=t(self.has_mask, torch.bool),
-                          mask=None if self.mask is None else t(self.mask, torch.bool))
-
-    @classmethod
-    def from_table(cls, table: TrackTable) -> TrackArrays:
-        def a(x, dt):
-            return np.array(x.detach().cpu().numpy(), dtype=dt)
-
-        kw = {name: a(getattr(table, name), np.int64) for name in cls._INTS}
-        return cls(**kw, mean=a(table.mean, np.float64), cov=a(table.cov, np.float64),
-                   score=a(table.score, np.float64), has_mask=a(table.has_mask, bool),
-                   mask=None if table.mask is None else a(table.mask, bool))
+    def copy(self) -> TrackArrays:
+        """A copy in the canonical dtypes (reals float64, counters int64, ``has_mask`` and ``mask`` bool): later
+        changes to either side do not reach the other."""
+        kw = {name: np.array(getattr(self, name), np.int64) for name in self._INTS}
+        return TrackArrays(**kw, mean=np.array(self.mean, np.float64), cov=np.array(self.cov, np.float64),
+                           score=np.array(self.score, np.float64), has_mask=np.array(self.has_mask, bool),
+                           mask=None if self.mask is None else np.array(self.mask, bool))

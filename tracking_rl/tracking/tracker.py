@@ -22,9 +22,11 @@ return value (``StopIteration.value``) is the :class:`FrameResult`. :meth:`Track
 changes only when a frame's last decision is answered, so a generator dropped half-way leaves the tracker
 as it was.
 
-Inputs and outputs are torch tensors (``dtype``, ``device`` of the tracker); inside a frame the small
-per-frame arithmetic runs on numpy float64 arrays (:class:`~tracking_rl.tracking.state.TrackArrays`), where
-an op on a few hundred numbers costs ~1 us instead of a CPU torch op's ~5-10 us.
+One data type throughout: numpy. Inputs are array-likes (``np.asarray`` of them, copied); features, actions,
+pending decisions, records, results and the track table (:class:`~tracking_rl.tracking.state.TrackArrays`)
+are numpy arrays, float64 reals and int64 indices, where an op on a few hundred numbers costs ~1 us instead
+of a CPU torch op's ~5-10 us. Torch appears only where the RL agent meets the TensorDict environment
+(:mod:`tracking_rl.mot.env`).
 
 Defined behaviours: ids start at 1 and are never reused, so a target that comes back after its track was
 terminated gets a new id; tentative tracks are not reported; a track's output box is the Kalman posterior
@@ -41,15 +43,9 @@ from collections.abc import Callable, Generator
 from dataclasses import dataclass
 
 import numpy as np
-import torch
 
 from tracking_rl.tracking import features as F
-from tracking_rl.tracking.association import (
-    assign,
-    box_iou_np,
-    mask_iou,
-    paired_mask_iou,
-)
+from tracking_rl.tracking.association import assign, box_iou, mask_iou, paired_mask_iou
 from tracking_rl.tracking.boxes import xyxy_to_cxcywh, xyxy_to_xywh
 from tracking_rl.tracking.motion import KalmanBoxMotion
 from tracking_rl.tracking.policy import (
@@ -61,7 +57,7 @@ from tracking_rl.tracking.policy import (
     UnmatchedTrackAction,
     check_actions,
 )
-from tracking_rl.tracking.state import TrackArrays, TrackState, TrackTable
+from tracking_rl.tracking.state import TrackArrays, TrackState
 
 TENTATIVE, TRACKED, LOST = int(TrackState.TENTATIVE), int(TrackState.TRACKED), int(TrackState.LOST)
 UPDATE, COAST = int(MatchedAction.UPDATE), int(UnmatchedTrackAction.COAST)
@@ -124,18 +120,18 @@ class TrackerConfig:
 class Decision:
     """One kind's batch of decisions on one frame (``n`` rows).
 
-    ``features [n, NUM_FEATURES]``, ``actions`` int64 ``[n]``; ``track_id`` int64 ``[n]`` (the track's id;
-    for an unmatched detection the id of the track it started, -1 if rejected); ``det_index`` int64 ``[n]``
-    (row of the frame's detections, -1 for an unmatched track); ``track_box [n, 4]`` the predicted xyxy box
-    (NaN for an unmatched detection).
+    numpy arrays: ``features`` float64 ``[n, NUM_FEATURES]``, ``actions`` int64 ``[n]``; ``track_id`` int64
+    ``[n]`` (the track's id; for an unmatched detection the id of the track it started, -1 if rejected);
+    ``det_index`` int64 ``[n]`` (row of the frame's detections, -1 for an unmatched track); ``track_box``
+    float64 ``[n, 4]`` the predicted xyxy box (NaN for an unmatched detection).
     """
 
     kind: str
-    features: torch.Tensor
-    actions: torch.Tensor
-    track_id: torch.Tensor
-    det_index: torch.Tensor
-    track_box: torch.Tensor
+    features: np.ndarray
+    actions: np.ndarray
+    track_id: np.ndarray
+    det_index: np.ndarray
+    track_box: np.ndarray
 
     def __len__(self) -> int:
         return self.actions.shape[0]
@@ -158,17 +154,19 @@ class DecisionRecord:
 
 @dataclass
 class FrameResult:
-    """The output tracks of one frame (``K`` rows, in id order) and its decision record."""
+    """The output tracks of one frame (``K`` rows, in id order) and its decision record: ``ids`` int64
+    ``[K]``, ``boxes`` float64 xyxy ``[K, 4]``, ``scores`` float64 ``[K]``, ``det_index`` int64 ``[K]`` (the
+    detection row each took on this frame, -1 for a coasted LOST track with ``report_lost``)."""
 
     frame: int
-    ids: torch.Tensor
-    boxes: torch.Tensor
-    scores: torch.Tensor
-    det_index: torch.Tensor
+    ids: np.ndarray
+    boxes: np.ndarray
+    scores: np.ndarray
+    det_index: np.ndarray
     record: DecisionRecord
 
     @property
-    def xywh(self) -> torch.Tensor:
+    def xywh(self) -> np.ndarray:
         return xyxy_to_xywh(self.boxes)
 
     def __len__(self) -> int:
@@ -180,18 +178,18 @@ class PendingDecision:
     """One kind's batch of decisions waiting for its actions (``n >= 1`` rows), yielded by
     :meth:`Tracker.decisions`.
 
-    ``features [n, NUM_FEATURES]`` (the tracker's dtype); ``track_id`` int64 ``[n]``: the track's id (-1 for
-    an unmatched detection); ``det_index`` int64 ``[n]``: row of this frame's detections (-1 for an
-    unmatched track); ``track_box`` float64 numpy ``[n, 4]``: the track's predicted xyxy box (NaN for an
-    unmatched detection), for whoever scores the decisions. Answer with ``generator.send(actions)``,
-    ``actions`` int64 ``[n]`` (tensor or array).
+    numpy arrays: ``features`` float64 ``[n, NUM_FEATURES]``; ``track_id`` int64 ``[n]``: the track's id (-1
+    for an unmatched detection); ``det_index`` int64 ``[n]``: row of this frame's detections (-1 for an
+    unmatched track); ``track_box`` float64 ``[n, 4]``: the track's predicted xyxy box (NaN for an unmatched
+    detection), for whoever scores the decisions. Answer with ``generator.send(actions)``, ``actions`` int64
+    ``[n]`` (checked by :func:`~tracking_rl.tracking.policy.check_actions`).
     """
 
     kind: str
-    features: torch.Tensor
-    track_id: torch.Tensor
-    det_index: torch.Tensor
-    track_box: np.ndarray | None = None
+    features: np.ndarray
+    track_id: np.ndarray
+    det_index: np.ndarray
+    track_box: np.ndarray
 
     def __len__(self) -> int:
         return self.features.shape[0]
@@ -200,7 +198,7 @@ class PendingDecision:
 FrameGenerator = Generator[PendingDecision, object, FrameResult]
 
 
-def answer_decisions(frame: FrameGenerator, decide: Callable[[str, torch.Tensor], object],
+def answer_decisions(frame: FrameGenerator, decide: Callable[[str, np.ndarray], object],
                      on_answer: Callable[[PendingDecision, object], None] | None = None) -> FrameResult:
     """Run a :meth:`Tracker.decisions` generator to its end, answering each batch with
     ``decide(kind, features)`` (and telling ``on_answer(pending, actions)``, e.g. a reward bookkeeper);
@@ -222,8 +220,6 @@ def answer_decisions(frame: FrameGenerator, decide: Callable[[str, torch.Tensor]
 def _as_float_array(x, name: str) -> np.ndarray:
     """A float64 numpy copy of ``x`` (a copy, so a caller reusing its buffer cannot change a pending frame)."""
     try:
-        if isinstance(x, torch.Tensor):
-            return x.detach().cpu().numpy().astype(np.float64)
         return np.array(x, dtype=np.float64)
     except (TypeError, ValueError, RuntimeError) as err:
         raise ValueError(f"Tracker: {name} is not an array of numbers ({err})") from err
@@ -233,12 +229,10 @@ class Tracker:
     """Multi-object tracker over ``width x height`` images; ``policy`` makes every life-cycle decision.
 
     ``config`` defaults to ``policy.tracker_config`` when the policy has one, else :class:`TrackerConfig()`.
-    ``dtype`` / ``device``: those of the output tensors (features, boxes, scores, the :attr:`tracks` table).
     """
 
     def __init__(self, width: float, height: float, policy, config: TrackerConfig | None = None,
-                 motion: KalmanBoxMotion | None = None, dtype: torch.dtype = torch.float64,
-                 device: str | torch.device = "cpu"):
+                 motion: KalmanBoxMotion | None = None):
         if not (float(width) > 0 and float(height) > 0):
             raise ValueError(f"Tracker: image size must be positive, got width={width!r}, height={height!r}")
         if not callable(getattr(policy, "decide", None)):
@@ -248,32 +242,29 @@ class Tracker:
         self.config = config if config is not None else (getattr(policy, "tracker_config", None)
                                                          or TrackerConfig())
         self.motion = motion if motion is not None else KalmanBoxMotion()
-        self.dtype, self.device = dtype, torch.device(device)
-        self._on_cpu = self.device.type == "cpu"
-        self._native = self._on_cpu and dtype == torch.float64   # outputs are the numpy arrays themselves
         self._version = 0
         self.reset()
 
     def reset(self) -> None:
         """Forget every track; the next frame is frame 1 and the next id is 1."""
         self._tracks = TrackArrays.empty()
-        self._table: TrackTable | None = None
+        self._snapshot: TrackArrays | None = None
         self.frame_id = 0
         self.next_id = 1
         self._version += 1
 
     @property
-    def tracks(self) -> TrackTable:
-        """The live tracks as a :class:`TrackTable` (a copy, made on first access after a frame; assign a
-        table to this attribute to replace the tracker's tracks)."""
-        if self._table is None:
-            self._table = self._tracks.to_table(self.dtype, self.device)
-        return self._table
+    def tracks(self) -> TrackArrays:
+        """The live tracks as :class:`TrackArrays` (a copy, made on first access after a frame; assign a
+        table to this attribute to replace the tracker's tracks with a copy of it)."""
+        if self._snapshot is None:
+            self._snapshot = self._tracks.copy()
+        return self._snapshot
 
     @tracks.setter
-    def tracks(self, table: TrackTable) -> None:
-        self._tracks = TrackArrays.from_table(table)
-        self._table = None
+    def tracks(self, table: TrackArrays) -> None:
+        self._tracks = table.copy()
+        self._snapshot = None
         self._version += 1
 
     @property
@@ -307,7 +298,7 @@ class Tracker:
             raise ValueError(f"{where}: box row {i} has x2 < x1 or y2 < y1: {boxes[i].tolist()} "
                              "(expected x1, y1, x2, y2)")
         if masks is not None:
-            masks = masks.detach().cpu().numpy() if isinstance(masks, torch.Tensor) else np.asarray(masks)
+            masks = np.asarray(masks)
             if masks.ndim != 3 or masks.shape[0] != n:
                 raise ValueError(f"{where}: masks has shape {tuple(masks.shape)}, expected [{n}, M, M]")
             masks = masks.copy() if masks.dtype == bool else masks >= 0.5
@@ -317,31 +308,20 @@ class Tracker:
                                  f"{tuple(known.shape[1:])}: every frame must use the same mask size")
         return boxes, scores, masks
 
-    def _real(self, x: np.ndarray) -> torch.Tensor:
-        """A fresh float64 numpy array as an output tensor (no copy for float64 on the CPU)."""
-        x = torch.from_numpy(x)
-        return x if self._native else x.to(dtype=self.dtype, device=self.device)
-
-    def _long(self, x: np.ndarray) -> torch.Tensor:
-        """A fresh int64 numpy array as an output tensor."""
-        x = torch.from_numpy(x)
-        return x if self._on_cpu else x.to(device=self.device)
-
-    def _ask(self, kind: str, features: np.ndarray, track_id: np.ndarray, det_index: np.ndarray,
+    @staticmethod
+    def _ask(kind: str, features: np.ndarray, track_id: np.ndarray, det_index: np.ndarray,
              track_box: np.ndarray):
         """Sub-generator of one kind: yields its :class:`PendingDecision` unless it has no rows; returns
-        ``(pending, actions int64 tensor, actions numpy)``."""
-        pending = PendingDecision(kind, self._real(features), self._long(track_id), self._long(det_index),
-                                  track_box)
+        ``(pending, actions)``, the actions as checked int64 ``[n]`` (the one check of the decision)."""
+        pending = PendingDecision(kind, features, track_id, det_index, track_box)
         n = features.shape[0]
         if n == 0:
-            return pending, torch.zeros(0, dtype=torch.int64, device=self.device), np.zeros(0, np.int64)
+            return pending, np.zeros(0, np.int64)
         actions = yield pending
         if actions is None:
             raise ValueError(f"Tracker.decisions: no actions for the {n} {kind!r} decision(s); answer a "
                              "pending decision with generator.send(actions), not next(generator)")
-        actions = check_actions(kind, actions, n, self.device)
-        return pending, actions, actions.cpu().numpy()
+        return pending, check_actions(kind, actions, n)
 
     @staticmethod
     def _match(sim: np.ndarray, rows: np.ndarray, cols: np.ndarray, minimum: float):
@@ -404,19 +384,18 @@ class Tracker:
         t, n = len(tr), boxes.shape[0]
 
         # (a) predict (new arrays: the stored tracks stay as they are until the frame is committed)
-        mean, cov = motion.predict_np(tr.mean, tr.cov, freeze_size=tr.state == LOST)
+        mean, cov = motion.predict(tr.mean, tr.cov, freeze_size=tr.state == LOST)
         age, tsu = tr.age + 1, tr.time_since_update + 1
-        pred_boxes = motion.boxes_xyxy_np(mean)
-        unc = motion.uncertainty_np(mean, cov)
+        pred_boxes = motion.boxes_xyxy(mean)
+        unc = motion.uncertainty(mean, cov)
 
         # (b) association; one IoU call gives the predicted boxes' and the detections' own IoU with the detections
-        iou_with_dets = box_iou_np(np.concatenate([pred_boxes, boxes]), boxes)
+        iou_with_dets = box_iou(np.concatenate([pred_boxes, boxes]), boxes)
         iou, det_iou = iou_with_dets[:t], iou_with_dets[t:]
         have_masks = masks is not None and tr.mask is not None and bool(tr.has_mask.any())
         sim_base = iou
         if have_masks and cfg.mask_weight > 0:
-            miou = mask_iou(torch.from_numpy(pred_boxes), torch.from_numpy(tr.mask), torch.from_numpy(boxes),
-                            torch.from_numpy(masks), cfg.mask_iou_resolution).numpy()
+            miou = mask_iou(pred_boxes, tr.mask, boxes, masks, cfg.mask_iou_resolution)
             sim_base = np.where(tr.has_mask[:, None], (1 - cfg.mask_weight) * iou + cfg.mask_weight * miou, iou)
         ti, di, stage = self._associate(sim_base, scores, tr.state)
 
@@ -429,12 +408,10 @@ class Tracker:
         feat_m[:, F.STAGE] = stage
         if have_masks and ti.size:
             valid = tr.has_mask[ti]
-            pm = paired_mask_iou(torch.from_numpy(pred_boxes[ti]), torch.from_numpy(tr.mask[ti]),
-                                 torch.from_numpy(boxes[di]), torch.from_numpy(masks[di]),
-                                 cfg.mask_iou_resolution).numpy()
+            pm = paired_mask_iou(pred_boxes[ti], tr.mask[ti], boxes[di], masks[di], cfg.mask_iou_resolution)
             feat_m[:, F.MASK_IOU] = np.where(valid, pm, -1.0)
             feat_m[:, F.HAS_MASK] = valid
-        ask_m, act_m, a_m = yield from self._ask(MATCHED, feat_m, tr.id[ti], di, pred_boxes[ti])
+        ask_m, a_m = yield from self._ask(MATCHED, feat_m, tr.id[ti], di, pred_boxes[ti])
         accepted = a_m == UPDATE
 
         # unmatched tracks (including those whose detection was ignored); ref box: the predicted box
@@ -447,8 +424,8 @@ class Tracker:
         feat_u[:, F.BORDER_DIST] = F.border_distance(pred_boxes[ut], W, H)
         feat_u[:, F.CROWDING] = F.crowding(iou_u)
         feat_u[:, F.BOX_SIZE] = F.box_size(pred_boxes[ut], W, H)
-        ask_u, act_u, a_u = yield from self._ask(UNMATCHED_TRACK, feat_u, tr.id[ut], np.full(ut.size, -1, np.int64),
-                                                    pred_boxes[ut])
+        ask_u, a_u = yield from self._ask(UNMATCHED_TRACK, feat_u, tr.id[ut], np.full(ut.size, -1, np.int64),
+                                          pred_boxes[ut])
 
         # unmatched detections (not in any candidate pair)
         free_d = np.ones(n, bool)
@@ -456,12 +433,12 @@ class Tracker:
         ud = np.flatnonzero(free_d)
         feat_d = F.set_defaults(det_rows[ud])
         feat_d[:, F.BOX_IOU] = iou[:, ud].max(0) if t else 0.0
-        ask_d, act_d, a_d = yield from self._ask(UNMATCHED_DETECTION, feat_d, np.full(ud.size, -1, np.int64), ud,
-                                                    np.full((ud.size, 4), np.nan))
+        ask_d, a_d = yield from self._ask(UNMATCHED_DETECTION, feat_d, np.full(ud.size, -1, np.int64), ud,
+                                          np.full((ud.size, 4), np.nan))
 
         # (e) apply: update
         up_t, up_d = ti[accepted], di[accepted]
-        mean[up_t], cov[up_t] = motion.update_np(mean[up_t], cov[up_t], xyxy_to_cxcywh(boxes[up_d]))
+        mean[up_t], cov[up_t] = motion.update(mean[up_t], cov[up_t], xyxy_to_cxcywh(boxes[up_d]))
         hits, streak, score, state = tr.hits.copy(), tr.hit_streak.copy(), tr.score.copy(), tr.state.copy()
         hits[up_t] += 1
         streak[up_t] += 1
@@ -494,7 +471,7 @@ class Tracker:
         new_ids = np.arange(self.next_id, self.next_id + k, dtype=np.int64)
         if k:
             confirmed = cfg.min_hits <= 1 or (cfg.activate_first_frame and frame == 1)
-            m0, c0 = motion.initiate_np(xyxy_to_cxcywh(boxes[start_d]))
+            m0, c0 = motion.initiate(xyxy_to_cxcywh(boxes[start_d]))
             zeros = np.zeros(k, np.int64)
             born = TrackArrays(
                 id=new_ids, state=np.full(k, TRACKED if confirmed else TENTATIVE, np.int64), mean=m0, cov=c0,
@@ -507,7 +484,7 @@ class Tracker:
         if self._version != version:
             raise RuntimeError(f"Tracker.decisions (frame {frame}): the tracker was reset or moved on to "
                                "another frame while this one waited for its decisions")
-        self._tracks, self._table = new, None
+        self._tracks, self._snapshot = new, None
         self.frame_id, self.next_id = frame, self.next_id + k
         self._version += 1
 
@@ -516,15 +493,14 @@ class Tracker:
         d_ids[a_d == START] = new_ids
         record = DecisionRecord(
             frame=frame,
-            matched=Decision(MATCHED, ask_m.features, act_m, ask_m.track_id, ask_m.det_index,
-                             self._real(pred_boxes[ti])),
-            unmatched_track=Decision(UNMATCHED_TRACK, ask_u.features, act_u, ask_u.track_id, ask_u.det_index,
-                                     self._real(pred_boxes[ut])),
-            unmatched_detection=Decision(UNMATCHED_DETECTION, ask_d.features, act_d, self._long(d_ids),
-                                         ask_d.det_index, self._real(np.full((ud.size, 4), np.nan))))
+            matched=Decision(MATCHED, ask_m.features, a_m, ask_m.track_id, ask_m.det_index, ask_m.track_box),
+            unmatched_track=Decision(UNMATCHED_TRACK, ask_u.features, a_u, ask_u.track_id, ask_u.det_index,
+                                     ask_u.track_box),
+            unmatched_detection=Decision(UNMATCHED_DETECTION, ask_d.features, a_d, d_ids, ask_d.det_index,
+                                         ask_d.track_box))
         reported = (new.state == TRACKED) & (new.time_since_update == 0)
         if cfg.report_lost:
             reported |= new.state == LOST
         out = np.flatnonzero(reported)
-        return FrameResult(frame=frame, ids=self._long(new.id[out]), boxes=self._real(motion.boxes_xyxy_np(
-            new.mean[out])), scores=self._real(new.score[out]), det_index=self._long(last_det[out]), record=record)
+        return FrameResult(frame=frame, ids=new.id[out], boxes=motion.boxes_xyxy(new.mean[out]),
+                           scores=new.score[out], det_index=last_det[out], record=record)

@@ -46,6 +46,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite, Unbounded
 
+from envs.uav_env import UAVTrackingEnv
 from tracking_rl.geometry.camera import Camera, footprint_corners, project
 from tracking_rl.transforms.base import ChainTransform
 
@@ -352,8 +353,6 @@ def bench_render(width: int = 128, height: int = 128, num_targets: int = 10, num
     ``num_frames`` frames (whole batches, after one warm-up), including geometry and the tensordict writes.
     Run: ``python -c "from tracking_rl.transforms.render import bench_render as b; print(b(128, 128, 10, 8192))"``.
     """
-    from envs.uav_env import UAVTrackingEnv
-
     batch = max(1, min(batch, num_frames))
     env = UAVTrackingEnv({"num_envs": batch, "targets": {"num": num_targets},
                           "camera": {"width": width, "height": height}}, seed=0)

@@ -1,0 +1,115 @@
+"""``ActorCriticAgent``: the DDPG family on a bounded continuous action (``algo=ddpg | td3 | per_ddpg``).
+
+A deterministic actor (``tanh`` onto the action bounds) and a Q critic with target copies. DDPG (Lillicrap et
+al., 2016) uses TorchRL's ``DDPGLoss``; TD3 (``algo.td3: true``, Fujimoto et al., 2018) its ``TD3Loss``: twin
+critics, target policy smoothing (``policy_noise``, ``noise_clip``) and delayed actor and target updates
+(``policy_delay``). Exploration adds Gaussian or Ornstein-Uhlenbeck noise (``algo.noise``). The agent acts in
+``[-1, 1]`` per axis; ``NormalizedActionTransform`` scales that to the task's physical bounds.
+"""
+from __future__ import annotations
+
+import torch
+from omegaconf import DictConfig
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModule, TensorDictSequential
+from torchrl.data import Bounded
+from torchrl.envs import EnvBase
+from torchrl.modules import AdditiveGaussianModule, OrnsteinUhlenbeckProcessModule, TanhModule
+from torchrl.objectives import DDPGLoss, TD3Loss
+
+from tracking_rl.agents.base import Agent, check_common, observation_dim
+from tracking_rl.agents.networks import QCritic, actor_trunk
+from tracking_rl.core import config as C
+from tracking_rl.core import schema as S
+from tracking_rl.transforms.scale_action import NormalizedActionTransform
+
+
+class ActorCriticAgent(Agent):
+    """Actor, critic(s), their targets and exploration noise; two optimizers, ``"actor"`` and ``"critic"``.
+
+    ``policy_delay``: the actor and the target networks are updated on every ``policy_delay``-th call (the
+    first, then every ``policy_delay``); 1 for DDPG, ``algo.policy_delay`` for TD3.
+    """
+
+    def __init__(self, cfg, policy, actor, loss, optimizers, exploration, *, policy_delay: int, value_key: str):
+        super().__init__(cfg, policy, actor, loss, optimizers, exploration)
+        self.policy_delay, self.value_key = int(policy_delay), value_key
+
+    @classmethod
+    def from_env(cls, cfg: DictConfig, env: EnvBase) -> "ActorCriticAgent":
+        action_spec = env.full_action_spec_unbatched["action"]
+        if not isinstance(action_spec, Bounded):
+            raise ValueError(f"algo={cfg.name} needs a bounded continuous action; the task gives {type(action_spec).__name__}")
+        obs_dim, act_dim, hidden = observation_dim(env), int(action_spec.shape[-1]), list(cfg.hidden)
+        actor = TensorDictSequential(
+            TensorDictModule(actor_trunk(obs_dim, act_dim, hidden), in_keys=["observation"], out_keys=["param"]),
+            TanhModule(in_keys=["param"], out_keys=["action"], spec=action_spec),
+        )
+        critic = TensorDictModule(QCritic(obs_dim, act_dim, hidden), in_keys=["observation", "action"],
+                                  out_keys=["state_action_value"])
+        if cfg.td3:
+            loss = TD3Loss(actor, critic, action_spec=action_spec, num_qvalue_nets=2, policy_noise=float(cfg.policy_noise),
+                           noise_clip=float(cfg.noise_clip), loss_function=cfg.loss_function)
+            critic_params, delay, value_key = loss.qvalue_network_params, int(cfg.policy_delay), "loss_qvalue"
+        else:
+            loss = DDPGLoss(actor, critic, delay_actor=True, delay_value=True, loss_function=cfg.loss_function)
+            critic_params, delay, value_key = loss.value_network_params, 1, "loss_value"
+        loss.make_value_estimator(gamma=float(cfg.gamma))
+        exploration = exploration_noise(cfg.noise, action_spec)
+        optimizers = {
+            "actor": torch.optim.Adam(loss.actor_network_params.flatten_keys().values(), lr=float(cfg.actor_lr)),
+            "critic": torch.optim.Adam(critic_params.flatten_keys().values(), lr=float(cfg.critic_lr)),
+        }
+        return cls(cfg, TensorDictSequential(actor, exploration), actor, loss, optimizers, exploration,
+                   policy_delay=delay, value_key=value_key)
+
+    @staticmethod
+    def action_adapter(levels) -> NormalizedActionTransform:
+        return NormalizedActionTransform()
+
+    @staticmethod
+    def check(cfg: DictConfig) -> None:
+        check_common(cfg)
+        C.greater_zero(cfg, "algo.actor_lr", "algo.critic_lr")
+        C.at_least_zero(cfg, "algo.policy_noise", "algo.noise_clip", "algo.noise.scale", "algo.noise.sigma_init",
+                        "algo.noise.sigma_end", "algo.noise.anneal_frames", "algo.noise.theta")
+        C.positive(cfg, "algo.policy_delay")
+        C.choice(cfg, "algo.noise.kind", S.NOISE_KINDS)
+
+    def update(self, batch: TensorDictBase) -> dict[str, float]:
+        """One critic step; on a delayed call (every ``policy_delay``-th) also the actor step and the target update.
+
+        As TorchRL's ``sota-implementations/td3``: a critic-only call computes the critic loss alone
+        (``value_loss``), so its log holds ``loss_value`` only. On the delayed calls the actor's loss reads the
+        critic through detached parameters, so one backward serves both. With ``algo.target.kind=hard`` the copy
+        interval counts the delayed calls. A prioritized buffer gets ``|delta|`` of the critic loss every call.
+        """
+        self._fresh(batch)
+        delayed = self.num_updates % self.policy_delay == 0
+        if delayed:
+            out = self.loss(batch)
+            value, actor = out[self.value_key], out["loss_actor"]
+            self._step(["critic", "actor"], value + actor)
+            logs = {"loss_value": value.item(), "loss_actor": actor.item()}
+        else:
+            value, meta = self.loss.value_loss(batch)
+            batch.set(self.loss.tensor_keys.priority, meta["td_error"].detach().max(0)[0])  # as TD3Loss.forward
+            self._step(["critic"], value)
+            logs = {"loss_value": value.item()}
+        self._priorities(batch)
+        if delayed:
+            self.target_updater.step()
+        self.num_updates += 1
+        return logs
+
+
+def exploration_noise(noise: DictConfig, action_spec: Bounded):
+    """``algo.noise``: Gaussian or Ornstein-Uhlenbeck noise on the actor's action, annealed over ``anneal_frames``."""
+    if noise.kind == "gaussian":
+        return AdditiveGaussianModule(action_spec, sigma_init=float(noise.sigma_init), sigma_end=float(noise.sigma_end),
+                                      annealing_num_steps=int(noise.anneal_frames), std=float(noise.scale), safe=True)
+    if noise.kind == "ou":
+        return OrnsteinUhlenbeckProcessModule(action_spec, eps_init=float(noise.sigma_init), eps_end=float(noise.sigma_end),
+                                              annealing_num_steps=int(noise.anneal_frames), sigma=float(noise.scale),
+                                              theta=float(noise.theta), safe=True)
+    raise C.ConfigError(f"algo.noise.kind: expected 'gaussian' or 'ou', got {noise.kind!r}")

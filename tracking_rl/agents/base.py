@@ -1,0 +1,125 @@
+"""``Agent``: what the training loop needs from an algorithm, whatever its family.
+
+An agent has a ``policy`` that explores (for the collector), an ``actor`` that acts greedily (for evaluation),
+its TorchRL ``loss`` (which owns the networks and their target copies), one optimizer per parameter group, a
+target updater and the exploration module whose schedule the loop steps. ``update(batch)`` is one gradient step.
+
+A family is chosen by the algo config's ``_target_`` (``tracking_rl/core/schema.py``: ``DQNAlgo`` ->
+:class:`~tracking_rl.agents.value.ValueAgent`, ``DDPGAlgo`` -> :class:`~tracking_rl.agents.actor_critic.ActorCriticAgent`);
+:func:`tracking_rl.agents.make_agent` builds it. A family also says how its action reaches a continuous-action
+task (:meth:`Agent.action_adapter`) and checks its own config keys (:meth:`Agent.check`).
+"""
+from __future__ import annotations
+
+import torch
+from omegaconf import DictConfig
+from tensordict import TensorDictBase
+from torchrl.envs import EnvBase, Transform
+from torchrl.objectives import HardUpdate, SoftUpdate
+
+from tracking_rl.core import config as C
+from tracking_rl.core import schema as S
+
+
+class Agent:
+    """The common part of every family: optimizer steps, PER priorities, checkpoints."""
+
+    def __init__(self, cfg: DictConfig, policy, actor, loss, optimizers: dict, exploration):
+        self.cfg = cfg
+        self.policy, self.actor, self.loss = policy, actor, loss
+        self.optimizers, self.exploration = optimizers, exploration
+        self.target_updater = target_updater(cfg, loss)
+        self.grad_clip = float(cfg.grad_clip)
+        self.num_updates = 0
+
+    # ------------------------------------------------------------------ the family's part
+    @classmethod
+    def from_env(cls, cfg: DictConfig, env: EnvBase) -> "Agent":
+        """Build the agent for ``env``'s observation and action specs."""
+        raise NotImplementedError
+
+    @staticmethod
+    def action_adapter(levels) -> Transform:
+        """The transform by which this family's action reaches a task with a continuous (bounded) action;
+        ``levels`` is the task's ``action_levels`` (per action axis)."""
+        raise NotImplementedError
+
+    @staticmethod
+    def check(cfg: DictConfig) -> None:
+        """Check the family's keys of ``cfg.algo`` (``ConfigError`` naming the key)."""
+
+    def update(self, batch: TensorDictBase) -> dict[str, float]:
+        """One gradient step on ``batch``; returns the losses it computed."""
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ shared steps
+    def _step(self, names: list[str], loss: torch.Tensor) -> None:
+        """Zero every optimizer, back-propagate ``loss``, clip and step the optimizers ``names``."""
+        for opt in self.optimizers.values():
+            opt.zero_grad(set_to_none=True)
+        loss.backward()
+        for name in names:
+            opt = self.optimizers[name]
+            if self.grad_clip:
+                params = [p for g in opt.param_groups for p in g["params"]]
+                torch.nn.utils.clip_grad_norm_(params, self.grad_clip)
+            opt.step()
+
+    @staticmethod
+    def _fresh(batch: TensorDictBase) -> None:
+        """A sampled batch may carry the ``td_error`` of an earlier update: the loss writes a fresh one."""
+        if "td_error" in batch.keys():
+            del batch["td_error"]
+
+    @staticmethod
+    def _priorities(batch: TensorDictBase) -> None:
+        """TorchRL's losses write the squared TD error; PER (Schaul et al., 2016) prioritises by ``|delta|``."""
+        if "td_error" in batch.keys():
+            batch.set("td_error", batch.get("td_error").detach().clamp(min=0).sqrt().reshape(batch.shape))
+
+    # ------------------------------------------------------------------ checkpoints
+    def state_dict(self) -> dict:
+        return {
+            "loss": self.loss.state_dict(),
+            "policy": self.policy.state_dict(),
+            "optimizers": {k: o.state_dict() for k, o in self.optimizers.items()},
+            "num_updates": self.num_updates,
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.loss.load_state_dict(state["loss"])
+        self.policy.load_state_dict(state["policy"])
+        for k, o in self.optimizers.items():
+            o.load_state_dict(state["optimizers"][k])
+        self.num_updates = int(state["num_updates"])
+
+
+def target_updater(cfg: DictConfig, loss):
+    """``algo.target``: Polyak averaging (``soft``, rate ``tau``) or a copy every ``interval`` calls (``hard``)."""
+    target = cfg.target
+    if target.kind == "soft":
+        return SoftUpdate(loss, tau=float(target.tau))
+    if target.kind == "hard":
+        return HardUpdate(loss, value_network_update_interval=int(target.interval))
+    raise C.ConfigError(f"algo.target.kind: expected 'soft' or 'hard', got {target.kind!r}")
+
+
+def observation_dim(env: EnvBase) -> int:
+    """The length of the task's flat ``observation`` vector."""
+    spec = env.observation_spec.get("observation", None)
+    if spec is None or spec.ndim - len(env.batch_size) != 1:
+        raise ValueError("the task must write a flat 'observation' vector for the agent")
+    return int(spec.shape[-1])
+
+
+def check_common(cfg: DictConfig) -> None:
+    """The keys every family has."""
+    C.in_unit(cfg, "algo.gamma", what="a discount in [0, 1]")
+    C.choice(cfg, "algo.loss_function", S.LOSS_FUNCTIONS)
+    C.greater_zero(cfg, "algo.grad_clip")
+    hidden = C.get(cfg, "algo.hidden")
+    C.need(len(hidden) >= 1 and all(h >= 1 for h in hidden), "algo.hidden", "a list of positive layer widths", hidden)
+    a = cfg.algo
+    C.choice(cfg, "algo.target.kind", S.TARGET_KINDS)
+    C.need(0.0 < a.target.tau <= 1.0, "algo.target.tau", "a Polyak rate in (0, 1]", a.target.tau)
+    C.positive(cfg, "algo.target.interval")

@@ -1,0 +1,145 @@
+"""``IBVSTask`` (``task=ibvs``): image-based visual servoing, keep one ground target centred in the image.
+
+The chain (``make_env``): the simulator (``envs.uav_env.UAVTrackingEnv``) -> perception (``perception=``:
+detections, masks, fusion) -> the IBVS state ``[e_x, e_y, e_a, de_x, de_y, de_a]`` -> the reward (seed eq. 9)
+-> the agent family's action adapter -> episode return and init tracking. The evaluation measures the true
+image error of the tracked target: convergence time, final error, lost rate, visibility.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+from omegaconf import OmegaConf
+from tensordict import TensorDictBase
+from torchrl.envs import Compose, InitTracker, RewardSum, TransformedEnv
+
+from envs.config import sim_config
+from envs.uav_env import UAVTrackingEnv
+from tracking_rl.core import config as C
+from tracking_rl.core.config import ConfigError
+from tracking_rl.tasks.base import Task, episode_metrics
+from tracking_rl.tasks.metrics import convergence_time, median, occlusion_intervals, visible_fraction
+from tracking_rl.tasks.perception import perception_transforms
+from tracking_rl.tasks.plots import plot_errors
+from tracking_rl.transforms.ibvs_reward import IBVSRewardTransform
+from tracking_rl.transforms.ibvs_state import IBVSStateTransform
+
+
+class IBVSTask(Task):
+    report_metrics = ("mean_return", "lost_rate", "convergence_time_median_s", "final_error_median")
+
+    # ------------------------------------------------------------------ config
+    def check(self) -> None:
+        cfg, t = self.cfg, self.cfg.task
+        C.greater_zero(cfg, "task.desired_area_frac")
+        C.need(len(t.action_levels) == 3 and all(v >= 2 for v in t.action_levels), "task.action_levels",
+               "three levels >= 2 (vx, vy, vz)", C.get(cfg, "task.action_levels"))
+        C.need("targets" in cfg.scene, "scene", f"a scene with ground targets for task={self.name} (scene=moving | "
+               "static | random_turns | crowd | occluders)", scene_name(cfg))
+        try:  # the simulator's own checks (envs.config.SimConfig.validate) before the env is built
+            sim_config(self.sim_node(int(cfg.env.num_envs)))
+        except ConfigError as err:  # the simulator names its keys env.*: targets and occluders come from scene=
+            msg = str(err)
+            for part in ("targets", "occluders"):
+                msg = msg.replace(f"env.{part}.", f"scene.{part}.")
+            raise ConfigError(msg) from err
+
+    def sim_node(self, num_envs: int) -> dict:
+        """The simulator's config: ``env`` with the scene's targets (and occluders) and the device."""
+        cfg = self.cfg
+        node = OmegaConf.to_container(cfg.env, resolve=True)
+        node["num_envs"] = num_envs
+        node["targets"] = OmegaConf.to_container(cfg.scene.targets, resolve=True)
+        if "occluders" in cfg.scene:
+            node["occluders"] = OmegaConf.to_container(cfg.scene.occluders, resolve=True)
+        node["device"] = cfg.device
+        return node
+
+    # ------------------------------------------------------------------ environment
+    def _make_env(self, num_envs: int, seed: int) -> TransformedEnv:
+        cfg, task = self.cfg, self.cfg.task
+        base = UAVTrackingEnv(self.sim_node(num_envs), seed=seed)
+        cam = base.camera
+        stages = perception_transforms(cfg.perception, base)
+        stages.append(IBVSStateTransform(cam.width, cam.height, base.cfg.dt, desired_area_frac=task.desired_area_frac))
+        stages.append(IBVSRewardTransform(cam.width, cam.height, base.cfg.uav.v_max_xy, lost_reward=task.lost_reward,
+                                          **task.reward))
+        stages += self.extra_stages(base)
+        stages.append(self.action_adapter(task.action_levels))
+        stages += [RewardSum(), InitTracker()]  # InitTracker: the OU exploration noise resets on is_init
+        return TransformedEnv(base, Compose(*stages))
+
+    def extra_stages(self, base: UAVTrackingEnv) -> list:
+        """Stages after the IBVS state and reward, before the action adapter (none here)."""
+        return []
+
+    def horizon(self, env) -> int:
+        return int(env.base_env.cfg.max_steps)
+
+    def env_state(self, env) -> dict:
+        return env.base_env.sim_state()
+
+    def load_env_state(self, env, state: dict | None) -> None:
+        if state is not None:
+            env.base_env.load_sim_state(state)
+
+    # ------------------------------------------------------------------ evaluation
+    def evaluate(self, actor, episodes: int | None = None, seed: int | None = None) -> tuple[dict, dict]:
+        episodes, seed = self._eval_counts(episodes, seed)
+        td, env = self.rollout(actor, episodes, seed)
+        metrics, traces, alive = episode_metrics(td)
+        base = env.base_env
+        cam, dt, horizon = base.camera, base.cfg.dt, base.cfg.max_steps
+        lengths = alive.sum(-1)
+        lost = (td.get(("next", "ibvs", "lost")).squeeze(-1) & alive).any(-1)
+        err = image_errors(td, cam.width, cam.height)
+        norm = err.norm(dim=-1)
+        conv = convergence_time(norm, alive, dt, threshold=float(self.cfg.eval.converge_threshold),
+                                hold_s=float(self.cfg.eval.converge_hold_s), horizon_steps=horizon)
+        last = (lengths - 1).clamp(min=0)
+        final_err = image_errors(td.get("next"), cam.width, cam.height).norm(dim=-1).gather(1, last[:, None]).squeeze(1)
+        metrics.update(
+            lost_rate=float(lost.float().mean()),
+            convergence_time_median_s=median(conv),
+            converged_rate=float((conv < horizon * dt).float().mean()),
+            final_error_median=median(final_err),
+            mean_error=float((norm * alive).sum() / alive.sum()),
+        )
+        # checkpoints from before the occlusion task have no eval.visible_threshold: its default applies
+        threshold = float(OmegaConf.select(self.cfg, "eval.visible_threshold", default=0.5))
+        metrics.update(visibility_metrics(td, alive, dt, threshold))
+        traces.update(time=torch.arange(norm.shape[1]) * dt, error=err, alive=alive, convergence=conv)
+        return metrics, traces
+
+    def plots(self, traces: dict, out: Path, title: str) -> list[Path]:
+        return [plot_errors(traces, out / "errors.png", title=f"{title}: normalised image error (held-out episodes)")]
+
+
+def scene_name(cfg) -> str:
+    return OmegaConf.select(cfg, "scene.name", default=None) or "the selected scene"
+
+
+def image_errors(td: TensorDictBase, width: int, height: int, key=("truth", "centre")) -> torch.Tensor:
+    """Normalised image error ``[E, S, 2]`` of the tracked target's true box centre."""
+    c = td.get(key)[..., 0, :]
+    return torch.stack([(c[..., 0] - width / 2) / (width / 2), (c[..., 1] - height / 2) / (height / 2)], -1)
+
+
+def visibility_metrics(td: TensorDictBase, alive: torch.Tensor, dt: float, threshold: float) -> dict:
+    """``visible_fraction``, ``occlusion_events`` (mean per episode) and ``mean_occlusion_s`` of the tracked target.
+
+    Visible: ``("truth", "visible")`` (in view and not behind an occluder) at least ``threshold``. Occluded: not
+    visible while at least ``threshold`` of it is in view and part of it is behind a disc, i.e. hidden by an
+    occluder rather than by the image border. ``mean_occlusion_s`` is the mean length of an occlusion (0 if none).
+    """
+    truth = td.get(("next", "truth"))
+    visible = truth.get("visible")[..., 0] >= threshold
+    occluded = ~visible & (truth.get("in_view")[..., 0] >= threshold) & (truth.get("occluded")[..., 0] > 0)
+    events, frames = occlusion_intervals(occluded, alive)
+    n = int(events.sum())
+    return {
+        "visible_fraction": float(visible_fraction(visible, alive).mean()),
+        "occlusion_events": float(events.float().mean()),
+        "mean_occlusion_s": float(frames.sum()) * dt / n if n else 0.0,
+    }
