@@ -9,9 +9,11 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-from tracking_rl.geometry.camera import Camera
+from omegaconf import OmegaConf
+
 from envs.dynamics import MOTION_MODELS
 from tracking_rl.core.config import ConfigError
+from tracking_rl.geometry.camera import Camera
 
 
 def requirement(prefix: str):
@@ -159,8 +161,6 @@ def build_dataclass(cls, node: Mapping[str, Any] | None, prefix: str, convert=No
 def as_container(node):
     """An OmegaConf node as a plain container (other values unchanged)."""
     if node is not None and hasattr(node, "items") and not isinstance(node, dict):
-        from omegaconf import OmegaConf
-
         return OmegaConf.to_container(node, resolve=True)
     return node
 

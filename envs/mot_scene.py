@@ -34,8 +34,8 @@ import numpy as np
 import torch
 
 from envs.config import ConfigError, as_container, build_dataclass, requirement
-from tracking_rl.data.tracks import Tracks
 from tracking_rl.data.sequence import Sequence
+from tracking_rl.data.tracks import Tracks
 
 PREFIX = "scene.mot"
 

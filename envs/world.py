@@ -8,9 +8,19 @@ from __future__ import annotations
 
 import torch
 
-from tracking_rl.geometry.camera import backproject_to_ground, footprint_corners, project, project_boxes
 from envs.config import SimConfig
-from envs.dynamics import MOTION_MODELS, point_mass_step, target_step, uav_velocity_update
+from envs.dynamics import (
+    MOTION_MODELS,
+    point_mass_step,
+    target_step,
+    uav_velocity_update,
+)
+from tracking_rl.geometry.camera import (
+    backproject_to_ground,
+    footprint_corners,
+    project,
+    project_boxes,
+)
 from tracking_rl.geometry.occlusion import is_occluded
 
 #: footprint sample grid (along length x width) for the occluded fraction of a target

@@ -68,7 +68,7 @@ def test_quick_report_has_every_key(quick_report, capsys):
             assert _positive(row["frames_per_s_128x128"]) and _positive(row["latency_ms_640x480"]), (n, part)
 
     assert set(report["train"]) == {"dddqn", "td3"}
-    assert report["train"]["dddqn"]["family"] == "dqn" and report["train"]["td3"]["family"] == "ddpg"
+    assert report["train"]["dddqn"]["agent"] == "ValueAgent" and report["train"]["td3"]["agent"] == "ActorCriticAgent"
     for algo, row in report["train"].items():
         assert row["frames"] == 400
         for key in ("run_s", "frames_per_s", "updates", "update_s", "updates_per_s", "eval_s"):

@@ -146,7 +146,7 @@ def test_mot_dddqn_keeps_the_frames_it_trained(compose):
 # ------------------------------------------------------------------ 8. the task's own scene
 def test_task_mot_brings_its_scene_and_the_command_line_wins(compose):
     cfg = compose("task=mot")
-    assert cfg.scene.name == "table4" and cfg.algo.family == "dqn"
+    assert cfg.scene.name == "table4" and cfg.algo._target_ == "tracking_rl.agents.value.ValueAgent"
     validate(cfg)
     assert compose("task=mot", "scene=mot_crowd").scene.name == "mot_crowd"
     assert compose("scene=mot_crowd", "task=mot").scene.name == "mot_crowd"

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import os
 import platform
 import sys
@@ -41,9 +42,22 @@ import time
 from pathlib import Path
 from typing import Callable, Sequence
 
+import tensordict
 import torch
+import torchrl
 
+import tracking_rl.experiment.training as train_mod
+from tracking_rl.agents import agent_class
+from tracking_rl.agents.networks import q_net
 from tracking_rl.core import atomic
+from tracking_rl.mot.policy import OBS_DIM, QPolicy, encode
+from tracking_rl.perception.dataset import render_dataset
+from tracking_rl.perception.nano_predictor import NanoPredictor
+from tracking_rl.tasks import make_env
+from tracking_rl.tasks.gymnasium import compose_config
+from tracking_rl.tracking import ByteTrackPolicy, ByteTrackTracker, Tracker, run_tracker
+from tracking_rl.tracking.policy import DECISION_KINDS
+from tracking_rl.transforms.render import bench_render
 
 DEFAULT_SIZES = (1, 64, 1024)
 RENDER_SIZES = ((128, 128), (640, 480))
@@ -53,8 +67,6 @@ TRACK_TARGETS = (10, 30, 100)
 
 
 def compose(overrides: Sequence[str] = ()):
-    from tracking_rl.tasks.gymnasium import compose_config
-
     return compose_config(overrides)
 
 
@@ -75,8 +87,6 @@ def _rate(fn: Callable[[], None], items_per_call: int, min_time: float, warmup: 
 # ---------------------------------------------------------------------------------------------- environment
 def bench_env(num_envs: int, min_time: float, overrides: Sequence[str] = ()) -> dict:
     """Steps/s (env steps: one per environment per batched step) of the raw world and of the full chain."""
-    from tracking_rl.tasks import make_env
-
     cfg = compose(["perception=oracle", "algo=td3", *overrides])
     env = make_env(cfg, num_envs=num_envs, seed=0)
     gen = torch.Generator().manual_seed(0)
@@ -171,49 +181,20 @@ class _TimedPolicy:
         return out
 
 
-class _StandInQPolicy:
-    """Stand-in for ``tracking_rl.mot.policy.QPolicy`` (used only if that module is missing): the 16
-    features and a one-hot of the kind as float32, the Q network under ``inference_mode``, arg-max."""
-
-    def __init__(self, net):
-        self.net = net
-
-    @staticmethod
-    def encode(kind, features):
-        from tracking_rl.tracking.policy import DECISION_KINDS
-
-        x = torch.zeros(features.shape[0], features.shape[1] + len(DECISION_KINDS))
-        x[:, :features.shape[1]] = features
-        x[:, features.shape[1] + DECISION_KINDS.index(kind)] = 1.0
-        return x
-
-    def decide(self, kind, features):
-        with torch.inference_mode():
-            return self.net(self.encode(kind, features)).argmax(1)
-
-
 def cloned_q_policy(sequences, steps: int, seed: int = 0):
-    """``(policy, name)``: ``QPolicy`` (``tracking_rl.mot.policy``; a stand-in if it is missing) over the
+    """``(policy, name)``: ``QPolicy`` (``tracking_rl.mot.policy``) over the
     DDDQN network the agents use (``q_net(19, 2, [128, 128], dueling=True)``: trunk 19-128-128, V and A
     heads), float32, fitted for ``steps`` Adam steps to ByteTrack's decisions on ``sequences`` (behaviour
     cloning, the arg-max of Q as the class), so that its track table is as large as a sensible agent's; an
     untrained network tends to keep or drop everything, which would time a different table."""
-    from tracking_rl.agents.networks import q_net
-    from tracking_rl.tracking import ByteTrackTracker, run_tracker
-    from tracking_rl.tracking.policy import DECISION_KINDS
-
-    try:
-        from tracking_rl.mot.policy import OBS_DIM, QPolicy, encode
-        name = "tracking_rl.mot.policy.QPolicy"
-    except ImportError:
-        QPolicy, encode, OBS_DIM, name = _StandInQPolicy, _StandInQPolicy.encode, 19, "stand-in (bench.py)"
+    name = "tracking_rl.mot.policy.QPolicy"
     records = []
     for dets in sequences:
         run_tracker(ByteTrackTracker(1920, 1080), dets, records=records)
     data = {}
     for kind in DECISION_KINDS:
         x = torch.cat([encode(kind, r[kind].features) for r in records])
-        y = torch.cat([r[kind].actions for r in records])
+        y = torch.cat([torch.from_numpy(r[kind].actions) for r in records])  # the tracker's records are numpy
         data[kind] = (x, y)
     g = torch.Generator().manual_seed(seed)
     torch.manual_seed(seed)
@@ -233,8 +214,6 @@ def cloned_q_policy(sequences, steps: int, seed: int = 0):
 
 def _play(tracker, dets):
     """Mean per frame over one pass of ``dets``: decisions per kind, tracks in the table, rows of output."""
-    from tracking_rl.tracking.policy import DECISION_KINDS
-
     tracker.reset()
     counts = dict.fromkeys(DECISION_KINDS, 0)
     tracks = 0
@@ -252,9 +231,6 @@ def _play(tracker, dets):
 def bench_tracking(min_time: float, quick: bool) -> dict:
     """Per target count: a whole ``Tracker.step`` (prediction, association, features, the policy's
     decisions, updates) with ByteTrack's rules and with the Q-network agent, on :func:`synthetic_detections`."""
-    from tracking_rl.tracking import ByteTrackPolicy, Tracker
-    from tracking_rl.tracking.policy import DECISION_KINDS
-
     frames = 30 if quick else 200
     sequences = {n: synthetic_detections(n, frames, seed=n) for n in TRACK_TARGETS}
     agent, agent_name = cloned_q_policy(list(sequences.values()), steps=30 if quick else 300)
@@ -299,9 +275,6 @@ def bench_tracking(min_time: float, quick: bool) -> dict:
 
 # ---------------------------------------------------------------------------------------------- perception
 def bench_perception(min_time: float, quick: bool, threads: int) -> dict:
-    from tracking_rl.perception.dataset import render_dataset
-    from tracking_rl.perception.nano_predictor import NanoPredictor
-
     batch = 8 if quick else 64
     small = render_dataset(batch, 128, 128, seed=7, targets=(4, 10)).images
     large = render_dataset(1, 640, 480, seed=8, targets=(4, 10)).images
@@ -322,13 +295,6 @@ def bench_perception(min_time: float, quick: bool, threads: int) -> dict:
 # ---------------------------------------------------------------------------------------------- renderer
 def bench_render_sizes(min_time: float, quick: bool) -> dict:
     out: dict = {"num_targets": RENDER_TARGETS}
-    try:
-        from tracking_rl.transforms.render import bench_render
-    except Exception as err:  # the renderer is optional / may be under construction
-        for w, h in RENDER_SIZES:
-            out[f"{w}x{h}"] = None
-        out["note"] = f"tracking_rl.transforms.render.bench_render unavailable: {type(err).__name__}: {err}"
-        return out
     notes = []
     for w, h in RENDER_SIZES:
         key = f"{w}x{h}"
@@ -361,9 +327,6 @@ def train_overrides(algo: str, quick: bool, threads: int) -> list[str]:
 
 def bench_train(algo: str, quick: bool, threads: int) -> dict:
     """Wall-clock throughput of one short ``train()`` run; updates/s from the time inside ``agent.update``."""
-    import tracking_rl.experiment.training as train_mod
-    from tracking_rl.agents import agent_class
-
     cfg = compose(train_overrides(algo, quick, threads))
     timers = {"update_s": 0.0, "updates": 0, "eval_s": 0.0}
     make_agent, make_task = train_mod.make_agent, train_mod.make_task
@@ -440,9 +403,6 @@ def threading_probe(threads: int, reps: int = 20) -> dict:
 
 
 def machine_info(threads: int) -> dict:
-    import tensordict
-    import torchrl
-
     probe = threading_probe(threads)
     warnings = []
     slow, fast = probe[f"sin4096_us_{threads}_threads"], probe["sin4096_us_1_threads"]
@@ -489,8 +449,6 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 
 def run(args: argparse.Namespace) -> dict:
-    import logging
-
     import torchrl  # noqa: F401  (its import sets the level of its logger: import first, then quieten it)
 
     logging.getLogger("torchrl").setLevel(logging.WARNING)  # its INFO lines go to stdout, which is the JSON's

@@ -24,7 +24,12 @@ from tracking_rl.core.config import run_dir
 from tracking_rl.core.errors import user_errors
 from tracking_rl.core.rundir import open_run
 from tracking_rl.experiment import checkpoint as ckpt
-from tracking_rl.experiment.policies import EVAL_ONLY, EVAL_OUTPUTS, load_agent, merged_config
+from tracking_rl.experiment.policies import (
+    EVAL_ONLY,
+    EVAL_OUTPUTS,
+    load_agent,
+    merged_config,
+)
 from tracking_rl.experiment.validate import validate
 from tracking_rl.tasks import make_task
 

@@ -13,10 +13,14 @@ import csv
 import math
 from pathlib import Path
 
+import matplotlib
 import yaml
 
 from tracking_rl.core import atomic
 from tracking_rl.experiment.report import _select
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402  (after choosing the backend)
 
 
 def load_runs(root: Path, key: str, group: str) -> dict[str, list[dict[int, float]]]:
@@ -44,10 +48,6 @@ def summarise(runs: list[dict[int, float]]) -> list[tuple[int, float, float, flo
 
 
 def plot(root: Path, key: str = "train_return", group: str = "algo.name") -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
     groups = load_runs(root, key, group)
     if not groups:

@@ -22,15 +22,34 @@ import logging
 from pathlib import Path
 
 import hydra
+from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, ListConfig
 
 import tracking_rl.core.schema  # noqa: F401  (registers the config schema)
-from envs.config import ConfigError
 from tracking_rl.core import atomic
-from tracking_rl.core.config import run_dir
+from tracking_rl.core.config import ConfigError, run_dir
+from tracking_rl.core.errors import user_errors
+from tracking_rl.core.rundir import open_run
+from tracking_rl.data.mot import (
+    SeqInfo,
+    write_mot_det,
+    write_mot_gt,
+    write_mot_results,
+    write_seqinfo,
+)
+from tracking_rl.experiment import checkpoint as ckpt
+from tracking_rl.experiment.policies import (
+    EVAL_ONLY,
+    EVAL_OUTPUTS,
+    load_agent,
+    merged_config,
+)
 from tracking_rl.experiment.validate import validate
 from tracking_rl.mot.evaluation import TRACKERS, run_tracker_on, score
+from tracking_rl.mot.metrics import motmetrics_overall
 from tracking_rl.mot.sources import data_config, eval_sequences
+from tracking_rl.tasks import task_class
+from tracking_rl.tasks.mot import MOTTask
 
 log = logging.getLogger("tracking_rl.mot_evaluate")
 HEADLINE = ("HOTA", "DetA", "AssA", "MOTA", "MOTP", "IDF1", "IDSW", "Frag", "FP", "FN", "decision_accuracy",
@@ -46,8 +65,6 @@ def tracker_names(value) -> list[str]:
 
 
 def write_sequences(sequences, out: Path) -> None:
-    from tracking_rl.data.mot import SeqInfo, write_mot_det, write_mot_gt, write_seqinfo
-
     for seq in sequences:
         d = out / seq.name
         (d / "gt").mkdir(parents=True, exist_ok=True)
@@ -74,13 +91,11 @@ def evaluate(cfg: DictConfig, out: Path, overrides: list[str] | None = None) -> 
     if "rl" in names:
         if not cfg.get("checkpoint"):
             raise ConfigError("checkpoint: tracker=rl needs a trained agent (checkpoint=outputs/.../checkpoints/final.pt)")
-        from tracking_rl.experiment import checkpoint as ckpt
-        from tracking_rl.experiment.policies import EVAL_ONLY, load_agent, merged_config
 
         payload = ckpt.load(cfg.checkpoint)
         keep = [o for o in (overrides or []) if not o.startswith((*EVAL_ONLY, "tracker"))]
         rl_cfg = merged_config(payload["config"], cfg, keep)
-        if rl_cfg.task.name != "mot":
+        if not issubclass(task_class(rl_cfg), MOTTask):
             raise ConfigError(f"checkpoint: {cfg.checkpoint} was trained on task={rl_cfg.task.name}, not mot")
         agent, rl_cfg = load_agent(cfg.checkpoint, rl_cfg, payload)
         actor = agent.actor
@@ -90,15 +105,12 @@ def evaluate(cfg: DictConfig, out: Path, overrides: list[str] | None = None) -> 
     results = {}
     for name in names:
         preds, stats = run_tracker_on(rl_cfg if name == "rl" else cfg, name, sequences, actor)
-        from tracking_rl.data.mot import write_mot_results
 
         (out / name).mkdir(parents=True, exist_ok=True)
         for seq_name, tracks in preds.items():
             write_mot_results(out / name / f"{seq_name}.txt", tracks)
         results[name] = score(sequences, preds, stats)
         if cfg.get("motmetrics", True):
-            from tracking_rl.mot.metrics import motmetrics_overall
-
             results[name].update(motmetrics_overall(sequences, preds))
         log.info("%s: %s", name, {k: results[name].get(k) for k in HEADLINE})
     flat = results[names[0]] if len(names) == 1 else {f"{n}/{k}": v for n, r in results.items() for k, v in r.items()}
@@ -109,12 +121,6 @@ def evaluate(cfg: DictConfig, out: Path, overrides: list[str] | None = None) -> 
 
 @hydra.main(config_path="../conf", config_name="mot_evaluate", version_base="1.3")
 def main(cfg: DictConfig) -> float:
-    from hydra.core.hydra_config import HydraConfig
-
-    from tracking_rl.experiment.policies import EVAL_OUTPUTS
-    from tracking_rl.core.errors import user_errors
-    from tracking_rl.core.rundir import open_run
-
     with user_errors():
         validate(cfg)
     with user_errors(), open_run(run_dir(), cfg, outputs=EVAL_OUTPUTS, overwrite=bool(cfg.get("overwrite", False))) as out:

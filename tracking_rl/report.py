@@ -26,8 +26,8 @@ def main(cfg: DictConfig) -> None:
     with user_errors():
         if not rep.dir:
             raise ValueError("report.dir: expected a run or sweep directory (report.dir=outputs/sweeps/<sweep>)")
-        group_by, metrics = list(rep.group_by), list(rep.metrics)
-        rows = write_report(Path(hydra.utils.to_absolute_path(rep.dir)), group_by, metrics)
+        group_by = list(rep.group_by)
+        rows, metrics = write_report(Path(hydra.utils.to_absolute_path(rep.dir)), group_by, rep.metrics)
     log.info("\n%s", to_markdown(rows, group_by, metrics))
 
 

@@ -14,7 +14,11 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule, TensorDictSequential
 from torchrl.data import Bounded
 from torchrl.envs import EnvBase
-from torchrl.modules import AdditiveGaussianModule, OrnsteinUhlenbeckProcessModule, TanhModule
+from torchrl.modules import (
+    AdditiveGaussianModule,
+    OrnsteinUhlenbeckProcessModule,
+    TanhModule,
+)
 from torchrl.objectives import DDPGLoss, TD3Loss
 
 from tracking_rl.agents.base import Agent, check_common, observation_dim

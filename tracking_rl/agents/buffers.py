@@ -1,7 +1,11 @@
 """Replay buffers chosen by ``buffer=uniform|prioritized``."""
 from __future__ import annotations
 
-from torchrl.data import LazyTensorStorage, TensorDictPrioritizedReplayBuffer, TensorDictReplayBuffer
+from torchrl.data import (
+    LazyTensorStorage,
+    TensorDictPrioritizedReplayBuffer,
+    TensorDictReplayBuffer,
+)
 
 #: the keys a transition needs; the rest of the chain's outputs (world state, detections) stay out of the buffer
 TRANSITION_KEYS = ("observation", "action", ("next", "observation"), ("next", "reward"), ("next", "done"),

@@ -78,7 +78,7 @@ def write_json(path: str | Path, obj: Any) -> Path:
 
 
 def save_torch(path: str | Path, obj: Any) -> Path:
-    import torch
+    import torch  # lazy: start-up time (the train app locks its run directory before torch loads)
 
     with writing(path) as tmp:
         torch.save(obj, tmp)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
 
@@ -20,8 +21,6 @@ def section(cfg: DictConfig, key: str) -> dict:
 
 def run_dir() -> Path:
     """The Hydra run (or sweep job) directory."""
-    from hydra.core.hydra_config import HydraConfig
-
     return Path(HydraConfig.get().runtime.output_dir)
 
 

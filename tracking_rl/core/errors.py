@@ -15,6 +15,9 @@ import os
 import sys
 from typing import Iterator
 
+from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
+
 from tracking_rl.core.rundir import RunDirError
 
 log = logging.getLogger("tracking_rl")
@@ -23,9 +26,6 @@ USER_ERRORS = (ValueError, FileNotFoundError, FileExistsError, RunDirError)
 
 
 def _multirun() -> bool:
-    from hydra.core.hydra_config import HydraConfig
-    from hydra.types import RunMode
-
     return HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN
 
 

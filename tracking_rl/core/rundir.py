@@ -26,6 +26,7 @@ import shutil
 from pathlib import Path
 from typing import Iterable, Iterator
 
+from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from tracking_rl.core import atomic
@@ -155,8 +156,6 @@ def remove_stale_temporaries(directory: Path) -> list[Path]:
 def write_hydra_files(directory: Path, cfg: DictConfig) -> None:
     """What Hydra writes into ``<run>/.hydra/`` (``config.yaml``, ``hydra.yaml``, ``overrides.yaml``), written
     atomically, when a Hydra app is running (nothing otherwise)."""
-    from hydra.core.hydra_config import HydraConfig
-
     if not HydraConfig.initialized():
         return
     hydra_cfg = HydraConfig.get()

@@ -10,6 +10,8 @@ import csv
 import math
 from pathlib import Path
 
+from torchrl.record.loggers import get_logger
+
 from tracking_rl.core import atomic
 
 
@@ -23,8 +25,6 @@ class MetricsLog:
         backend = cfg.logger.backend
         self.logger = None
         if backend not in ("csv", "none"):
-            from torchrl.record.loggers import get_logger
-
             self.logger = get_logger(backend, logger_name=str(out), experiment_name=cfg.logger.project)
         self._flush()
 

@@ -10,15 +10,19 @@ from __future__ import annotations
 import csv
 import logging
 import math
+import textwrap
 from pathlib import Path
 
 import yaml
 from hydra.experimental.callback import Callback
+from hydra.utils import get_class
 from omegaconf import DictConfig
 
 import tracking_rl.core.schema  # noqa: F401  (registers the config schema)
 from tracking_rl.core import atomic
 from tracking_rl.core.rundir import REPORT_LOCK, RunLock
+from tracking_rl.tasks.base import Task
+from tracking_rl.tasks.plots import plt  # pyplot on the Agg backend (chosen there)
 
 log = logging.getLogger("tracking_rl.report")
 
@@ -83,14 +87,34 @@ def to_markdown(rows: list[dict], group_by: list[str], metrics: list[str]) -> st
     return "\n".join(lines) + "\n"
 
 
-def write_report(root: Path, group_by: list[str], metrics: list[str]) -> list[dict]:
+def default_metrics(runs) -> list[str]:
+    """The metrics of ``report.metrics=null``: each run's task's ``report_metrics`` (``task._target_``), in order,
+    without repeats; a run whose config names no task class (saved before tasks had one) adds ``mean_return``."""
+    out: list[str] = []
+    for cfg, _ in runs:
+        target = _select(cfg, "task._target_")
+        out += [m for m in (task_class_named(target).report_metrics if target else Task.report_metrics) if m not in out]
+    return out
+
+
+def task_class_named(target: str) -> type[Task]:
+    try:
+        cls = get_class(target)
+    except Exception as err:  # Hydra raises ImportError / ValueError variants for a bad path
+        raise ValueError(f"report: a run's task._target_ {target!r} is not importable ({err}); set report.metrics") from err
+    return cls
+
+
+def write_report(root: Path, group_by: list[str], metrics: list[str] | None) -> tuple[list[dict], list[str]]:
+    """Write ``report.csv``, ``report.md`` and ``report.png`` of the runs under ``root``; returns the rows and the
+    metrics tabulated (``metrics``, or :func:`default_metrics` when it is ``None``)."""
     if not root.is_dir():
         raise FileNotFoundError(f"report.dir: no directory at {root}")
     runs = collect(root)
     if not runs:
         raise FileNotFoundError(f"report.dir: no eval.json under {root}")
+    metrics = default_metrics(runs) if metrics is None else list(metrics)
     rows = summarise(runs, group_by, metrics)
-    from tracking_rl.tasks.plots import plot_report
 
     with RunLock(root, REPORT_LOCK):  # one report writer at a time (a sweep's callback, a user's report)
         with atomic.writing(root / "report.csv") as tmp, tmp.open("w", newline="") as f:
@@ -102,7 +126,31 @@ def write_report(root: Path, group_by: list[str], metrics: list[str]) -> list[di
             w.writerows(rows)
         atomic.write_text(root / "report.md", to_markdown(rows, group_by, metrics))
         plot_report(rows, group_by, metrics, root / "report.png")
-    return rows
+    return rows, metrics
+
+
+def plot_report(rows: list[dict], group_by: list[str], metrics: list[str], path: Path) -> Path | None:
+    """One bar chart per metric of a sweep report: each group's mean with its std over seeds as error bars."""
+    metrics = [m for m in metrics if any(f"{m}_mean" in r for r in rows)]
+    if not rows or not metrics:
+        return None
+
+    varying = [k for k in group_by if len({str(x.get(k)) for x in rows}) > 1]  # label groups by what differs
+    labels = [textwrap.fill(" ".join(str(r.get(k)) for k in varying), 16) or "all" for r in rows]
+    fig, axes = plt.subplots(1, len(metrics), figsize=(2.2 + 2.0 * len(metrics) * max(1, len(rows)) / 2, 3.6),
+                             squeeze=False)
+    for ax, m in zip(axes[0], metrics):
+        mean = [r.get(f"{m}_mean", float("nan")) for r in rows]
+        std = [r.get(f"{m}_std", 0.0) for r in rows]
+        ax.bar(range(len(rows)), mean, yerr=std, capsize=4, color="C0", alpha=0.8)
+        ax.set_xticks(range(len(rows)), labels, fontsize=6)
+        ax.set_title(m, fontsize=8)
+        ax.grid(axis="y", alpha=0.3)
+    fig.suptitle(f"mean ± std over {', '.join(str(r['runs']) for r in rows)} runs", fontsize=8)
+    fig.tight_layout()
+    atomic.save_figure(fig, path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 class ReportCallback(Callback):
@@ -111,6 +159,6 @@ class ReportCallback(Callback):
 
     def on_multirun_end(self, config: DictConfig, **kwargs) -> None:
         root = Path(config.hydra.sweep.dir)
-        group_by, metrics = list(config.report.group_by), list(config.report.metrics)
-        rows = write_report(root, group_by, metrics)
+        group_by = list(config.report.group_by)
+        rows, metrics = write_report(root, group_by, config.report.metrics)
         log.info("report of %s:\n%s", root, to_markdown(rows, group_by, metrics))

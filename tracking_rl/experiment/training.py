@@ -17,16 +17,23 @@ from pathlib import Path
 import torch
 from omegaconf import DictConfig, OmegaConf
 from torchrl.collectors import Collector
+from tqdm import tqdm
 
-from tracking_rl.core import atomic
-from tracking_rl.experiment import checkpoint as ckpt
 from tracking_rl.agents import make_agent
 from tracking_rl.agents.buffers import TRANSITION_KEYS, make_buffer
-from tracking_rl.experiment.validate import validate
+from tracking_rl.core import atomic
+from tracking_rl.core.rundir import (
+    TRAIN_OUTPUTS,
+    RunDirError,
+    existing_outputs,
+    open_run,
+    write_hydra_files,
+)
+from tracking_rl.experiment import checkpoint as ckpt
 from tracking_rl.experiment.loggers import MetricsLog
-from tracking_rl.tasks.plots import plot_returns
-from tracking_rl.core.rundir import TRAIN_OUTPUTS, RunDirError, existing_outputs, open_run, write_hydra_files
+from tracking_rl.experiment.validate import validate
 from tracking_rl.tasks import make_task
+from tracking_rl.tasks.plots import plot_returns
 
 log = logging.getLogger("tracking_rl.train")
 
@@ -128,8 +135,6 @@ def _train(cfg: DictConfig, out: Path) -> dict:
 
     bar = None
     if cfg.progress and collector is not None:
-        from tqdm import tqdm
-
         bar = tqdm(total=total, initial=state["frames"], unit="frames", dynamic_ncols=True, desc=f"{cfg.task.name}/{cfg.algo.name}")
     losses: dict[str, list[float]] = state["losses"]  # since the last log row (kept in checkpoints)
     for batch in collector or ():

@@ -9,15 +9,14 @@ from __future__ import annotations
 
 import dataclasses
 import re
-from pathlib import Path
-from typing import Any
 
-from omegaconf import DictConfig, ListConfig, OmegaConf
+import torch
+from omegaconf import DictConfig, OmegaConf
 
+from tracking_rl.agents import agent_class
 from tracking_rl.core import config as C
 from tracking_rl.core import schema as S
 from tracking_rl.core.config import ConfigError
-from tracking_rl.agents import agent_class
 from tracking_rl.tasks import make_task
 
 #: the option schemas whose discriminating key must hold this value (task.name, buffer.kind, ...)
@@ -53,8 +52,6 @@ def _check_device(device: str) -> None:
     m = re.fullmatch(r"cpu|cuda(?::(\d+))?", str(device))
     C.need(m is not None, "device", "cpu, cuda or cuda:N", device)
     if device != "cpu":
-        import torch
-
         if not torch.cuda.is_available():
             raise ConfigError(f"device: expected cpu (CUDA is not available on this machine), got {device!r}")
         n = torch.cuda.device_count()

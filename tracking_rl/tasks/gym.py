@@ -8,7 +8,15 @@ environment's own end, e.g. the pole fell) before ``task.max_episode_steps``.
 from __future__ import annotations
 
 from torchrl.data import Bounded, Categorical
-from torchrl.envs import Compose, DoubleToFloat, GymEnv, InitTracker, RewardSum, SerialEnv, TransformedEnv
+from torchrl.envs import (
+    Compose,
+    DoubleToFloat,
+    GymEnv,
+    InitTracker,
+    RewardSum,
+    SerialEnv,
+    TransformedEnv,
+)
 
 from tracking_rl.core import config as C
 from tracking_rl.core.config import ConfigError

@@ -26,9 +26,13 @@ import gymnasium as gym
 import numpy as np
 import torch
 from gymnasium import spaces
+from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
+from hydra.initialize import get_gh_backup, restore_gh_from_backup
 from omegaconf import DictConfig
 from torchrl.envs.utils import step_mdp
 
+import tracking_rl.core.schema  # noqa: F401  (registers the config schema)
 from tracking_rl.agents.actor_critic import ActorCriticAgent
 from tracking_rl.tasks.base import make_task
 from tracking_rl.tasks.ibvs import IBVSTask
@@ -42,12 +46,6 @@ def compose_config(overrides: Sequence[str] = (), config_name: str = "config") -
 
     Works inside a running Hydra app too: an already-initialised ``GlobalHydra`` is set aside and restored.
     """
-    from hydra import compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-    from hydra.initialize import get_gh_backup, restore_gh_from_backup
-
-    import tracking_rl.core.schema  # noqa: F401  (registers the config schema)
-
     backup = get_gh_backup()
     GlobalHydra.instance().clear()
     try:

@@ -19,7 +19,12 @@ from envs.uav_env import UAVTrackingEnv
 from tracking_rl.core import config as C
 from tracking_rl.core.config import ConfigError
 from tracking_rl.tasks.base import Task, episode_metrics
-from tracking_rl.tasks.metrics import convergence_time, median, occlusion_intervals, visible_fraction
+from tracking_rl.tasks.metrics import (
+    convergence_time,
+    median,
+    occlusion_intervals,
+    visible_fraction,
+)
 from tracking_rl.tasks.perception import perception_transforms
 from tracking_rl.tasks.plots import plot_errors
 from tracking_rl.transforms.ibvs_reward import IBVSRewardTransform

@@ -15,7 +15,11 @@ from tracking_rl.core import config as C
 from tracking_rl.core.config import ConfigError
 from tracking_rl.mot.detections import NoisyDetectorConfig
 from tracking_rl.mot.env import MOTDecisionEnv
-from tracking_rl.mot.evaluation import association_config, evaluate_mot_policy, reward_config
+from tracking_rl.mot.evaluation import (
+    association_config,
+    evaluate_mot_policy,
+    reward_config,
+)
 from tracking_rl.mot.sources import train_stream
 from tracking_rl.tasks.base import Task
 from tracking_rl.tasks.ibvs import scene_name

@@ -3,12 +3,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from tracking_rl.core import atomic
-
 import matplotlib
+
+from tracking_rl.core import atomic
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np
 
 
 def plot_errors(traces: dict, path: Path, max_episodes: int = 5, title: str = "") -> Path | None:
@@ -39,8 +40,6 @@ def plot_returns(frames: list[float], returns: list[float], path: Path, title: s
         ax.plot(frames, returns, ".", ms=3, alpha=0.5, label="episode return")
         k = max(1, len(returns) // 20)
         if len(returns) >= k:
-            import numpy as np
-
             smooth = np.convolve(returns, np.ones(k) / k, mode="valid")
             ax.plot(frames[k - 1:], smooth, lw=2, label=f"moving mean ({k})")
         ax.legend(fontsize=8)
@@ -48,31 +47,6 @@ def plot_returns(frames: list[float], returns: list[float], path: Path, title: s
     ax.set_ylabel("return per episode")
     ax.set_title(title or "training returns")
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    atomic.save_figure(fig, path, dpi=110)
-    plt.close(fig)
-    return path
-
-
-def plot_report(rows: list[dict], group_by: list[str], metrics: list[str], path: Path) -> Path | None:
-    """One bar chart per metric of a sweep report: each group's mean with its std over seeds as error bars."""
-    metrics = [m for m in metrics if any(f"{m}_mean" in r for r in rows)]
-    if not rows or not metrics:
-        return None
-    import textwrap
-
-    varying = [k for k in group_by if len({str(x.get(k)) for x in rows}) > 1]  # label groups by what differs
-    labels = [textwrap.fill(" ".join(str(r.get(k)) for k in varying), 16) or "all" for r in rows]
-    fig, axes = plt.subplots(1, len(metrics), figsize=(2.2 + 2.0 * len(metrics) * max(1, len(rows)) / 2, 3.6),
-                             squeeze=False)
-    for ax, m in zip(axes[0], metrics):
-        mean = [r.get(f"{m}_mean", float("nan")) for r in rows]
-        std = [r.get(f"{m}_std", 0.0) for r in rows]
-        ax.bar(range(len(rows)), mean, yerr=std, capsize=4, color="C0", alpha=0.8)
-        ax.set_xticks(range(len(rows)), labels, fontsize=6)
-        ax.set_title(m, fontsize=8)
-        ax.grid(axis="y", alpha=0.3)
-    fig.suptitle(f"mean ± std over {', '.join(str(r['runs']) for r in rows)} runs", fontsize=8)
     fig.tight_layout()
     atomic.save_figure(fig, path, dpi=110)
     plt.close(fig)
