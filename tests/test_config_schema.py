@@ -1,6 +1,7 @@
 """The config schema (tracking_rl/core/schema.py) and tracking_rl.experiment.validate.validate: unknown keys, wrong types and
 out-of-range values end in one error that names the full key, at composition or at the first validation."""
 import glob
+import json
 import os
 import subprocess
 import sys
@@ -237,9 +238,9 @@ def _defaults(cls) -> dict:
 
 
 def _runtime_pairs():
-    from tracking_rl.geometry.camera import Camera
     from envs.config import TargetConfig, UAVConfig
     from tracking_rl.core import schema as S
+    from tracking_rl.geometry.camera import Camera
     from tracking_rl.mot.detections import ClutterConfig, NoisyDetectorConfig
 
     return [(S.UAVConfig, UAVConfig), (S.CameraConfig, Camera), (S.TargetsConfig, TargetConfig),
@@ -257,3 +258,23 @@ def test_the_schema_and_the_runtime_dataclasses_agree_on_every_default():
         assert set(ours) <= set(theirs), f"{schema_cls.__name__}: keys the runtime {runtime_cls.__name__} lacks"
         differ = {k: (ours[k], theirs[k]) for k in ours if ours[k] != theirs[k]}
         assert differ == {}, f"{schema_cls.__name__} vs {runtime_cls.__name__}"
+
+
+@pytest.mark.parametrize("overrides", [[], ["algo=dddqn"], ["task=mot"], ["task=gym", "algo=dqn"],
+                                       ["experiment=occlusion_td3"]])
+def test_a_config_saved_before_task_and_agent_classes_is_upgraded(overrides):
+    """Checkpoints of 0.1.0 name the task by ``task.name`` and the family by ``algo.family``, without
+    ``_target_``: ``upgrade_config`` gives today's config, so they can still be evaluated and resumed."""
+    from omegaconf import OmegaConf
+
+    from tracking_rl.experiment.checkpoint import upgrade_config
+    from tracking_rl.tasks.gymnasium import compose_config
+
+    today = OmegaConf.to_container(compose_config(overrides), resolve=True)
+    old = json.loads(json.dumps(today))
+    del old["task"]["_target_"]
+    family = {"tracking_rl.agents.value.ValueAgent": "dqn",
+              "tracking_rl.agents.actor_critic.ActorCriticAgent": "ddpg"}[old["algo"].pop("_target_")]
+    old["algo"]["family"] = family
+    assert upgrade_config(old) == today
+    assert upgrade_config(json.loads(json.dumps(today))) == today  # today's config is left as it is

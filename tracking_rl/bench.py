@@ -449,8 +449,6 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 
 def run(args: argparse.Namespace) -> dict:
-    import torchrl  # noqa: F401  (its import sets the level of its logger: import first, then quieten it)
-
     logging.getLogger("torchrl").setLevel(logging.WARNING)  # its INFO lines go to stdout, which is the JSON's
     torch.set_num_threads(args.threads)
     t0 = time.perf_counter()

@@ -27,9 +27,7 @@ from tracking_rl.core.rundir import RunLock
 def main(cfg: DictConfig) -> float:
     out = Path(HydraConfig.get().runtime.output_dir)
     with user_errors(), RunLock(out):
-        from tracking_rl.experiment.training import (
-            train,  # lazy: start-up time (torch and TorchRL load once the directory is ours)
-        )
+        from tracking_rl.experiment.training import train  # lazy: start-up time (torch loads after the lock)
 
         results = train(cfg, out)
     return float(results[cfg.objective])

@@ -45,4 +45,26 @@ def load(path: str | Path) -> dict:
         raise ValueError(f"checkpoint: {path} is not a readable torch checkpoint: {err}") from err
     if not isinstance(payload, dict) or "agent" not in payload or "config" not in payload:
         raise ValueError(f"checkpoint: {path} lacks the 'agent' and 'config' entries tracking_rl.train writes")
+    payload["config"] = upgrade_config(payload["config"])
     return payload
+
+
+#: configs saved before tasks and agents were classes named by ``_target_`` (0.1.0) name the task and the
+#: algorithm family by string; these are the classes those names meant
+LEGACY_TASK_CLASSES = {"ibvs": "tracking_rl.tasks.ibvs.IBVSTask", "occlusion": "tracking_rl.tasks.occlusion.OcclusionTask",
+                       "gym": "tracking_rl.tasks.gym.GymTask", "mot": "tracking_rl.tasks.mot.MOTTask"}
+LEGACY_AGENT_CLASSES = {"dqn": "tracking_rl.agents.value.ValueAgent",
+                        "ddpg": "tracking_rl.agents.actor_critic.ActorCriticAgent"}
+
+
+def upgrade_config(config: dict) -> dict:
+    """A checkpoint's config as today's schema has it: an older one gets ``task._target_`` from its task name and
+    ``algo._target_`` in place of the ``family`` key of ``algo``, so that it can be evaluated and resumed."""
+    task, algo = config.get("task"), config.get("algo")
+    if isinstance(task, dict) and "_target_" not in task and task.get("name") in LEGACY_TASK_CLASSES:
+        config["task"] = {"name": task["name"], "_target_": LEGACY_TASK_CLASSES[task["name"]],
+                          **{k: v for k, v in task.items() if k != "name"}}
+    if isinstance(algo, dict) and "_target_" not in algo and algo.get("family") in LEGACY_AGENT_CLASSES:
+        rest = {k: v for k, v in algo.items() if k not in ("name", "family")}
+        config["algo"] = {"name": algo.get("name"), "_target_": LEGACY_AGENT_CLASSES[algo["family"]], **rest}
+    return config

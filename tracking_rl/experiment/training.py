@@ -39,7 +39,7 @@ log = logging.getLogger("tracking_rl.train")
 
 
 #: keys that may differ between a run and its resumption (they change how it is shown, or extend it)
-RESUMABLE = ("resume", "overwrite", "progress", "logger", "collector.total_frames")
+RESUMABLE = ("resume", "overwrite", "progress", "logger", "report", "collector.total_frames")
 
 
 def train(cfg: DictConfig, out: Path) -> dict:
