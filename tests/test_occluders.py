@@ -68,7 +68,7 @@ def test_rendered_pixels_respect_the_discs():
     env = env_with(num_envs=48, camera={"width": 320, "height": 240})
     td = hover(env, env.reset(), 60)[-1]
     render = RenderTransform.from_env(env)
-    render._generator = env.world.generator
+    render.generator = env.generator
     out = render.forward(td.clone())
     px, an = out["truth", "visible"][:, 0], td["truth", "visible"][:, 0]
     assert (td["truth", "occluded"][:, 0] > 0.2).sum() >= 5
@@ -108,7 +108,7 @@ def test_target_is_clear_at_reset_and_can_start_hidden_when_asked():
     assert hidden.sum() > 20
     # defined behaviour: the oracle does not detect a hidden target, and the episode goes on
     det = OracleDetectTransform(640, 480, max_det=4)
-    det._generator = raw.world.generator
+    det.generator = raw.generator
     out = det.forward(td.clone())
     assert not out["detections", "valid"][hidden, 0].any()
     nxt = raw.step(td.set("action", torch.zeros(2048, 3)))["next"]
@@ -123,7 +123,7 @@ def test_oracle_partial_occlusion_modes():
     assert partial.sum() > 30
     thr = OracleDetectTransform(640, 480, max_det=2, min_visible=0.3)
     prop = OracleDetectTransform(640, 480, max_det=2, min_visible=0.3, partial="proportional")
-    thr._generator = prop._generator = torch.Generator().manual_seed(0)
+    thr.generator = prop.generator = torch.Generator().manual_seed(0)
     a, b = thr.forward(td.clone()), prop.forward(td.clone())
     assert a["detections", "valid"][partial, 0].all()
     rate = b["detections", "valid"][partial, 0].float().mean()
@@ -156,10 +156,10 @@ def test_camera_below_an_occluder_is_rejected_through_hydra(compose):
 def test_checkpoint_state_includes_the_discs():
     env = env_with(num_envs=4)
     env.reset()
-    state = env.world.state_dict()
+    state = env.sim_state()
     other = env_with(num_envs=4, seed=9)
     other.reset()
-    other.world.load_state_dict(state)
+    other.load_sim_state(state)
     assert torch.equal(other.world.occ_centre, env.world.occ_centre)
     assert torch.equal(other.world.occ_radius, env.world.occ_radius)
 

@@ -109,7 +109,7 @@ def test_flat_background_and_noise_level():
     bg = td["pixels"].permute(0, 2, 3, 1)[td["truth", "instance_map"] == 0]
     assert (bg == 128).all()
     noisy = RenderTransform.from_env(base, background="flat", brightness_jitter=0.0, noise_std=4.0)
-    noisy._generator = torch.Generator().manual_seed(0)
+    noisy.generator = torch.Generator().manual_seed(0)
     out = noisy.forward(base._observe())
     diff = out["pixels"].permute(0, 2, 3, 1)[out["truth", "instance_map"] == 0].float() - 128.0
     assert abs(diff.mean().item()) < 0.1 and abs(diff.std().item() - 4.0) < 0.2, (diff.mean(), diff.std())

@@ -291,7 +291,7 @@ def render_dataset(
             renderers[key] = RenderTransform.from_env(env, **variant)
         render = renderers[key]
         # the camera (hence R, K) is the same for every batch; the renderer's noise follows this env's generator
-        render._generator = env.world.generator
+        render.generator = env.generator
         td = render.forward(td)
         inst = td.get(("truth", "instance_map"))
         counts, *per_target = extract_labels(inst, td.get(("targets", "class")), td.get(("truth", "boxes")),

@@ -26,7 +26,7 @@ BACKENDS = ("oracle", "classical", "nano", "ultralytics")
 
 
 def _render(cfg: DictConfig, base_env) -> RenderTransform:
-    return RenderTransform(base_env.camera, base_env.world.R, base_env.world.K, **section(cfg, "render"))
+    return RenderTransform.from_env(base_env, **section(cfg, "render"))
 
 
 def perception_transforms(cfg: DictConfig, base_env) -> list:

@@ -7,6 +7,8 @@ the tensordict the step started from, or ``None`` right after a reset.
 """
 from __future__ import annotations
 
+import torch
+
 from tensordict import TensorDictBase
 from torchrl.envs import Transform
 
@@ -34,13 +36,19 @@ class ChainTransform(Transform):
         return self.compute(tensordict, None)
 
     @property
-    def generator(self):
-        """The random generator of the environment this transform sits on (one seed drives the whole stack)."""
+    def generator(self) -> torch.Generator:
+        """The random generator of the environment this transform sits on (``UAVTrackingEnv.generator``: one seed
+        drives the whole stack), or the one set with ``transform.generator = gen`` outside an environment."""
         gen = getattr(self, "_generator", None)
         if gen is None:
             env = self.parent
-            world = getattr(getattr(env, "base_env", env), "world", None)
-            if world is None:
-                raise RuntimeError(f"{type(self).__name__}: no generator; set `_generator` or append it to a UAVTrackingEnv")
-            gen = self._generator = world.generator
+            gen = getattr(getattr(env, "base_env", env), "generator", None)
+            if gen is None:
+                raise RuntimeError(f"{type(self).__name__}: no generator; append it to a UAVTrackingEnv or set "
+                                   "transform.generator")
+            self._generator = gen
         return gen
+
+    @generator.setter
+    def generator(self, gen: torch.Generator) -> None:
+        self._generator = gen

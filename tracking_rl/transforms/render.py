@@ -177,7 +177,7 @@ class RenderTransform(ChainTransform):
     def from_env(cls, env, **kwargs) -> "RenderTransform":
         """A renderer for ``env`` (a ``UAVTrackingEnv`` or a ``TransformedEnv`` around one)."""
         base = getattr(env, "base_env", env)
-        return cls(base.camera, base.world.R, base.world.K, **kwargs)
+        return cls(base.camera, base.rotation, base.intrinsics, **kwargs)
 
     # ------------------------------------------------------------------ specs
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
@@ -358,7 +358,7 @@ def bench_render(width: int = 128, height: int = 128, num_targets: int = 10, num
                           "camera": {"width": width, "height": height}}, seed=0)
     td = env.reset()
     render = RenderTransform.from_env(env)
-    render._generator = env.world.generator
+    render.generator = env.generator
     render.forward(td.clone())
     reps = max(1, num_frames // batch)
     start = time.perf_counter()
