@@ -12,6 +12,7 @@ from typing import Any, Mapping
 from omegaconf import OmegaConf
 
 from envs.dynamics import MOTION_MODELS
+from tracking_rl.core import schema as S
 from tracking_rl.core.config import ConfigError
 from tracking_rl.geometry.camera import Camera
 
@@ -26,32 +27,10 @@ def requirement(prefix: str):
     return need
 
 
-@dataclass
-class UAVConfig:
-    v_max_xy: float = 3.0
-    v_max_z: float = 1.5
-    a_max_xy: float = 8.0
-    a_max_z: float = 4.0
-    tau: float = 0.0
-    z_min: float = 3.0
-    z_max: float = 30.0
-    init_altitude: tuple[float, float] = (8.0, 12.0)
-    init_offset: float = 0.6
-
-
-@dataclass
-class TargetConfig:
-    num: int = 1
-    motion: str = "constant_velocity"
-    speed: tuple[float, float] = (0.0, 1.0)
-    speed_max: float = 3.0
-    acc_max: float = 0.3
-    turn_rate_max: float = 0.5
-    turn_prob: float = 0.05
-    length: tuple[float, float] = (3.5, 4.5)
-    width: tuple[float, float] = (1.6, 2.0)
-    num_classes: int = 1
-    arena_half: float = 200.0
+#: the UAV's and the targets' keys and defaults are the config schema's (one source; the occluders' below are an
+#: empty scene's, while the schema's are scene=occluders'); pairs arrive as tuples (``_sim_value``)
+UAVConfig = S.UAVConfig
+TargetConfig = S.TargetsConfig
 
 
 OCCLUDER_PLACEMENTS = ("path", "uniform")
@@ -168,7 +147,7 @@ def as_container(node):
 def _sim_value(cls, key: str, value, full: str):
     """``SimConfig`` values: a tuple-typed field is a ``[low, high]`` pair of numbers."""
     f = next(f for f in dataclasses.fields(cls) if f.name == key)
-    if isinstance(f.default, tuple) or "tuple" in str(f.type):
+    if isinstance(f.default, tuple) or "tuple" in str(f.type) or "List[float]" in str(f.type):
         try:
             value = tuple(float(x) for x in value)
         except TypeError as err:

@@ -243,8 +243,8 @@ def _runtime_pairs():
     from tracking_rl.geometry.camera import Camera
     from tracking_rl.mot.detections import ClutterConfig, NoisyDetectorConfig
 
-    return [(S.UAVConfig, UAVConfig), (S.CameraConfig, Camera), (S.TargetsConfig, TargetConfig),
-            (S.MOTDetector, NoisyDetectorConfig), (S.MOTClutter, ClutterConfig)]
+    assert UAVConfig is S.UAVConfig and TargetConfig is S.TargetsConfig  # the simulator uses the schema's own
+    return [(S.CameraConfig, Camera), (S.MOTDetector, NoisyDetectorConfig), (S.MOTClutter, ClutterConfig)]
 
 
 def test_the_schema_and_the_runtime_dataclasses_agree_on_every_default():
