@@ -6,11 +6,24 @@ from pathlib import Path
 from typing import Any
 
 from hydra.core.hydra_config import HydraConfig
+from hydra.utils import get_class
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
 
 class ConfigError(ValueError):
     """A configuration value is unknown, missing or out of range."""
+
+
+def class_at(target, base: type, key: str) -> type:
+    """The class at the import path ``target`` (a config's ``_target_``), which must be a subclass of ``base``;
+    ``ConfigError`` naming ``key`` otherwise."""
+    try:
+        cls = get_class(target)
+    except Exception as err:  # Hydra raises ImportError / ValueError variants for a bad path
+        raise ConfigError(f"{key}: expected the import path of a {base.__name__} class, got {target!r} ({err})") from err
+    if not (isinstance(cls, type) and issubclass(cls, base)):
+        raise ConfigError(f"{key}: expected a subclass of {base.__module__}.{base.__name__}, got {target!r}")
+    return cls
 
 
 def section(cfg: DictConfig, key: str) -> dict:

@@ -15,11 +15,11 @@ from pathlib import Path
 
 import yaml
 from hydra.experimental.callback import Callback
-from hydra.utils import get_class
 from omegaconf import DictConfig
 
 import tracking_rl.core.schema  # noqa: F401  (registers the config schema)
 from tracking_rl.core import atomic
+from tracking_rl.core.config import class_at
 from tracking_rl.core.rundir import REPORT_LOCK, RunLock
 from tracking_rl.tasks.base import Task
 from tracking_rl.tasks.plots import plt  # pyplot on the Agg backend (chosen there)
@@ -93,16 +93,8 @@ def default_metrics(runs) -> list[str]:
     out: list[str] = []
     for cfg, _ in runs:
         target = _select(cfg, "task._target_")
-        out += [m for m in (task_class_named(target).report_metrics if target else Task.report_metrics) if m not in out]
+        out += [m for m in (class_at(target, Task, "report: a run's task._target_").report_metrics if target else Task.report_metrics) if m not in out]
     return out
-
-
-def task_class_named(target: str) -> type[Task]:
-    try:
-        cls = get_class(target)
-    except Exception as err:  # Hydra raises ImportError / ValueError variants for a bad path
-        raise ValueError(f"report: a run's task._target_ {target!r} is not importable ({err}); set report.metrics") from err
-    return cls
 
 
 def write_report(root: Path, group_by: list[str], metrics: list[str] | None) -> tuple[list[dict], list[str]]:

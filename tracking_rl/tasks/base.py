@@ -15,14 +15,13 @@ from collections.abc import Callable
 from pathlib import Path
 
 import torch
-from hydra.utils import get_class
 from omegaconf import DictConfig
 from tensordict import TensorDictBase
 from torchrl.envs import EnvBase, Transform
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from tracking_rl.agents import agent_class
-from tracking_rl.core.config import ConfigError
+from tracking_rl.core.config import ConfigError, class_at
 from tracking_rl.tasks.metrics import first_done_mask, median
 
 
@@ -116,14 +115,7 @@ def episode_metrics(td: TensorDictBase) -> tuple[dict, dict, torch.Tensor]:
 
 def task_class(cfg: DictConfig) -> type[Task]:
     """The class ``cfg.task._target_`` names."""
-    target = cfg.task.get("_target_")
-    try:
-        cls = get_class(target)
-    except Exception as err:  # Hydra raises ImportError / ValueError variants for a bad path
-        raise ConfigError(f"task._target_: expected the import path of a Task class, got {target!r} ({err})") from err
-    if not (isinstance(cls, type) and issubclass(cls, Task)):
-        raise ConfigError(f"task._target_: expected a subclass of tracking_rl.tasks.base.Task, got {target!r}")
-    return cls
+    return class_at(cfg.task.get("_target_"), Task, "task._target_")
 
 
 def make_task(cfg: DictConfig, action_adapter: Callable[..., Transform] | None = None) -> Task:

@@ -218,9 +218,11 @@ def answer_decisions(frame: FrameGenerator, decide: Callable[[str, np.ndarray], 
 
 
 def _as_float_array(x, name: str) -> np.ndarray:
-    """A float64 numpy copy of ``x`` (a copy, so a caller reusing its buffer cannot change a pending frame)."""
+    """A float64 numpy copy of ``x`` (a copy, so a caller reusing its buffer cannot change a pending frame).
+    ``np.asarray`` first: it reads any array-like (a CPU tensor too) without the copy request that an
+    ``__array__`` without a ``copy`` argument (torch's) answers with a DeprecationWarning."""
     try:
-        return np.array(x, dtype=np.float64)
+        return np.array(np.asarray(x), dtype=np.float64)
     except (TypeError, ValueError, RuntimeError) as err:
         raise ValueError(f"Tracker: {name} is not an array of numbers ({err})") from err
 
