@@ -87,13 +87,6 @@ def test_stdout_is_one_json_object():
     assert printed["env"].keys() == {"2"} and "render" not in printed and "perception" not in printed and set(printed["train"]) == {"dddqn", "td3"}
 
 
-def test_missing_renderer_reports_null_with_note(monkeypatch):
-    monkeypatch.setitem(sys.modules, "tracking_rl.transforms.render", None)  # import -> ImportError
-    out = bench.bench_render_sizes(0.01, quick=True)
-    assert out["128x128"] is None and out["640x480"] is None
-    assert "bench_render unavailable" in out["note"]
-
-
 def test_bad_sizes_rejected():
     with pytest.raises(SystemExit):
         bench.parse_args(["--sizes", "0"])

@@ -1,9 +1,11 @@
 """Tracker core: IoU / assignment, Kalman box motion, the policy-driven tracker and its ByteTrack policy."""
 
 import math
+import warnings
 
 import numpy as np
 import pytest
+import torch
 from scipy.optimize import linear_sum_assignment
 
 from tracking_rl.data.tracks import Tracks
@@ -807,6 +809,19 @@ def test_outputs_are_numpy_and_the_tracks_a_snapshot():
     assert a.tracks.id.tolist() == [ids[0]]
     a.tracks.state[:] = TrackState.REMOVED  # changing the snapshot does not change the tracker
     assert a._tracks.state.tolist() != [TrackState.REMOVED]
+
+
+def test_array_like_inputs_are_read_as_numpy_without_warnings():
+    """Detections may come as lists or CPU tensors (the benchmark's synthetic frames are tensors): read once, as
+    float64 numpy, with no DeprecationWarning from torch's ``__array__``."""
+    boxes = [[10.0, 10.0, 50.0, 50.0], [100.0, 100.0, 150.0, 150.0]]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        a = [ByteTrackTracker(W, H).step(torch.tensor(boxes, dtype=dt), torch.tensor([0.9, 0.8], dtype=dt))
+             for dt in (torch.float32, torch.float64)]
+    b = ByteTrackTracker(W, H).step(boxes, [0.9, 0.8])
+    assert_same_result(a[1], b)
+    assert a[0].boxes.dtype == np.float64 and np.allclose(a[0].boxes, b.boxes)
 
 
 def test_check_actions_is_the_one_check_of_a_policy_answer():
