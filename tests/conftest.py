@@ -19,3 +19,6 @@ def compose():
     from tracking_rl.tasks.gymnasium import compose_config
 
     return lambda *overrides: compose_config(overrides)
+
+
+from tests.slurm_cluster import slurm_cluster  # noqa: F401  (session fixture: a single-node SLURM, tests/slurm_cluster.py)

@@ -33,6 +33,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from tests import slurm_cluster as slurm
+
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 CONF = ROOT / "conf"
@@ -111,7 +113,8 @@ def _ultralytics_missing() -> bool:
 
 #: an override of the command -> (does it skip here?, why)
 SKIPS: dict[str, tuple] = {
-    "hydra/launcher=slurm": (lambda: True, "needs SLURM (issue 13 adds a single-node cluster fixture)"),
+    # runs on the single-node cluster of tests/slurm_cluster.py (the slurm_cluster fixture), where it can be started
+    "hydra/launcher=slurm": (lambda: slurm.skip_reason() is not None, slurm.unavailable() or ""),
     "perception=ultralytics": (_ultralytics_missing, ("needs the optional ultralytics extra "
                                                       "(pip install 'tracking-rl[ultralytics]'): import ultralytics fails")),
 }
@@ -478,10 +481,12 @@ def _files(cwd: Path) -> dict[Path, int]:
 
 
 @pytest.mark.parametrize("cmd", COMMANDS, ids=COMMANDS)
-def test_readme_command_runs_as_written(cmd, artefacts, tmp_path):
+def test_readme_command_runs_as_written(cmd, artefacts, tmp_path, request, monkeypatch):
     reason = skip_reason(cmd)
     if reason:
         pytest.skip(reason)
+    if "hydra/launcher=slurm" in cmd.split():  # sbatch, squeue, sacct: the fixture's cluster (its partition: cpu)
+        request.getfixturevalue("slurm_cluster").use(monkeypatch)
     app = app_of(cmd)
     template, _ = resolve(cmd)
     names = re.findall(r"\{(\w+)\}", template)

@@ -143,7 +143,7 @@ def test_resume_with_another_config_names_every_key_that_cannot_change(compose, 
     with pytest.raises(RunDirError, match="resume=true: the config differs from the one") as err:
         train(compose("algo=dqn", *TINY, *change, "resume=true"), tmp_path)
     assert named in str(err.value)
-    assert "only resume, overwrite, progress, logger, collector.total_frames may change" in str(err.value)
+    assert "only resume, overwrite, progress, logger, report, collector.total_frames may change" in str(err.value)
     assert snapshot(tmp_path) == before  # .hydra/config.yaml included: a refused resume records nothing
 
 
