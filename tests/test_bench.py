@@ -57,8 +57,7 @@ def test_quick_report_has_every_key(quick_report, capsys):
     assert render["num_targets"] == 10
     for key in ("128x128", "640x480"):
         assert key in render
-        # the renderer is optional: a missing/failing one is reported as null with a note
-        assert _positive(render[key]) or (render[key] is None and render.get("note"))
+        assert _positive(render[key])
 
     perc = report["perception"]
     assert perc["batch"] == 8 and perc["weights"] == "shipped"
@@ -66,6 +65,12 @@ def test_quick_report_has_every_key(quick_report, capsys):
         for part in ("detect_masks", "detect_only"):
             row = perc[n][part]
             assert _positive(row["frames_per_s_128x128"]) and _positive(row["latency_ms_640x480"]), (n, part)
+
+    assert set(report["update"]) == {"dddqn", "td3"}
+    for algo, row in report["update"].items():
+        assert row["batch_size"] == 256 and row["rounds"] == 5
+        assert _positive(row["project_updates_per_s"]) and _positive(row["plain_updates_per_s"])
+        assert row["ratio"] == pytest.approx(row["project_updates_per_s"] / row["plain_updates_per_s"])
 
     assert set(report["train"]) == {"dddqn", "td3"}
     assert report["train"]["dddqn"]["agent"] == "ValueAgent" and report["train"]["td3"]["agent"] == "ActorCriticAgent"

@@ -10,6 +10,9 @@ Prints one JSON object to stdout (``--out FILE`` also writes it):
   ``ratio`` = wrapped / raw steps/s;
 * ``render``: frames/s of ``tracking_rl.transforms.render.bench_render`` at 128x128 and 640x480 with 10
   targets (``null`` with a ``note`` when the renderer is missing or fails);
+* ``update``: per algorithm (``td3``, ``dddqn``), updates/s of ``agent.update(buffer.sample())`` against a
+  plain-torch update of the same networks on the same transitions (``PlainTD3``, ``PlainDDQN``: the yardstick,
+  not library code), alternated, and their ``ratio``;
 * ``train``: one short ``tracking_rl.experiment.training.train`` run per algorithm (``dddqn``, DQN family; ``td3``, DDPG
   family) in a temporary directory: frames/s of the whole run (collection, updates, final evaluation, plots,
   checkpoints) and gradient updates/s (time spent inside ``agent.update``);
@@ -32,10 +35,12 @@ run with small counts). Threads: ``torch.set_num_threads(--threads)`` (2), the t
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import logging
 import os
 import platform
+import statistics
 import sys
 import tempfile
 import time
@@ -45,10 +50,13 @@ from typing import Callable, Sequence
 import tensordict
 import torch
 import torchrl
+from tensordict import TensorDict
+from torchrl.data import Categorical
 
 import tracking_rl.experiment.training as train_mod
-from tracking_rl.agents import agent_class
-from tracking_rl.agents.networks import q_net
+from tracking_rl.agents import agent_class, make_agent
+from tracking_rl.agents.buffers import make_buffer
+from tracking_rl.agents.networks import QCritic, actor_trunk, q_net
 from tracking_rl.core import atomic
 from tracking_rl.mot.policy import OBS_DIM, QPolicy, encode
 from tracking_rl.perception.dataset import render_dataset
@@ -425,6 +433,123 @@ def machine_info(threads: int) -> dict:
     }
 
 
+# ---------------------------------------------------------------------------------------------- update path
+class PlainTD3:
+    """The reference for the TD3 update: the same networks (fresh copies of the agent's architecture) updated in
+    plain torch, CleanRL-style: a tensor replay of the same transitions, indexed by ``torch.randint``; twin critics,
+    target-policy smoothing, a Huber critic loss, the actor and the Polyak targets every ``policy_delay`` updates,
+    gradient clipping, Adam. Nothing of it is in the library: it is only the yardstick."""
+
+    def __init__(self, cfg, obs_dim: int, act_dim: int, data: dict):
+        hidden = list(cfg.hidden)
+        self.cfg, self.data, self.n = cfg, data, 0
+        self.actor = actor_trunk(obs_dim, act_dim, hidden)
+        self.critics = torch.nn.ModuleList([QCritic(obs_dim, act_dim, hidden) for _ in range(2)])
+        self.actor_t, self.critics_t = copy.deepcopy(self.actor), copy.deepcopy(self.critics)
+        self.opt_a = torch.optim.Adam(self.actor.parameters(), lr=float(cfg.actor_lr))
+        self.opt_c = torch.optim.Adam(self.critics.parameters(), lr=float(cfg.critic_lr))
+        self.pairs = list(zip([*self.actor_t.parameters(), *self.critics_t.parameters()],
+                              [*self.actor.parameters(), *self.critics.parameters()]))
+
+    def update(self, batch_size: int) -> float:
+        cfg, d = self.cfg, self.data
+        idx = torch.randint(d["obs"].shape[0], (batch_size,))
+        obs, act, nobs, rew, term = d["obs"][idx], d["act"][idx], d["nobs"][idx], d["rew"][idx], d["term"][idx]
+        with torch.no_grad():
+            noise = (torch.randn_like(act) * float(cfg.policy_noise)).clamp(-float(cfg.noise_clip), float(cfg.noise_clip))
+            nact = (torch.tanh(self.actor_t(nobs)) + noise).clamp(-1.0, 1.0)
+            q_next = torch.min(self.critics_t[0](nobs, nact), self.critics_t[1](nobs, nact))
+            target = rew + float(cfg.gamma) * (1.0 - term) * q_next
+        loss_c = sum(torch.nn.functional.smooth_l1_loss(q(obs, act), target) for q in self.critics)
+        self.opt_c.zero_grad(set_to_none=True)
+        loss_c.backward()
+        torch.nn.utils.clip_grad_norm_(self.critics.parameters(), float(cfg.grad_clip))
+        self.opt_c.step()
+        if self.n % int(cfg.policy_delay) == 0:
+            loss_a = -self.critics[0](obs, torch.tanh(self.actor(obs))).mean()
+            self.opt_a.zero_grad(set_to_none=True)
+            loss_a.backward()
+            torch.nn.utils.clip_grad_norm_(self.actor.parameters(), float(cfg.grad_clip))
+            self.opt_a.step()
+            with torch.no_grad():
+                torch._foreach_lerp_([t for t, _ in self.pairs], [s for _, s in self.pairs], float(cfg.target.tau))
+        self.n += 1
+        return loss_c.item()
+
+
+class PlainDDQN:
+    """The reference for the DQN-family update (double DQN, the dueling head of ``algo=dddqn``): plain torch as
+    :class:`PlainTD3`; the target network copied every ``algo.target.interval`` updates."""
+
+    def __init__(self, cfg, obs_dim: int, num_actions: int, data: dict):
+        self.cfg, self.data, self.n = cfg, data, 0
+        self.q = q_net(obs_dim, num_actions, list(cfg.hidden), bool(cfg.dueling))
+        self.q_t = copy.deepcopy(self.q)
+        self.opt = torch.optim.Adam(self.q.parameters(), lr=float(cfg.lr))
+
+    def update(self, batch_size: int) -> float:
+        cfg, d = self.cfg, self.data
+        idx = torch.randint(d["obs"].shape[0], (batch_size,))
+        obs, act, nobs, rew, term = d["obs"][idx], d["act"][idx], d["nobs"][idx], d["rew"][idx], d["term"][idx]
+        with torch.no_grad():
+            best = self.q(nobs).argmax(-1, keepdim=True)
+            target = rew + float(cfg.gamma) * (1.0 - term) * self.q_t(nobs).gather(-1, best)
+        loss = torch.nn.functional.smooth_l1_loss(self.q(obs).gather(-1, act), target)
+        self.opt.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.q.parameters(), float(cfg.grad_clip))
+        self.opt.step()
+        self.n += 1
+        if self.n % int(cfg.target.interval) == 0:
+            self.q_t.load_state_dict(self.q.state_dict())
+        return loss.item()
+
+
+def bench_update(algo: str, min_time: float, quick: bool, rounds: int = 5, size: int = 20_000) -> dict:
+    """Updates/s of ``agent.update(buffer.sample())`` and of the plain-torch reference on the same transitions
+    (random ones of the IBVS task's shapes: the cost of an update does not depend on the values), batch
+    ``optim.batch_size``, alternated ``rounds`` times (the medians are reported, ``ratio`` = project / plain)."""
+    cfg = compose(["perception=oracle", f"algo={algo}", "env.num_envs=2"])
+    env = make_env(cfg)
+    agent = make_agent(cfg.algo, env)
+    batch_size = int(cfg.optim.batch_size)
+    buffer = make_buffer(cfg.buffer, batch_size)
+    spec = env.full_action_spec_unbatched["action"]
+    obs_dim = int(env.observation_spec["observation"].shape[-1])
+    gen = torch.Generator().manual_seed(0)
+    n = 2_000 if quick else size
+    obs, nobs = torch.randn(n, obs_dim, generator=gen), torch.randn(n, obs_dim, generator=gen)
+    if isinstance(spec, Categorical):
+        act = torch.randint(int(spec.space.n), (n,), generator=gen)
+        plain = PlainDDQN(cfg.algo, obs_dim, int(spec.space.n), None)
+    else:
+        act = torch.rand(n, spec.shape[-1], generator=gen) * 2 - 1
+        plain = PlainTD3(cfg.algo, obs_dim, int(spec.shape[-1]), None)
+    rew = torch.randn(n, 1, generator=gen)
+    term = torch.rand(n, 1, generator=gen) < 0.01
+    buffer.extend(TensorDict({"observation": obs, "action": act,
+                              "next": {"observation": nobs, "reward": rew, "done": term, "terminated": term}},
+                             batch_size=[n]))
+    plain.data = {"obs": obs, "act": act[:, None] if act.ndim == 1 else act, "nobs": nobs, "rew": rew,
+                  "term": term.float()}
+    prioritized = cfg.buffer.kind == "prioritized"
+
+    def project():
+        sample = buffer.sample()
+        agent.update(sample)
+        if prioritized:
+            buffer.update_tensordict_priority(sample)
+
+    env.close()
+    ours, theirs = [], []
+    for _ in range(rounds):
+        ours.append(_rate(project, 1, min_time)["per_s"])
+        theirs.append(_rate(lambda: plain.update(batch_size), 1, min_time)["per_s"])
+    ours_m, theirs_m = statistics.median(ours), statistics.median(theirs)
+    return {"batch_size": batch_size, "project_updates_per_s": ours_m, "plain_updates_per_s": theirs_m,
+            "ratio": ours_m / theirs_m, "rounds": rounds}
+
+
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m tracking_rl.bench", description=__doc__.split("\n\n")[0])
     p.add_argument("--quick", action="store_true", help="fast smoke run: small counts, short timings")
@@ -432,7 +557,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
                    help="env batch sizes, e.g. --sizes 1 64 1024 or --sizes 1,64 (default 1 64 1024)")
     p.add_argument("--min-time", type=float, default=None, help="seconds per timing (default 1.0; --quick 0.05)")
     p.add_argument("--threads", type=int, default=1, help="torch intra-op threads (default 1, as the configs)")
-    p.add_argument("--skip", nargs="*", default=[], choices=["env", "occlusion", "tracking", "perception", "render", "train"],
+    p.add_argument("--skip", nargs="*", default=[], choices=["env", "occlusion", "tracking", "perception", "render", "update", "train"],
                    help="sections to skip")
     p.add_argument("--out", type=Path, default=None, help="also write the JSON here")
     args = p.parse_args(argv)
@@ -469,6 +594,8 @@ def run(args: argparse.Namespace) -> dict:
         report["perception"] = bench_perception(args.min_time, args.quick, args.threads)
     if "render" not in args.skip:
         report["render"] = bench_render_sizes(args.min_time, args.quick)
+    if "update" not in args.skip:
+        report["update"] = {algo: bench_update(algo, args.min_time, args.quick) for algo in TRAIN_ALGOS}
     if "train" not in args.skip:
         report["train"] = {}
         for algo in TRAIN_ALGOS:
