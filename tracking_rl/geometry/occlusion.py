@@ -96,37 +96,98 @@ def is_occluded(target_xy, cam_pos, disc_centre, disc_height, disc_radius, reduc
     Returns ``[...]`` (any disc) or ``[..., K]`` with ``reduce=False``; ``K = 0`` gives all ``False``.
     """
     centre, radius = disc_shadow(cam_pos.unsqueeze(-2), disc_centre, disc_height, disc_radius)
-    inside = ((target_xy.unsqueeze(-2) - centre) ** 2).sum(-1) < radius**2
-    return _reduce(inside, reduce, "any")
+    # the disc axis first (``[K, ...]``), so that the elementwise work runs along the targets' trailing axes
+    # (many sample points per disc in ``World.occluded_fraction``); the same arithmetic as
+    # ``((target - centre) ** 2).sum(-1) < radius ** 2``, bit for bit
+    nb = max(target_xy.dim() - 1, centre.dim() - 2, radius.dim() - 1)
+    cx, cy, r2 = (_disc_axis_first(x, nb) for x in (centre[..., 0], centre[..., 1], radius * radius))
+    dx = target_xy[..., 0] - cx
+    dy = target_xy[..., 1] - cy
+    dx.mul_(dx)
+    dx.add_(dy.mul_(dy))
+    inside = dx < r2  # [K, ...]
+    if not reduce:
+        return inside.movedim(0, -1)
+    k = inside.shape[0]
+    if k == 0:
+        return torch.zeros(inside.shape[1:], dtype=torch.bool, device=inside.device)
+    if k > 16:
+        return inside.any(0)
+    out = inside[0]
+    for i in range(1, k):  # a few discs: cheaper than a reduction over the leading axis
+        out = out | inside[i]
+    return out
 
 
-def _first_entry_time(c: torch.Tensor, horizon: float, grid: int = 33) -> torch.Tensor:
-    """First ``t`` in ``(0, horizon]`` with ``f(t) <= 0`` for ``f = sum_i c[..., i] t^(4-i)``, given ``f(0) > 0``.
+def _disc_axis_first(x: torch.Tensor, batch_dims: int) -> torch.Tensor:
+    """``x [..., K]`` -> ``[K, 1, ..., 1, ...]`` with ``batch_dims`` dimensions after ``K`` (right-aligned)."""
+    x = x.movedim(-1, 0)
+    return x.reshape(x.shape[:1] + (1,) * (batch_dims - (x.dim() - 1)) + x.shape[1:])
+
+
+def _first_entry_time(c4, c3, c2, c1, c0, horizon: float, grid: int = 33) -> torch.Tensor:
+    """First ``t`` in ``[0, horizon]`` with ``f(t) = c4 t^4 + c3 t^3 + c2 t^2 + c1 t + c0 <= 0``, ``inf`` if none.
+
+    Float64 coefficients, broadcast together; returns their broadcast shape. Where ``f`` is a quadratic
+    (``c4 = c3 = 0``: the target's acceleration is zero) the root is taken in closed form
+    (:func:`_first_entry_quadratic`, no iteration); the other elements (a true quartic) go through
+    :func:`_first_entry_general`, those elements only (one host sync to find them, none of the rest).
+    """
+    shape = torch.broadcast_shapes(c4.shape, c3.shape, c2.shape, c1.shape, c0.shape)
+    t = _first_entry_quadratic(c2.expand(shape), c1.expand(shape), c0.expand(shape), horizon)
+    # the quartic elements, less those already inside (c0 < 0: t = 0 whatever the degree)
+    general = (((c4 != 0) | (c3 != 0)) & ~(c0 < 0)).expand(shape).reshape(-1).nonzero().squeeze(-1)
+    if general.numel():
+        flat = torch.stack([x.expand(shape).reshape(-1)[general] for x in (c4, c3, c2, c1, c0)], -1)
+        t = t.reshape(-1).index_put((general,), _first_entry_general(flat, horizon, grid)).reshape(shape)
+    return t
+
+
+def _first_entry_quadratic(c2: torch.Tensor, c1: torch.Tensor, c0: torch.Tensor, horizon: float) -> torch.Tensor:
+    """First ``t`` in ``[0, horizon]`` with ``c2 t^2 + c1 t + c0 <= 0``, ``inf`` if none: closed form, batched.
+
+    ``0`` where ``c0 <= 0`` (already inside). Else (``f(0) > 0``) it is the smallest positive real root, which
+    exists iff the roots are real (``c1^2 >= 4 c2 c0``; a double root is a tangency: the target touches the
+    shadow, ``f = 0``, counted as an entry as ``f <= 0`` says) and, for ``c2 > 0``, ``c1 < 0`` (both roots
+    positive, product ``c0 / c2 > 0``, sum ``-c1 / c2 > 0``); for ``c2 <= 0`` one root is positive whenever the
+    roots are real (``c2 = 0``: the linear root ``-c0 / c1`` for ``c1 < 0``; ``c2 = c1 = 0``, e.g. ``w = 0``:
+    none). Cancellation-free: with ``q = -(c1 + sign(c1) sqrt(disc)) / 2`` the roots are ``c0 / q`` and
+    ``q / c2``; for ``c1 < 0``, ``q = (-c1 + sqrt(disc)) / 2 > 0`` and the smaller root is ``c0 / q``. Roots after
+    ``horizon`` give ``inf``; NaN coefficients give ``inf``.
+    """
+    disc = c1 * c1 - 4.0 * c2 * c0
+    sq = disc.clamp(min=0.0).sqrt()
+    q = -0.5 * (c1 + torch.where(c1 >= 0, sq, -sq))
+    # c1 < 0: q > 0 and c0 / q is the smaller positive root for c2 >= 0 (c2 = 0: c0 / q = -c0 / c1, the linear
+    # root); c2 < 0 and c1 >= 0: q <= 0, the positive root is q / c2 (c0 / q < 0)
+    t = torch.where(c1 < 0, c0 / q, q / torch.where(c2 != 0, c2, torch.ones_like(c2)))
+    ok = (disc >= 0) & ((c1 < 0) | (c2 < 0)) & (t <= horizon)
+    t = torch.where(ok, t, torch.full_like(t, math.inf))
+    return torch.where(c0 <= 0, torch.zeros_like(t), t)
+
+
+def _first_entry_general(flat: torch.Tensor, horizon: float, grid: int = 33) -> torch.Tensor:
+    """:func:`_first_entry_time` for rows ``flat [n, 5]`` (float64, ``n > 0``) of any degree, by bracketing.
 
     Candidates: real parts of the quartic's roots (float64 companion-matrix eigenvalues, used only where
-    the leading coefficient is not negligible), the roots of the quadratic part (exact when ``a = 0``),
-    and a uniform grid; all are sorted with their midpoints, ``f`` is evaluated on that sequence and the
-    first sign change to ``<= 0`` is bracketed and bisected to machine precision. Every real root of
-    ``f`` in ``[0, horizon]`` lies (approximately) among the candidates, so every interval where ``f < 0``
-    contains a midpoint or candidate: short dips between grid points are not missed.
+    the leading coefficient is not negligible), the roots of the quadratic part, and a uniform grid; all are
+    sorted with their midpoints, ``f`` is evaluated on that sequence and the first sign change to ``<= 0``
+    is bracketed and bisected to machine precision. Every real root of ``f`` in ``[0, horizon]`` lies
+    (approximately) among the candidates, so every interval where ``f < 0`` contains a midpoint or
+    candidate: short dips between grid points are not missed. Each row is independent of the others.
     """
-    c = c.to(torch.float64)
-    shape = c.shape[:-1]
-    flat = c.reshape(-1, 5)
     n = flat.shape[0]
-    if n == 0:
-        return torch.full(shape, math.inf, dtype=torch.float64, device=c.device)
     c4, c3, c2, c1, c0 = flat.unbind(-1)
     scale = flat.abs().amax(-1).clamp(min=1e-300)
     quartic = c4.abs() > 1e-12 * scale
     lead = torch.where(quartic, c4, torch.ones_like(c4))
-    comp = torch.zeros(n, 4, 4, dtype=torch.float64, device=c.device)
-    comp[:, 1:, :3] = torch.eye(3, dtype=torch.float64, device=c.device)
+    comp = torch.zeros(n, 4, 4, dtype=torch.float64, device=flat.device)
+    comp[:, 1:, :3] = torch.eye(3, dtype=torch.float64, device=flat.device)
     comp[:, 0, :] = -torch.stack([c3, c2, c1, c0], -1) / lead.unsqueeze(-1)
     comp = torch.where(quartic[:, None, None], comp, torch.zeros_like(comp))
     roots4 = torch.linalg.eigvals(comp).real
     roots4 = torch.where(quartic.unsqueeze(-1), roots4, torch.zeros_like(roots4))
-    # quadratic part c2 t^2 + c1 t + c0 (the exact candidates when a = 0), vertex included
+    # quadratic part c2 t^2 + c1 t + c0, vertex included
     disc = (c1**2 - 4 * c2 * c0).clamp(min=0.0)
     q = -0.5 * (c1 + torch.where(c1 >= 0, 1.0, -1.0) * disc.sqrt())
     safe = lambda x: torch.where(x.abs() > 1e-300, x, torch.ones_like(x))  # noqa: E731
@@ -136,29 +197,32 @@ def _first_entry_time(c: torch.Tensor, horizon: float, grid: int = 33) -> torch.
         torch.where(c2.abs() > 1e-300, -c1 / (2 * safe(c2)), torch.zeros_like(q)),
     ], -1)
     roots2 = torch.where(quartic.unsqueeze(-1), torch.zeros_like(r2), r2)
-    ts = torch.linspace(0.0, horizon, grid, dtype=torch.float64, device=c.device).expand(n, grid)
+    ts = torch.linspace(0.0, horizon, grid, dtype=torch.float64, device=flat.device).expand(n, grid)
     cand = torch.cat([ts, roots4, roots2], -1)
     cand = torch.nan_to_num(cand, nan=0.0).clamp(0.0, horizon).sort(-1).values
     mids = 0.5 * (cand[:, 1:] + cand[:, :-1])
     pts = torch.stack([cand[:, :-1], mids], -1).reshape(n, -1)
     pts = torch.cat([pts, cand[:, -1:]], -1)
+    def f(t, k):
+        return (((k[0] * t + k[1]) * t + k[2]) * t + k[3]) * t + k[4]
 
-    def f(t):
-        return (((flat[:, 0:1] * t + flat[:, 1:2]) * t + flat[:, 2:3]) * t + flat[:, 3:4]) * t + flat[:, 4:5]
-
-    neg = f(pts) <= 0
+    k = [col.unsqueeze(-1) for col in (c4, c3, c2, c1, c0)]
+    neg = f(pts, k) <= 0
     found = neg.any(-1)
-    j = torch.where(found, neg.int().argmax(-1), torch.ones_like(found, dtype=torch.long))
-    j = j.clamp(min=1)
-    hi = pts.gather(-1, j.unsqueeze(-1))
-    lo = pts.gather(-1, (j - 1).unsqueeze(-1))
-    for _ in range(64):
-        mid = 0.5 * (lo + hi)
-        m_neg = f(mid) <= 0
-        hi = torch.where(m_neg, mid, hi)
-        lo = torch.where(m_neg, lo, mid)
-    t = torch.where(found, hi.squeeze(-1), torch.full_like(hi.squeeze(-1), math.inf))
-    return t.reshape(shape)
+    t = torch.full((n,), math.inf, dtype=torch.float64, device=flat.device)
+    rows = found.nonzero().squeeze(-1)  # bisect only the rows that have an entry (each row on its own)
+    if rows.numel():
+        neg, pts, k = neg[rows], pts[rows], [x[rows] for x in k]
+        j = neg.int().argmax(-1).clamp(min=1)
+        hi = pts.gather(-1, j.unsqueeze(-1))
+        lo = pts.gather(-1, (j - 1).unsqueeze(-1))
+        for _ in range(64):
+            mid = 0.5 * (lo + hi)
+            m_neg = f(mid, k) <= 0
+            hi = torch.where(m_neg, mid, hi)
+            lo = torch.where(m_neg, lo, mid)
+        t[rows] = hi.squeeze(-1)
+    return t
 
 
 def time_to_occlusion(
@@ -171,29 +235,39 @@ def time_to_occlusion(
     altitude: ``cam_v[..., 2]`` must be 0, else ``ValueError``; a ``[..., 2]`` ``cam_v`` is taken as
     horizontal). Discs on a trailing axis ``K``. Solves ``f(t) = |d0 + w t + a t^2/2|^2 - R^2 = 0`` for the
     first entry (module docstring, 'Moving camera'; ``a = 0`` reduces to the smaller root of
-    ``|d0 + w t|^2 = R^2``), by :func:`_first_entry_time` (float64, exact to bisection precision).
+    ``|d0 + w t|^2 = R^2``), by :func:`_first_entry_time` (float64; in closed form where ``a = 0``, else
+    bracketed and bisected to machine precision).
     Returns ``t [...]`` (or ``[..., K]``): 0 if already occluded, ``inf`` if no entry in ``[0, horizon]``.
     """
     _check_level_flight(cam_v)
     dtype = torch.promote_types(p0.dtype, cam_p0.dtype)
-    f64 = lambda x: torch.as_tensor(x).to(torch.float64).unsqueeze(-2)  # noqa: E731
-    p0, v, a, cam_p0 = f64(p0), f64(v), f64(a), f64(cam_p0)
-    cam_vxy = f64(cam_v)[..., :2]
-    centre = torch.as_tensor(disc_centre).to(torch.float64)
-    h = torch.as_tensor(disc_height).to(torch.float64)
-    s0, radius = disc_shadow(cam_p0, centre, h, torch.as_tensor(disc_radius).to(torch.float64))
-    k = cam_p0[..., 2] / (cam_p0[..., 2] - h)
-    d0 = p0 - s0
-    w = v - (1 - k).unsqueeze(-1) * cam_vxy
-    d0, w, a = torch.broadcast_tensors(d0, w, a)
-    radius = radius.expand(d0.shape[:-1])
-    dot = lambda x, y: (x * y).sum(-1)  # noqa: E731
-    coeffs = torch.stack(
-        [dot(a, a) / 4, dot(a, w), dot(w, w) + dot(a, d0), 2 * dot(d0, w), dot(d0, d0) - radius**2], -1
+    f64 = lambda x: torch.as_tensor(x).to(torch.float64)  # noqa: E731
+    p0, v, a, cam_p0, cam_v = f64(p0), f64(v), f64(a), f64(cam_p0), f64(cam_v)
+    h, r = f64(disc_height), f64(disc_radius)
+    ox, oy = f64(disc_centre).unbind(-1)  # [..., K]
+    col = lambda x, i: x[..., i : i + 1]  # noqa: E731  [..., 1], against the disc axis K
+    # component by component (x and y), the arithmetic of disc_shadow and of the dot products written out:
+    # S(0) = C_xy + (O - C_xy) k, R = r k, d0 = p0 - S(0), w = v - (1 - k) v_c
+    z = col(cam_p0, 2)
+    _check_above(z, h)
+    k = z / (z - h)
+    cx, cy = col(cam_p0, 0), col(cam_p0, 1)
+    d0x = col(p0, 0) - (cx + (ox - cx) * k)
+    d0y = col(p0, 1) - (cy + (oy - cy) * k)
+    m = 1 - k
+    wx = col(v, 0) - m * col(cam_v, 0)
+    wy = col(v, 1) - m * col(cam_v, 1)
+    big_r = r * k
+    ax, ay = col(a, 0), col(a, 1)
+    c0 = (d0x * d0x + d0y * d0y) - big_r * big_r
+    t = _first_entry_time(
+        (ax * ax + ay * ay) / 4,  # |a|^2 / 4
+        ax * wx + ay * wy,  # a.w
+        (wx * wx + wy * wy) + (ax * d0x + ay * d0y),  # |w|^2 + a.d0
+        2 * (d0x * wx + d0y * wy),  # 2 d0.w
+        c0,  # |d0|^2 - R^2: < 0 inside the shadow at t = 0
+        float(horizon),
     )
-    inside = coeffs[..., 4] < 0
-    t = _first_entry_time(coeffs, float(horizon))
-    t = torch.where(inside, torch.zeros_like(t), t)
     return _reduce(t, reduce, "min").to(dtype)
 
 
@@ -326,10 +400,16 @@ def thesis_time_to_occlusion_accel(
     return torch.where(c <= 0, torch.zeros_like(t), t)
 
 
-def _first_root_from_inside(qa, qb, qc) -> torch.Tensor:
-    """Smallest ``t > 0`` with ``qa t^2 + qb t + qc = 0`` given ``qc < 0`` (inside); ``inf`` if none."""
+def _first_root_from_inside(qa, qb, qc, quadratic: bool = True) -> torch.Tensor:
+    """Smallest ``t > 0`` with ``qa t^2 + qb t + qc = 0`` given ``qc < 0`` (inside); ``inf`` if none.
+
+    ``quadratic=False`` promises ``qa == 0`` everywhere (no acceleration) and skips the quadratic branch,
+    which ``qa == 0`` never selects: the same result.
+    """
     inf = torch.full_like(qc, math.inf)
     safe = lambda x: torch.where(x != 0, x, torch.ones_like(x))  # noqa: E731
+    if not quadratic:
+        return torch.where(qb > 0, -qc / safe(qb), inf)
     disc = qb**2 - 4 * qa * qc
     real = disc >= 0
     sq = disc.clamp(min=0).sqrt()
@@ -369,8 +449,9 @@ def time_to_exit_fov(p0, v, a, cam_pos, cam_v, camera: Camera, horizon: float = 
     hi = torch.stack([(camera.width - cx) * z / fx, cy * z / fy], -1)
     outside = ((e0 <= lo) | (e0 >= hi)).any(-1)
     # upper side: e - hi = 0 from below; lower side: lo - e = 0 from below
-    t_hi = _first_root_from_inside(a / 2, rv, e0 - hi)
-    t_lo = _first_root_from_inside(-a / 2, -rv, lo - e0)
+    quadratic = bool(a.any())  # constant velocity (a = 0): the linear roots only
+    t_hi = _first_root_from_inside(a / 2, rv, e0 - hi, quadratic)
+    t_lo = _first_root_from_inside(-a / 2, -rv, lo - e0, quadratic)
     t = torch.minimum(t_hi, t_lo).amin(-1)
     t = torch.where(t <= horizon, t, torch.full_like(t, math.inf))
     return torch.where(outside, torch.zeros_like(t), t)
@@ -387,14 +468,14 @@ def depth_from_box_height(pixel_height, target_height, focal):
     return target_height * focal / pixel_height
 
 
-def ground_point_from_box(box_xyxy, cam_pos, camera: Camera, anchor: str = "centre") -> torch.Tensor:
+def ground_point_from_box(box_xyxy, cam_pos, camera: Camera, anchor: str = "centre", rot_wc=None, k=None) -> torch.Tensor:
     """Ground point ``[..., 3]`` of a box ``[..., 4]`` (``x1, y1, x2, y2`` pixels) via ``backproject_to_ground``.
 
     ``anchor="centre"`` (default) back-projects the box centre: right for our downward camera, where a
     ground footprint's projection is a similarity of it, so the centre of the box of a centrally
     symmetric footprint (a rectangle, any heading) is the image of the footprint centre. ``"bottom"``
     back-projects the bottom-centre ``((x1 + x2)/2, y2)``, the foot of an upright target for a camera
-    looking forward.
+    looking forward. ``rot_wc`` / ``k``: ``camera.rotation()`` / ``camera.intrinsics()``, if the caller has them.
     """
     u = 0.5 * (box_xyxy[..., 0] + box_xyxy[..., 2])
     if anchor == "centre":
@@ -403,4 +484,6 @@ def ground_point_from_box(box_xyxy, cam_pos, camera: Camera, anchor: str = "cent
         v = box_xyxy[..., 3]
     else:
         raise ValueError(f"anchor must be 'centre' or 'bottom', got {anchor!r}")
-    return backproject_to_ground(torch.stack([u, v], -1), cam_pos, camera.rotation(), camera.intrinsics())
+    rot_wc = camera.rotation() if rot_wc is None else rot_wc
+    k = camera.intrinsics() if k is None else k
+    return backproject_to_ground(torch.stack([u, v], -1), cam_pos, rot_wc, k)

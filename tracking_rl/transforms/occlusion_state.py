@@ -34,7 +34,6 @@ from torchrl.data import Unbounded
 from tracking_rl.geometry.camera import Camera, project
 from tracking_rl.geometry.occlusion import (
     depth_from_box_height,
-    disc_shadow,
     thesis_time_to_occlusion_accel,
     thesis_time_to_occlusion_linear,
     time_to_exit_fov,
@@ -94,7 +93,7 @@ class OcclusionStateTransform(ChainTransform):
         uv = uv.squeeze(-2)
         w, h = self.camera.width, self.camera.height
         err = torch.stack([(uv[..., 0] - w / 2) / (w / 2), (uv[..., 1] - h / 2) / (h / 2)], -1)
-        return torch.where((depth > 0), err, torch.zeros_like(err)).clamp(-REL_CLIP, REL_CLIP)
+        return err.masked_fill_(~(depth > 0), 0.0).clamp_(-REL_CLIP, REL_CLIP)
 
     def _t_occ(self, td, pos, vel, acc, cam, cam_v):
         centre, height = td.get(("occluders", "centre")), td.get(("occluders", "height"))
@@ -111,42 +110,53 @@ class OcclusionStateTransform(ChainTransform):
             else:
                 t = thesis_time_to_occlusion_linear(p, v, c, centre, height, radius, rot_wc=self.R.to(pos))
             t = torch.nan_to_num(t, nan=math.inf)  # eq. 3.5 at zero speed: 0 / 0
-        s_centre, s_radius = disc_shadow(cam.unsqueeze(-2), centre, height, radius)
-        rel = (pos.unsqueeze(-2) - s_centre) / s_radius.unsqueeze(-1)  # [B, K, 2] in shadow radii
-        dist = rel.norm(dim=-1)
-        first = torch.where(torch.isfinite(t), t, self.horizon + dist)  # earliest entry, else the nearest shadow
+        # the shadows (disc_shadow's arithmetic; the camera-above check was done by the t_occ functions)
+        c = cam.unsqueeze(-2)
+        z = c[..., 2]
+        k = z / (z - height)
+        c_xy = c[..., :2]
+        s_centre = c_xy + (centre - c_xy) * k.unsqueeze(-1)
+        rel = (pos.unsqueeze(-2) - s_centre) / (radius * k).unsqueeze(-1)  # [B, K, 2] in shadow radii
+        # earliest entry, else the nearest shadow
+        first = torch.where(torch.isfinite(t), t, rel.norm(dim=-1).add_(self.horizon))
         j = first.argmin(-1)
         rel_j = rel.gather(1, j.view(b, 1, 1).expand(b, 1, 2)).squeeze(1)
-        return t.amin(-1), rel_j.clamp(-REL_CLIP, REL_CLIP) / REL_CLIP
+        return t.amin(-1), rel_j.clamp_(-REL_CLIP, REL_CLIP).div_(REL_CLIP)
 
     def compute(self, td: TensorDictBase, prev_td: TensorDictBase | None) -> TensorDictBase:
+        feats = self.features
         ready = td.get(("estimate", "ready")).squeeze(-1)
         pos, vel = td.get(("estimate", "position")), td.get(("estimate", "velocity"))
         acc = td.get(("estimate", "acceleration"))
         cam = td.get(("uav", "position"))
-        cam_v = td.get(("uav", "velocity")).clone()
-        cam_v[..., 2] = 0.0  # the formulas take level flight: the vertical rate changes the shadow only slowly
+        # horizontal velocity only ([B, 2], which the formulas take as level flight): the vertical rate changes the
+        # shadow only slowly
+        cam_v = td.get(("uav", "velocity"))[..., :2]
         b, dev = pos.shape[0], pos.device
         out = [td.get("observation")[..., :6]]
-        t_occ = torch.full((b,), math.inf, device=dev)
-        t_exit = torch.full((b,), math.inf, device=dev)
-        depth = torch.zeros(b, device=dev)
-        if "estimate" in self.features:
-            missing = ~td.get(("ibvs", "found")).squeeze(-1)
-            out += [self._image_error(pos, cam), missing.float().unsqueeze(-1)]
-        if "t_occ" in self.features:
+        inf = None
+        if "t_occ" not in feats or "t_exit" not in feats:
+            inf = torch.full((b,), math.inf, device=dev)
+        t_occ = t_exit = inf
+        if "estimate" in feats or "depth" in feats:
+            found = td.get(("ibvs", "found")).squeeze(-1)
+        if "estimate" in feats:
+            out += [self._image_error(pos, cam), (~found).unsqueeze(-1)]
+        if "t_occ" in feats:
             t_occ, rel = self._t_occ(td, pos, vel, acc, cam, cam_v)
             out += [urgency(t_occ, self.horizon).unsqueeze(-1), rel]
-        if "t_exit" in self.features:
+        if "t_exit" in feats:
             t_exit = time_to_exit_fov(pos, vel, acc, cam, cam_v, self.camera, horizon=self.horizon)
             out.append(urgency(t_exit, self.horizon).unsqueeze(-1))
-        if "depth" in self.features:
-            box, found = td.get(("ibvs", "box")), td.get(("ibvs", "found")).squeeze(-1)
-            p = (box[..., 3] - box[..., 1]).clamp(min=1.0)
-            depth = torch.where(found, depth_from_box_height(p, self.target_extent, self.camera.focal_y), depth)
-            out.append(torch.where(found, torch.log(depth.clamp(min=1e-3) / self.depth_ref), depth).unsqueeze(-1))
+        if "depth" in feats:
+            box = td.get(("ibvs", "box"))
+            p = (box[..., 3] - box[..., 1]).clamp_(min=1.0)
+            depth = depth_from_box_height(p, self.target_extent, self.camera.focal_y).masked_fill_(~found, 0.0)
+            out.append(torch.log(depth.clamp(min=1e-3).div_(self.depth_ref)).masked_fill_(~found, 0.0).unsqueeze(-1))
+        else:
+            depth = torch.zeros(b, device=dev)
         obs = torch.cat([o.to(torch.float32) for o in out], -1)
-        obs[:, 6:] = torch.where(ready.unsqueeze(-1), obs[:, 6:], torch.zeros_like(obs[:, 6:]))
+        obs[:, 6:].masked_fill_(~ready.unsqueeze(-1), 0.0)
         td.set("observation", obs)
         for key, value in (("t_occ", t_occ.clamp(max=self.horizon)), ("t_exit", t_exit.clamp(max=self.horizon)),
                            ("depth", depth)):

@@ -37,6 +37,7 @@ class TargetEstimateTransform(ChainTransform):
         self.Q = kalman.process_noise(model, dt, accel_std)
         self.H = kalman.measurement_matrix(model)
         self.meas_std_px, self.init_vel_std, self.init_acc_std = float(meas_std_px), float(init_vel_std), float(init_acc_std)
+        self.R_wc, self.K_cam = camera.rotation(), camera.intrinsics()  # built once, not every step
 
     def transform_observation_spec(self, observation_spec):
         b, dev, n = observation_spec.shape, observation_spec.device, self.n
@@ -52,7 +53,7 @@ class TargetEstimateTransform(ChainTransform):
         """Ground position ``[B, 2]`` of the tracked target's detection, whether there is one, and its std (m)."""
         box, found = td.get(("ibvs", "box")), td.get(("ibvs", "found")).squeeze(-1)
         cam = td.get(("uav", "position"))
-        ground = ground_point_from_box(box, cam, self.camera)[..., :2]
+        ground = ground_point_from_box(box, cam, self.camera, rot_wc=self.R_wc, k=self.K_cam)[..., :2]
         found = found & torch.isfinite(ground).all(-1)
         ground = torch.where(found.unsqueeze(-1), ground, torch.zeros_like(ground))
         return ground, found, self.meas_std_px * cam[..., 2] / self.camera.focal_y
