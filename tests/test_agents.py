@@ -161,3 +161,22 @@ def test_td3_updates_are_deterministic(compose):
 
     (la, sa), (lb, sb) = run(), run()
     assert la == lb and all(torch.equal(sa[k], sb[k]) for k in sa)
+
+
+def test_compiled_update_matches_eager(compose):
+    """``optim.compile=true`` (``make_agent(..., compile=True)``) compiles the same gradient step: from the same
+    initial networks and batches, the losses and the networks after three updates match the eager agent's
+    (to float tolerance: the compiled kernels may sum in another order)."""
+    cfg = compose("algo=dddqn")
+    env = make_env(cfg, num_envs=4)
+    torch.manual_seed(0)
+    eager = make_agent(cfg.algo, env)
+    compiled = make_agent(cfg.algo, env, compile=True)
+    compiled.loss.load_state_dict(eager.loss.state_dict())
+    batches = [_batch(env) for _ in range(3)]
+    for batch in batches:
+        a, b = eager.update(batch.clone()), compiled.update(batch.clone())
+        assert b["loss_value"] == pytest.approx(a["loss_value"], rel=1e-4, abs=1e-6)
+    for k, v in eager.loss.state_dict().items():
+        assert torch.allclose(compiled.loss.state_dict()[k], v, rtol=1e-4, atol=1e-6), k
+    assert compiled.num_updates == eager.num_updates == 3

@@ -25,7 +25,7 @@ def _positive(x):
 @pytest.fixture(scope="module")
 def quick_report(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench") / "bench.json"
-    report = bench.main(["--quick", "--sizes", "1,8", "--out", str(out)])
+    report = bench.main(["--quick", "--sizes", "1,8", "--skip", "compile", "--out", str(out)])  # compile: below
     return report, out
 
 
@@ -55,7 +55,7 @@ def test_quick_report_has_every_key(quick_report, capsys):
 
     render = report["render"]
     assert render["num_targets"] == 10
-    for key in ("128x128", "640x480"):
+    for key in ("128x128", "128x128_3discs", "640x480", "640x480_3discs"):
         assert key in render
         assert _positive(render[key])
 
@@ -71,6 +71,7 @@ def test_quick_report_has_every_key(quick_report, capsys):
         assert row["batch_size"] == 256 and row["rounds"] == 5
         assert _positive(row["project_updates_per_s"]) and _positive(row["plain_updates_per_s"])
         assert row["ratio"] == pytest.approx(row["project_updates_per_s"] / row["plain_updates_per_s"])
+        assert "compiled_ratio" not in row  # --skip compile
 
     assert set(report["train"]) == {"dddqn", "td3"}
     assert report["train"]["dddqn"]["agent"] == "ValueAgent" and report["train"]["td3"]["agent"] == "ActorCriticAgent"
@@ -82,11 +83,18 @@ def test_quick_report_has_every_key(quick_report, capsys):
     assert _positive(report["total_s"])
 
 
+def test_update_section_with_compile():
+    """The update section's ``optim.compile=true`` agent: its steps compile (timed) and it is timed beside the others."""
+    row = bench.bench_update("dddqn", min_time=0.01, quick=True, compile=True, rounds=1)
+    assert _positive(row["compile_s"]) and _positive(row["compiled_updates_per_s"])
+    assert row["compiled_ratio"] == pytest.approx(row["compiled_updates_per_s"] / row["plain_updates_per_s"])
+
+
 def test_stdout_is_one_json_object():
     """As a command: the whole of stdout parses as one object, even with training (and TorchRL's log) in it."""
     import subprocess
 
-    proc = subprocess.run([sys.executable, "-m", "tracking_rl.bench", "--quick", "--sizes", "2", "--skip", "render", "perception"],
+    proc = subprocess.run([sys.executable, "-m", "tracking_rl.bench", "--quick", "--sizes", "2", "--skip", "render", "perception", "compile"],
                           capture_output=True, text=True, check=True, cwd=Path(__file__).resolve().parents[1])
     printed = json.loads(proc.stdout)
     assert printed["env"].keys() == {"2"} and "render" not in printed and "perception" not in printed and set(printed["train"]) == {"dddqn", "td3"}

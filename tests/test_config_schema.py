@@ -108,6 +108,16 @@ def test_cuda_without_cuda_is_rejected(compose, device):
         f"device: expected cpu (CUDA is not available on this machine), got '{device}'")
 
 
+def test_compile_without_a_cxx_compiler_is_rejected(compose, monkeypatch):
+    """``optim.compile=true`` needs the C++ compiler inductor builds with; pointed at none, start-up names the key."""
+    import torch._inductor.config as inductor
+
+    assert validate(compose("optim.compile=true")) is None  # g++ is here
+    monkeypatch.setattr(inductor.cpp, "cxx", ("/nonexistent/c++",))
+    message = rejected(compose, "optim.compile=true")
+    assert message.startswith("optim.compile: expected a C++ compiler for torch.compile") and "optim.compile=false" in message
+
+
 # ------------------------------------------------------------------ 5.-7. the loop's counts
 def test_eval_train_episodes_must_be_positive(compose):
     assert rejected(compose, "eval.train_episodes=0") == "eval.train_episodes: expected a positive integer, got 0"
@@ -183,6 +193,13 @@ def test_overwrite_is_a_boolean_defaulting_to_false(compose):
     (["perception.fuse.mode=max"], "perception.fuse.mode: expected one of box | weighted | product, got 'max'"),
     (["task=occlusion", "scene=occluders", "task.features=[estimate,t_occ2]"],
      "task.features: expected a subset of estimate, t_occ, t_exit, depth, got ['estimate', 't_occ2']"),
+    (["sensing.latency=-1"], "sensing.latency: expected an integer >= 0 (frames), got -1"),
+    (["sensing.dropout.p_enter=1.5"], "sensing.dropout.p_enter: expected a probability in [0, 1], got 1.5"),
+    (["sensing.dropout.p_enter=0.1", "sensing.dropout.p_exit=0"],
+     "sensing.dropout.p_exit: expected a probability in (0, 1] when p_enter > 0 (else the channel never leaves the "
+     "bad state), got 0.0"),
+    (["task=mot", "sensing.latency=2"],
+     "sensing.latency: expected the default: task=mot has no sensing stage (the UAV tasks ibvs and occlusion do), got 2"),
 ])
 def test_ranges_and_choices(compose, overrides, message):
     assert rejected(compose, *overrides) == message

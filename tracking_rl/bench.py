@@ -9,10 +9,11 @@ Prints one JSON object to stdout (``--out FILE`` also writes it):
   ``env_overhead`` = time of the TorchRL env step / raw step, ``chain_cost`` = time of the full chain / raw step,
   ``ratio`` = wrapped / raw steps/s;
 * ``render``: frames/s of ``tracking_rl.transforms.render.bench_render`` at 128x128 and 640x480 with 10
-  targets (``null`` with a ``note`` when the renderer is missing or fails);
+  targets, without and with 3 occluder discs (``null`` with a ``note`` when the renderer is missing or fails);
 * ``update``: per algorithm (``td3``, ``dddqn``), updates/s of ``agent.update(buffer.sample())`` against a
   plain-torch update of the same networks on the same transitions (``PlainTD3``, ``PlainDDQN``: the yardstick,
-  not library code), alternated, and their ``ratio``;
+  not library code), alternated, and their ``ratio``; and the same with ``optim.compile=true``
+  (``compiled_updates_per_s``, ``compiled_ratio``, ``compile_s``; ``--skip compile`` leaves it out);
 * ``train``: one short ``tracking_rl.experiment.training.train`` run per algorithm (``dddqn``, DQN family; ``td3``, DDPG
   family) in a temporary directory: frames/s of the whole run (collection, updates, final evaluation, plots,
   checkpoints) and gradient updates/s (time spent inside ``agent.update``);
@@ -68,7 +69,7 @@ from tracking_rl.tracking.policy import DECISION_KINDS
 from tracking_rl.transforms.render import bench_render
 
 DEFAULT_SIZES = (1, 64, 1024)
-RENDER_SIZES = ((128, 128), (640, 480))
+RENDER_ROWS = (((128, 128), 0), ((128, 128), 3), ((640, 480), 0), ((640, 480), 3))  # (size, occluder discs)
 RENDER_TARGETS = 10
 TRAIN_ALGOS = ("dddqn", "td3")
 TRACK_TARGETS = (10, 30, 100)
@@ -302,17 +303,18 @@ def bench_perception(min_time: float, quick: bool, threads: int) -> dict:
 
 # ---------------------------------------------------------------------------------------------- renderer
 def bench_render_sizes(min_time: float, quick: bool) -> dict:
+    """Frames/s per size, with no occluder disc (``128x128``) and with the occlusion scene's 3 (``128x128_3discs``)."""
     out: dict = {"num_targets": RENDER_TARGETS}
     notes = []
-    for w, h in RENDER_SIZES:
-        key = f"{w}x{h}"
+    for (w, h), discs in RENDER_ROWS:
+        key = f"{w}x{h}" + (f"_{discs}discs" if discs else "")
         try:
             probe = 8 if quick else 32
-            fps = float(bench_render(w, h, RENDER_TARGETS, probe, batch=probe))  # also warms up
+            fps = float(bench_render(w, h, RENDER_TARGETS, probe, batch=probe, num_discs=discs))  # also warms up
             if not quick:
                 batch = 256 if w * h <= 128 * 128 else 32
                 frames = max(batch, int(fps * min_time * 1.2) // batch * batch)
-                fps = float(bench_render(w, h, RENDER_TARGETS, frames, batch=batch))
+                fps = float(bench_render(w, h, RENDER_TARGETS, frames, batch=batch, num_discs=discs))
             out[key] = fps
         except Exception as err:
             out[key] = None
@@ -505,13 +507,15 @@ class PlainDDQN:
         return loss.item()
 
 
-def bench_update(algo: str, min_time: float, quick: bool, rounds: int = 5, size: int = 20_000) -> dict:
+def bench_update(algo: str, min_time: float, quick: bool, compile: bool, rounds: int = 5, size: int = 20_000) -> dict:
     """Updates/s of ``agent.update(buffer.sample())`` and of the plain-torch reference on the same transitions
     (random ones of the IBVS task's shapes: the cost of an update does not depend on the values), batch
-    ``optim.batch_size``, alternated ``rounds`` times (the medians are reported, ``ratio`` = project / plain)."""
+    ``optim.batch_size``, alternated ``rounds`` times (the medians are reported, ``ratio`` = project / plain).
+    With ``compile``, also an agent built with ``optim.compile=true`` (``compiled_*``; ``compile_s``: the first
+    calls, which compile its steps)."""
     cfg = compose(["perception=oracle", f"algo={algo}", "env.num_envs=2"])
     env = make_env(cfg)
-    agent = make_agent(cfg.algo, env)
+    agents = {"project": make_agent(cfg.algo, env)}
     batch_size = int(cfg.optim.batch_size)
     buffer = make_buffer(cfg.buffer, batch_size)
     spec = env.full_action_spec_unbatched["action"]
@@ -534,20 +538,33 @@ def bench_update(algo: str, min_time: float, quick: bool, rounds: int = 5, size:
                   "term": term.float()}
     prioritized = cfg.buffer.kind == "prioritized"
 
-    def project():
-        sample = buffer.sample()
-        agent.update(sample)
-        if prioritized:
-            buffer.update_tensordict_priority(sample)
+    def updater(agent):
+        def update():
+            sample = buffer.sample()
+            agent.update(sample)
+            if prioritized:
+                buffer.update_tensordict_priority(sample)
+        return update
 
+    out: dict = {"batch_size": batch_size, "rounds": rounds}
+    if compile:
+        agents["compiled"] = make_agent(cfg.algo, env, compile=True)
+        start = time.perf_counter()
+        for _ in range(max(3, int(getattr(cfg.algo, "policy_delay", 1)) + 1)):  # every compiled step, both kinds
+            updater(agents["compiled"])()
+        out["compile_s"] = time.perf_counter() - start
     env.close()
-    ours, theirs = [], []
+    rates: dict[str, list[float]] = {name: [] for name in [*agents, "plain"]}
     for _ in range(rounds):
-        ours.append(_rate(project, 1, min_time)["per_s"])
-        theirs.append(_rate(lambda: plain.update(batch_size), 1, min_time)["per_s"])
-    ours_m, theirs_m = statistics.median(ours), statistics.median(theirs)
-    return {"batch_size": batch_size, "project_updates_per_s": ours_m, "plain_updates_per_s": theirs_m,
-            "ratio": ours_m / theirs_m, "rounds": rounds}
+        for name, agent in agents.items():
+            rates[name].append(_rate(updater(agent), 1, min_time)["per_s"])
+        rates["plain"].append(_rate(lambda: plain.update(batch_size), 1, min_time)["per_s"])
+    med = {name: statistics.median(r) for name, r in rates.items()}
+    out.update({"project_updates_per_s": med["project"], "plain_updates_per_s": med["plain"],
+                "ratio": med["project"] / med["plain"]})
+    if compile:
+        out.update({"compiled_updates_per_s": med["compiled"], "compiled_ratio": med["compiled"] / med["plain"]})
+    return out
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
@@ -557,8 +574,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
                    help="env batch sizes, e.g. --sizes 1 64 1024 or --sizes 1,64 (default 1 64 1024)")
     p.add_argument("--min-time", type=float, default=None, help="seconds per timing (default 1.0; --quick 0.05)")
     p.add_argument("--threads", type=int, default=1, help="torch intra-op threads (default 1, as the configs)")
-    p.add_argument("--skip", nargs="*", default=[], choices=["env", "occlusion", "tracking", "perception", "render", "update", "train"],
-                   help="sections to skip")
+    p.add_argument("--skip", nargs="*", default=[], choices=["env", "occlusion", "tracking", "perception", "render", "update", "compile", "train"],
+                   help="sections to skip (compile: the update section's optim.compile=true agent, whose steps take "
+                        "a minute or more to compile on a small CPU)")
     p.add_argument("--out", type=Path, default=None, help="also write the JSON here")
     args = p.parse_args(argv)
     args.sizes = sorted({n for group in args.sizes for n in group}) if args.sizes else list(DEFAULT_SIZES)
@@ -595,7 +613,8 @@ def run(args: argparse.Namespace) -> dict:
     if "render" not in args.skip:
         report["render"] = bench_render_sizes(args.min_time, args.quick)
     if "update" not in args.skip:
-        report["update"] = {algo: bench_update(algo, args.min_time, args.quick) for algo in TRAIN_ALGOS}
+        compile = "compile" not in args.skip
+        report["update"] = {algo: bench_update(algo, args.min_time, args.quick, compile) for algo in TRAIN_ALGOS}
     if "train" not in args.skip:
         report["train"] = {}
         for algo in TRAIN_ALGOS:

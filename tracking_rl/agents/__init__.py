@@ -13,9 +13,13 @@ def agent_class(algo: DictConfig) -> type[Agent]:
     return class_at(algo.get("_target_"), Agent, "algo._target_")
 
 
-def make_agent(algo: DictConfig, env) -> Agent:
-    """Build the agent ``algo`` names for ``env``'s specs."""
-    return agent_class(algo).from_env(algo, env)
+def make_agent(algo: DictConfig, env, compile: bool = False) -> Agent:
+    """Build the agent ``algo`` names for ``env``'s specs; ``compile``: ``torch.compile`` its gradient steps
+    (``optim.compile``, :meth:`Agent.compile`)."""
+    agent = agent_class(algo).from_env(algo, env)
+    if compile:
+        agent.compile()
+    return agent
 
 
 __all__ = ["Agent", "agent_class", "make_agent"]

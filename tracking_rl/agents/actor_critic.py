@@ -51,6 +51,7 @@ class ActorCriticAgent(Agent):
         )
         critic = TensorDictModule(QCritic(obs_dim, act_dim, hidden), in_keys=["observation", "action"],
                                   out_keys=["state_action_value"])
+        actor, critic = actor.to(env.device), critic.to(env.device)  # before the loss copies them into targets
         if cfg.td3:
             loss = TD3Loss(actor, critic, action_spec=action_spec, num_qvalue_nets=2, policy_noise=float(cfg.policy_noise),
                            noise_clip=float(cfg.noise_clip), loss_function=cfg.loss_function)
@@ -91,20 +92,29 @@ class ActorCriticAgent(Agent):
         self._fresh(batch)
         delayed = self.num_updates % self.policy_delay == 0
         if delayed:
-            out = self.loss(batch)
-            value, actor = out[self.value_key], out["loss_actor"]
-            self._step(["critic", "actor"], value + actor)
+            value, actor = self._both_step(batch)
             logs = {"loss_value": value.item(), "loss_actor": actor.item()}
         else:
-            value, meta = self.loss.value_loss(batch)
-            batch.set(self.loss.tensor_keys.priority, meta["td_error"].detach().max(0)[0])  # as TD3Loss.forward
-            self._step(["critic"], value)
-            logs = {"loss_value": value.item()}
+            logs = {"loss_value": self._critic_step(batch).item()}
         self._priorities(batch)
         if delayed:
             self.target_updater.step()
         self.num_updates += 1
         return logs
+
+    COMPILED = ("_both_step", "_critic_step")
+
+    def _both_step(self, batch: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
+        out = self.loss(batch)
+        value, actor = out[self.value_key], out["loss_actor"]
+        self._step(["critic", "actor"], value + actor)
+        return value.detach(), actor.detach()
+
+    def _critic_step(self, batch: TensorDictBase) -> torch.Tensor:
+        value, meta = self.loss.value_loss(batch)
+        batch.set(self.loss.tensor_keys.priority, meta["td_error"].detach().max(0)[0])  # as TD3Loss.forward
+        self._step(["critic"], value)
+        return value.detach()
 
 
 def exploration_noise(noise: DictConfig, action_spec: Bounded):

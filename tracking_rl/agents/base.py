@@ -52,6 +52,16 @@ class Agent:
         """One gradient step on ``batch``; returns the losses it computed."""
         raise NotImplementedError
 
+    def compile(self) -> None:
+        """``optim.compile=true``: ``torch.compile`` each of the family's gradient steps (``COMPILED``: loss,
+        backward, clipping and optimizer step in one graph each), as TorchRL's ``sota-implementations`` do. The
+        first call of each step compiles it (tens of seconds on a small CPU); later calls run the compiled code."""
+        for name in self.COMPILED:
+            setattr(self, name, torch.compile(getattr(self, name)))
+
+    #: the methods :meth:`compile` wraps
+    COMPILED: tuple[str, ...] = ()
+
     # ------------------------------------------------------------------ shared steps
     def _step(self, names: list[str], loss: torch.Tensor) -> None:
         """Zero every optimizer, back-propagate ``loss``, clip and step the optimizers ``names``."""

@@ -12,8 +12,10 @@ TRANSITION_KEYS = ("observation", "action", ("next", "observation"), ("next", "r
                    ("next", "terminated"))
 
 
-def make_buffer(cfg, batch_size: int):
-    storage = LazyTensorStorage(int(cfg.size))
+def make_buffer(cfg, batch_size: int, device="cpu"):
+    """``buffer.kind``'s replay buffer; its storage lives on ``device`` (the env's: ``device=cuda`` keeps the
+    transitions on the GPU)."""
+    storage = LazyTensorStorage(int(cfg.size), device=device)
     if cfg.kind == "uniform":
         return TensorDictReplayBuffer(storage=storage, batch_size=batch_size)
     if cfg.kind == "prioritized":

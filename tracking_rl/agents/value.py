@@ -34,7 +34,7 @@ class ValueAgent(Agent):
                 f"algo={cfg.name} needs a categorical action; the task gives {type(action_spec).__name__} "
                 "(set task.discrete_actions=true to act on a grid of velocity commands)"
             )
-        net = q_net(observation_dim(env), int(action_spec.space.n), list(cfg.hidden), bool(cfg.dueling))
+        net = q_net(observation_dim(env), int(action_spec.space.n), list(cfg.hidden), bool(cfg.dueling)).to(env.device)
         actor = QValueActor(net, in_keys=["observation"], spec=action_spec)
         loss = DQNLoss(actor, delay_value=True, double_dqn=bool(cfg.double), action_space=action_spec,
                        loss_function=cfg.loss_function)
@@ -55,13 +55,19 @@ class ValueAgent(Agent):
         C.in_unit(cfg, "algo.eps_init", "algo.eps_end", what="a probability in [0, 1]")
         C.at_least_zero(cfg, "algo.eps_anneal_frames")
 
+    COMPILED = ("_value_step",)
+
+    def _value_step(self, batch: TensorDictBase) -> torch.Tensor:
+        loss = self.loss(batch)["loss"]
+        self._step(["value"], loss)
+        return loss.detach()
+
     def update(self, batch: TensorDictBase) -> dict[str, float]:
         """One step of the TD loss; the target network follows ``algo.target`` (a copy every ``interval``
         updates by default). With a prioritized buffer ``|delta|`` goes back to ``td_error``."""
         self._fresh(batch)
-        out = self.loss(batch)
-        self._step(["value"], out["loss"])
+        loss = self._value_step(batch)
         self._priorities(batch)
         self.target_updater.step()
         self.num_updates += 1
-        return {"loss_value": out["loss"].item()}
+        return {"loss_value": loss.item()}

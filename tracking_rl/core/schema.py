@@ -98,6 +98,8 @@ class CollectorConfig:
 class OptimConfig:
     batch_size: int = 256
     updates_per_batch: int = 50         # gradient steps per collected batch
+    compile: bool = False               # torch.compile the gradient steps (needs a C++ compiler; the first steps
+    #                                     compile, tens of seconds on a small CPU: worth it for long runs)
 
 
 @dataclass
@@ -535,6 +537,23 @@ class ClassesDataConfig(DataConfig):
 
 # ---------------------------------------------------------------------------------------------------- the apps
 @dataclass
+class DropoutConfig:
+    """sensing.dropout: a Gilbert-Elliott channel that loses whole frames of detections in bursts (off: p_enter 0)."""
+
+    p_enter: float = 0.0                # per frame, good -> bad
+    p_exit: float = 0.5                 # per frame, bad -> good (a bad spell lasts 1 / p_exit frames on average)
+    miss_bad: float = 1.0               # probability that a frame captured in the bad state loses its detections
+
+
+@dataclass
+class SensingConfig:
+    """sensing: between the detector and the state, for the UAV tasks (ibvs, occlusion); tracking_rl/transforms/sensing.py."""
+
+    latency: int = 0                    # perception latency: the state at frame t is built from frame t - latency
+    dropout: DropoutConfig = field(default_factory=DropoutConfig)
+
+
+@dataclass
 class Config:
     """conf/config.yaml: python -m tracking_rl.train | evaluate | report."""
 
@@ -556,6 +575,7 @@ class Config:
     checkpointing: CheckpointingConfig = field(default_factory=CheckpointingConfig)
     log: LogConfig = field(default_factory=LogConfig)
     report: ReportConfig = field(default_factory=ReportConfig)
+    sensing: SensingConfig = field(default_factory=SensingConfig)
     # the groups: each option brings its own schema (GROUP_SCHEMAS below) in its defaults list
     task: Any = MISSING
     scene: Any = MISSING

@@ -5,6 +5,7 @@ good checkpoint.
 """
 from __future__ import annotations
 
+import copy
 import random
 from pathlib import Path
 
@@ -67,4 +68,16 @@ def upgrade_config(config: dict) -> dict:
     if isinstance(algo, dict) and "_target_" not in algo and algo.get("family") in LEGACY_AGENT_CLASSES:
         rest = {k: v for k, v in algo.items() if k not in ("name", "family")}
         config["algo"] = {"name": algo.get("name"), "_target_": LEGACY_AGENT_CLASSES[algo["family"]], **rest}
+    for section, key, value in ADDED_KEYS:  # keys added since: an older run ran with their defaults
+        node = config.setdefault(section, {}) if section else config
+        if isinstance(node, dict) and key not in node:
+            node[key] = copy.deepcopy(value)
     return config
+
+
+#: keys added to the schema since checkpoints were first written, with the default that reproduces an older run:
+#: (section, key, value); section "" is the root
+ADDED_KEYS = (
+    ("optim", "compile", False),
+    ("", "sensing", {"latency": 0, "dropout": {"p_enter": 0.0, "p_exit": 0.5, "miss_bad": 1.0}}),
+)

@@ -100,8 +100,8 @@ def _train(cfg: DictConfig, out: Path) -> dict:
     ckpt.seed_everything(int(cfg.seed))
     task = make_task(cfg)
     env = task.make_env()
-    agent = make_agent(cfg.algo, env)
-    buffer = make_buffer(cfg.buffer, int(cfg.optim.batch_size))
+    agent = make_agent(cfg.algo, env, compile=bool(cfg.optim.compile))
+    buffer = make_buffer(cfg.buffer, int(cfg.optim.batch_size), device=env.device)
     prioritized = cfg.buffer.kind == "prioritized"
     total = int(cfg.collector.total_frames)
     fpb = int(cfg.collector.frames_per_batch)

@@ -96,6 +96,8 @@ def validate(cfg: DictConfig) -> None:
         C.choice(cfg, "policy", S.SCRIPTED_POLICIES)
     _collector(cfg)
     _eval(cfg)
+    _optim(cfg)
+    _sensing(cfg)
     make_task(cfg).check()  # the task's own keys (tracking_rl/tasks/<task>.py)
     agent_class(cfg.algo).check(cfg)  # the family's (tracking_rl/agents/value.py | actor_critic.py)
     _buffer(cfg)
@@ -116,6 +118,35 @@ def _collector(cfg) -> None:
     for key in ("learning_starts", "init_random_frames"):
         C.need(c[key] <= total, f"collector.{key}", f"at most collector.total_frames={total} (else nothing is "
               "learned)" if key == "learning_starts" else f"at most collector.total_frames={total}", c[key])
+
+
+def _sensing(cfg) -> None:
+    C.need(isinstance(cfg.sensing.latency, int) and cfg.sensing.latency >= 0, "sensing.latency",
+           "an integer >= 0 (frames)", cfg.sensing.latency)
+    C.in_unit(cfg, "sensing.dropout.p_enter", "sensing.dropout.p_exit", "sensing.dropout.miss_bad",
+              what="a probability in [0, 1]")
+    d = cfg.sensing.dropout
+    C.need(d.p_enter == 0 or d.p_exit > 0, "sensing.dropout.p_exit",
+           "a probability in (0, 1] when p_enter > 0 (else the channel never leaves the bad state)", d.p_exit)
+    if not make_task(cfg).uses_sensing:
+        given = OmegaConf.to_container(cfg.sensing, resolve=True)
+        default = OmegaConf.to_container(OmegaConf.structured(S.SensingConfig))
+        for key in (k for k in default if given[k] != default[k]):
+            C.need(False, f"sensing.{key}", f"the default: task={cfg.task.name} has no sensing stage (the UAV tasks "
+                   "ibvs and occlusion do)", given[key])
+
+
+def _optim(cfg) -> None:
+    """``optim.compile=true`` needs the C++ compiler through which torch.compile builds its CPU kernels."""
+    if not cfg.optim.compile:
+        return
+    from torch._inductor import cpp_builder  # lazy: torch.compile's machinery, only with optim.compile
+
+    try:
+        cpp_builder.get_cpp_compiler()
+    except Exception as err:  # inductor raises its own InvalidCxxCompiler (a RuntimeError) or an OSError
+        raise ConfigError(f"optim.compile: expected a C++ compiler for torch.compile (g++, or the one $CXX names), "
+                          f"found none ({str(err).splitlines()[0][:200]}); install one or set optim.compile=false") from err
 
 
 def _eval(cfg) -> None:

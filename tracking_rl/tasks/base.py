@@ -36,6 +36,7 @@ class Task:
 
     #: the ``eval.json`` keys ``python -m tracking_rl.report`` tabulates when ``report.metrics`` is not set
     report_metrics: tuple[str, ...] = ("mean_return",)
+    uses_sensing: bool = False  # whether the task puts the sensing.* stages in its chain (tracking_rl/transforms/sensing.py)
 
     def __init__(self, cfg: DictConfig, action_adapter: Callable[..., Transform] | None = None):
         self.cfg = cfg

@@ -29,9 +29,11 @@ from tracking_rl.tasks.perception import perception_transforms
 from tracking_rl.tasks.plots import plot_errors
 from tracking_rl.transforms.ibvs_reward import IBVSRewardTransform
 from tracking_rl.transforms.ibvs_state import IBVSStateTransform
+from tracking_rl.transforms.sensing import sensing_transforms
 
 
 class IBVSTask(Task):
+    uses_sensing = True  # sensing.* (latency, burst dropouts) between perception and the state
     report_metrics = ("mean_return", "lost_rate", "convergence_time_median_s", "final_error_median")
 
     # ------------------------------------------------------------------ config
@@ -67,6 +69,7 @@ class IBVSTask(Task):
         base = UAVTrackingEnv(self.sim_node(num_envs), seed=seed)
         cam = base.camera
         stages = perception_transforms(cfg.perception, base)
+        stages += sensing_transforms(cfg.sensing)  # burst dropouts, then latency (tracking_rl/transforms/sensing.py)
         stages.append(IBVSStateTransform(cam.width, cam.height, base.cfg.dt, desired_area_frac=task.desired_area_frac))
         stages.append(IBVSRewardTransform(cam.width, cam.height, base.cfg.uav.v_max_xy, lost_reward=task.lost_reward,
                                           **task.reward))

@@ -1,0 +1,129 @@
+"""Sensing between the detector and the state: burst dropouts of whole frames and perception latency.
+
+Both sit after perception (detections, masks, fusion) and before the IBVS state, and act on the whole
+``"detections"`` group, whatever the backend wrote into it (``sensing.*``, ``tracking_rl/core/schema.py``). Their
+state travels in the tensordict (``("sensing", ...)``), so batched envs with staggered resets need no care.
+
+``BurstDropoutTransform``: a two-state Gilbert-Elliott channel per env. The channel is *good* or *bad*; every
+frame it moves good -> bad with probability ``p_enter`` and bad -> good with ``p_exit``. A frame captured in the
+bad state loses all its detections with probability ``miss_bad`` (a video-link drop, motion blur, glare); in the
+good state nothing is lost here (the detector's own independent misses, ``perception.miss_prob``, still apply).
+The chain is stationary from the first frame: at reset the channel is bad with probability
+``pi_bad = p_enter / (p_enter + p_exit)``. A bad spell lasts ``L`` frames with ``P(L = l) = (1 - p_exit)^(l-1) p_exit``
+(mean ``1 / p_exit``), and a frame's detections are lost with probability ``pi_bad * miss_bad`` overall:
+losses come in bursts, unlike independent misses at the same rate. Draws come from the env's generator, and
+only when the transform is in the chain (``p_enter > 0``), so a chain without it keeps its random stream.
+
+``DetectionDelayTransform``: the detections the state is built from at frame ``t`` are those of frame ``t - k``
+(``sensing.latency = k`` frames: capture, inference and transmission time). A first-in first-out queue of the
+last ``k`` detection groups lives in ``("sensing", "delay")`` (leaves ``[B, k, ...]``, oldest first). After a
+reset the queue holds ``k`` empty groups (no valid detection): the pipeline has seen nothing of the new
+episode yet.
+"""
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import Categorical, Composite, Unbounded
+
+from tracking_rl.transforms.base import ChainTransform
+from tracking_rl.transforms.detections import ensure_group
+
+
+def _leaf_keys(group: Composite) -> list:
+    return [k for k in group.keys(include_nested=True, leaves_only=True)]
+
+
+def _drop(value: torch.Tensor, lost: torch.Tensor) -> torch.Tensor:
+    """``value`` with the rows of ``lost`` (``[B]`` bool) emptied: zeros, ``False``."""
+    keep = ~lost.view(-1, *([1] * (value.ndim - 1)))
+    return value & keep if value.dtype == torch.bool else value * keep.to(value.dtype)
+
+
+class BurstDropoutTransform(ChainTransform):
+    """Writes ``("sensing", "bad")`` ``[1]`` (the channel's state at this frame) and empties the ``"detections"``
+    group of the frames it loses."""
+
+    def __init__(self, p_enter: float, p_exit: float, miss_bad: float = 1.0):
+        super().__init__(in_keys=[("detections", "valid")], out_keys=[("sensing", "bad")])
+        for name, p in (("p_enter", p_enter), ("p_exit", p_exit), ("miss_bad", miss_bad)):
+            if not 0.0 <= p <= 1.0:
+                raise ValueError(f"sensing.dropout.{name}: expected a probability in [0, 1], got {p}")
+        if p_enter > 0 and p_exit <= 0:
+            raise ValueError(f"sensing.dropout.p_exit: expected a probability in (0, 1] when p_enter > 0 (else the "
+                             f"channel never leaves the bad state), got {p_exit}")
+        self.p_enter, self.p_exit, self.miss_bad = float(p_enter), float(p_exit), float(miss_bad)
+
+    @property
+    def pi_bad(self) -> float:
+        """The stationary probability of the bad state."""
+        return self.p_enter / (self.p_enter + self.p_exit) if self.p_enter > 0 else 0.0
+
+    def transform_observation_spec(self, observation_spec):
+        b, dev = observation_spec.shape, observation_spec.device
+        ensure_group(observation_spec, "sensing")["bad"] = Categorical(2, shape=(*b, 1), dtype=torch.bool, device=dev)
+        return observation_spec
+
+    def compute(self, td: TensorDictBase, prev_td: TensorDictBase | None) -> TensorDictBase:
+        gen, det = self.generator, td.get("detections")
+        n, dev = det.batch_size[0], det.device
+        u = torch.rand(n, 2, generator=gen, device=dev)
+        if prev_td is None:
+            bad = u[:, 0] < self.pi_bad
+        else:
+            was = prev_td.get(("sensing", "bad")).squeeze(-1)
+            bad = torch.where(was, u[:, 0] >= self.p_exit, u[:, 0] < self.p_enter)
+        lost = bad & (u[:, 1] < self.miss_bad)
+        for key in _leaf_keys(det):
+            det.set(key, _drop(det.get(key), lost))
+        td.set(("sensing", "bad"), bad.unsqueeze(-1))
+        return td
+
+
+class DetectionDelayTransform(ChainTransform):
+    """Replaces the ``"detections"`` group by the one of ``latency`` frames ago; the queue is ``("sensing", "delay")``."""
+
+    def __init__(self, latency: int):
+        super().__init__(in_keys=[("detections", "valid")], out_keys=[("sensing", "delay")])
+        if not isinstance(latency, int) or latency < 1:
+            raise ValueError(f"sensing.latency: expected an integer >= 1 frame for a delay stage, got {latency!r}")
+        self.latency = latency
+        self._keys: list | None = None
+
+    def transform_observation_spec(self, observation_spec):
+        group = observation_spec["detections"]
+        b, dev = observation_spec.shape, observation_spec.device
+        queue = Composite(shape=b, device=dev)
+        self._keys = _leaf_keys(group)
+        for key in self._keys:
+            leaf = group[key]
+            shape = (*b, self.latency, *leaf.shape[len(b):])
+            queue[key] = Unbounded(shape=shape, dtype=leaf.dtype, device=dev)
+        ensure_group(observation_spec, "sensing")["delay"] = queue
+        return observation_spec
+
+    def compute(self, td: TensorDictBase, prev_td: TensorDictBase | None) -> TensorDictBase:
+        det = td.get("detections")
+        keys = self._keys if self._keys is not None else _leaf_keys(det)
+        queue = None if prev_td is None else prev_td.get(("sensing", "delay"), None)
+        new_queue = {}
+        for key in keys:
+            now = det.get(key)
+            old = (torch.zeros(now.shape[0], self.latency, *now.shape[1:], dtype=now.dtype, device=now.device)
+                   if queue is None else queue.get(key))
+            det.set(key, old[:, 0])
+            new_queue[key] = torch.cat([old[:, 1:], now.unsqueeze(1)], dim=1)
+        for key, value in new_queue.items():
+            td.set(("sensing", "delay", *((key,) if isinstance(key, str) else key)), value)
+        return td
+
+
+def sensing_transforms(sensing) -> list:
+    """The stages ``sensing`` asks for, in capture order: the dropout channel, then the delay (none by default)."""
+    stages = []
+    d = sensing.dropout
+    if d.p_enter > 0:
+        stages.append(BurstDropoutTransform(float(d.p_enter), float(d.p_exit), float(d.miss_bad)))
+    if int(sensing.latency) > 0:
+        stages.append(DetectionDelayTransform(int(sensing.latency)))
+    return stages
