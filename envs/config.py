@@ -6,12 +6,13 @@ what was expected; nothing is silently clamped.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 from omegaconf import OmegaConf
 
-from envs.dynamics import MOTION_MODELS
+from envs.dynamics import MOTION_MODELS, UAV_MODELS
 from tracking_rl.core import schema as S
 from tracking_rl.core.config import ConfigError
 from tracking_rl.geometry.camera import Camera
@@ -31,6 +32,7 @@ def requirement(prefix: str):
 #: empty scene's, while the schema's are scene=occluders'); pairs arrive as tuples (``_sim_value``)
 UAVConfig = S.UAVConfig
 TargetConfig = S.TargetsConfig
+WindConfig = S.WindConfig
 
 
 OCCLUDER_PLACEMENTS = ("path", "uniform")
@@ -64,6 +66,7 @@ class SimConfig:
     max_steps: int = 150
     device: str = "cpu"
     uav: UAVConfig = field(default_factory=UAVConfig)
+    wind: WindConfig = field(default_factory=WindConfig)
     camera: Camera = field(default_factory=Camera)
     targets: TargetConfig = field(default_factory=TargetConfig)
     occluders: OccluderConfig = field(default_factory=OccluderConfig)
@@ -82,6 +85,21 @@ class SimConfig:
         lo, hi = u.init_altitude
         need(u.z_min <= lo <= hi <= u.z_max, "uav.init_altitude", f"a range inside [z_min, z_max] = [{u.z_min}, {u.z_max}]", u.init_altitude)
         need(0 <= u.init_offset < 1, "uav.init_offset", "a fraction of the half-image in [0, 1)", u.init_offset)
+        need(u.model in UAV_MODELS, "uav.model", f"one of {' | '.join(UAV_MODELS)}", u.model)
+        need(_is_int(u.action_latency) and u.action_latency >= 0, "uav.action_latency", "an integer >= 0",
+             u.action_latency)
+        need(u.drag >= 0, "uav.drag", "a linear drag coefficient >= 0 (1/s)", u.drag)
+        need(u.vel_gain > 0, "uav.vel_gain", "a positive velocity-loop gain (1/s)", u.vel_gain)
+        need(u.attitude_tau >= 0, "uav.attitude_tau", "an attitude time constant >= 0 (s)", u.attitude_tau)
+        need(0 < u.tilt_max_deg < 90, "uav.tilt_max_deg", "a tilt limit in (0, 90) degrees", u.tilt_max_deg)
+        need(u.thrust_max_g >= 1, "uav.thrust_max_g", "a thrust-to-weight ratio >= 1 (the UAV must hover)",
+             u.thrust_max_g)
+        need(u.yaw_rate_max > 0, "uav.yaw_rate_max", "a positive yaw rate limit (rad/s)", u.yaw_rate_max)
+        w = self.wind
+        need(len(w.mean) == 2 and all(math.isfinite(x) for x in w.mean), "wind.mean",
+             "a finite (east, north) pair in m/s", w.mean)
+        need(w.gust_std >= 0, "wind.gust_std", "a gust standard deviation >= 0 (m/s)", w.gust_std)
+        need(w.gust_tau > 0, "wind.gust_tau", "a positive gust correlation time (s)", w.gust_tau)
         t = self.targets
         need(isinstance(t.num, int) and t.num >= 1, "targets.num", "an integer >= 1", t.num)
         need(t.motion in MOTION_MODELS + ("mixed",), "targets.motion", f"one of {MOTION_MODELS + ('mixed',)}", t.motion)
@@ -105,6 +123,10 @@ class SimConfig:
         need(o.lateral >= 0, "occluders.lateral", "a sideways offset >= 0 (in radii)", o.lateral)
         need(o.spread > 0, "occluders.spread", "a positive half-size (m)", o.spread)
         return self
+
+
+def _is_int(x) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool)
 
 
 def build_dataclass(cls, node: Mapping[str, Any] | None, prefix: str, convert=None):
@@ -145,15 +167,16 @@ def as_container(node):
 
 
 def _sim_value(cls, key: str, value, full: str):
-    """``SimConfig`` values: a tuple-typed field is a ``[low, high]`` pair of numbers."""
+    """``SimConfig`` values: a tuple-typed field is a pair of numbers (``[low, high]``; ``wind.mean``: a vector)."""
     f = next(f for f in dataclasses.fields(cls) if f.name == key)
     if isinstance(f.default, tuple) or "tuple" in str(f.type) or "List[float]" in str(f.type):
+        pair = "an [east, north] pair (m/s)" if cls is WindConfig else "a [low, high] pair"
         try:
             value = tuple(float(x) for x in value)
-        except TypeError as err:
-            raise ConfigError(f"{full}: expected a [low, high] pair, got {value!r}") from err
+        except (TypeError, ValueError) as err:
+            raise ConfigError(f"{full}: expected {pair}, got {value!r}") from err
         if len(value) != 2:
-            raise ConfigError(f"{full}: expected a [low, high] pair, got {value!r}")
+            raise ConfigError(f"{full}: expected {pair}, got {value!r}")
     return value
 
 

@@ -2,8 +2,12 @@
 
 Output keys (batch ``[num_envs]``; ``T`` targets):
 
-* ``("uav", "position")`` ``[3]`` m, ``("uav", "velocity")`` ``[3]`` m/s, ``("uav", "command")`` ``[3]`` the
-  velocity command the step applied (zero after a reset)
+* ``("uav", "position")`` ``[3]`` m, ``("uav", "velocity")`` ``[3]`` m/s (ground velocity), ``("uav", "command")``
+  ``[3]`` the velocity command the step applied (zero after a reset; with ``env.uav.action_latency = k`` the
+  action issued ``k`` steps earlier, zero in an episode's first ``k`` steps), ``("uav", "attitude")`` ``[3]``
+  roll, pitch, yaw in radians (``World.uav_att``, frames in ``envs.dynamics``; zeros for the point mass),
+  ``("uav", "wind")`` ``[2]`` m/s the horizontal wind (east, north) the step applied (``World.wind``; after a
+  reset the initial one)
 * ``("targets", "position" | "velocity" | "acceleration")`` ``[T, 2]``, ``("targets", "heading")`` ``[T]``,
   ``("targets", "size")`` ``[T, 2]`` (length, width in m), ``("targets", "class" | "id")`` ``[T]``,
   ``("targets", "appearance")`` ``[T, 4]`` (hue, saturation, value, texture phase in [0, 1))
@@ -84,7 +88,7 @@ class UAVTrackingEnv(EnvBase):
         lim = torch.tensor([uc.v_max_xy, uc.v_max_xy, uc.v_max_z], device=dev).expand(*b, 3)
         self.action_spec = Bounded(low=-lim, high=lim, shape=(*b, 3), device=dev)
         self.observation_spec = Composite(
-            uav=Composite(position=f(3), velocity=f(3), command=f(3), shape=b),
+            uav=Composite(position=f(3), velocity=f(3), command=f(3), attitude=f(3), wind=f(2), shape=b),
             targets=Composite(
                 position=f(t, 2), velocity=f(t, 2), acceleration=f(t, 2), heading=f(t), size=f(t, 2),
                 **{"class": Categorical(self.cfg.targets.num_classes, shape=(*b, t), device=dev)},
@@ -129,6 +133,8 @@ class UAVTrackingEnv(EnvBase):
                     "position": w.uav_pos.clone(),
                     "velocity": w.uav_vel.clone(),
                     "command": torch.zeros_like(w.uav_vel) if command is None else command,
+                    "attitude": w.uav_att.clone(),
+                    "wind": w.wind.clone(),
                 },
                 "targets": {
                     "position": w.tgt_pos.clone(), "velocity": w.tgt_vel.clone(), "acceleration": w.tgt_acc.clone(),
@@ -174,8 +180,8 @@ class UAVTrackingEnv(EnvBase):
         action = tensordict.get("action")
         self.check_action(action)
         action = action.to(torch.float32)
-        self.world.step(action)
-        out = self._observe(command=action.clone())
+        applied = self.world.step(action)
+        out = self._observe(command=applied.clone())
         truncated = (self.world.step_count >= self.cfg.max_steps).unsqueeze(-1)
         terminated = torch.zeros_like(truncated)
         out.update(

@@ -3,17 +3,28 @@
 ``World`` is the raw simulator (``reset(mask)``, ``step(v_cmd)``); ``envs.uav_env.UAVTrackingEnv`` wraps it
 as a TorchRL ``EnvBase``. Randomness comes from the world's own ``torch.Generator`` (never the global RNG),
 seeded by ``seed()``, so a world's trajectory depends only on its seed and the actions it receives.
+
+The UAV is ``env.uav.model``'s (``envs.dynamics``: a point mass or a quadrotor whose attitude is ``uav_att``),
+pushed by the wind (``env.wind``: mean plus an Ornstein-Uhlenbeck gust ``wind_gust`` per environment, drawn only
+when ``gust_std > 0``, so a still-air world keeps its random stream), and its velocity commands reach it
+``env.uav.action_latency`` steps late (the FIFO ``cmd_fifo``, zero commands after a reset).
 """
 from __future__ import annotations
+
+import math
 
 import torch
 
 from envs.config import SimConfig
 from envs.dynamics import (
+    GRAVITY,
     MOTION_MODELS,
     point_mass_step,
+    quadrotor_step,
     target_step,
     uav_velocity_update,
+    wind_gust_step,
+    wind_velocity_target,
 )
 from tracking_rl.geometry.camera import (
     backproject_to_ground,
@@ -40,6 +51,10 @@ class World:
         b, t = self.n, cfg.targets.num
         z = lambda *s: torch.zeros(*s, device=self.device)  # noqa: E731
         self.uav_pos, self.uav_vel = z(b, 3), z(b, 3)
+        self.uav_att = z(b, 3)  # roll, pitch, yaw (rad; envs.dynamics' frames); zeros for the point mass
+        self.cmd_fifo = z(b, cfg.uav.action_latency, 3)  # issued, not yet applied; oldest first
+        self.wind_gust = z(b, 2)
+        self.wind_mean = torch.tensor([float(x) for x in cfg.wind.mean], device=self.device)
         self.tgt_pos, self.tgt_vel, self.tgt_acc = z(b, t, 2), z(b, t, 2), z(b, t, 2)
         self.tgt_heading, self.tgt_yaw_rate = z(b, t), z(b, t)
         self.tgt_size = z(b, t, 2)
@@ -115,8 +130,13 @@ class World:
         self.uav_pos[m] = torch.stack([pos[:, 0, 0] - ground[:, 0], pos[:, 0, 1] - ground[:, 1], z], -1)
         self.uav_vel[m] = 0.0
         self.step_count[m] = 0
+        self.uav_att[m] = 0.0  # level, nose east: the heading the autopilot then holds
+        self.cmd_fifo[m] = 0.0  # hover commands until the first issued one arrives
         if cfg.occluders.num:  # drawn last, so scenes without occluders keep their random stream
             self._reset_occluders(m, pos[:, 0], vel[:, 0], acc[:, 0] * (model[:, 0:1] == 2), heading[:, 0])
+        wc = cfg.wind
+        if wc.gust_std > 0:  # after everything else and only with gusts: still air keeps its random stream
+            self.wind_gust[m] = wc.gust_std * torch.randn(k, 2, generator=self.generator, device=self.device)
 
     def _reset_occluders(self, m, p0, v0, a0, heading) -> None:
         """Occluder discs for the environments ``m`` around the tracked target (``OccluderConfig``)."""
@@ -159,10 +179,36 @@ class World:
         return torch.where((dist < need).unsqueeze(-1), p0.unsqueeze(1) + unit * need.unsqueeze(-1), centre)
 
     # ------------------------------------------------------------------ step
-    def step(self, v_cmd: torch.Tensor) -> None:
-        """Advance every environment by ``dt`` under the velocity command ``v_cmd`` ``[B, 3]`` (m/s)."""
-        cfg, uc, tc = self.cfg, self.cfg.uav, self.cfg.targets
-        self.uav_vel = uav_velocity_update(self.uav_vel, v_cmd, cfg.dt, uc.tau, uc.a_max_xy, uc.a_max_z)
+    @property
+    def wind(self) -> torch.Tensor:
+        """The horizontal wind ``[B, 2]`` (m/s, east, north) at the UAVs: ``env.wind.mean`` plus the gust."""
+        return self.wind_mean + self.wind_gust
+
+    def step(self, v_cmd: torch.Tensor) -> torch.Tensor:
+        """Advance every environment by ``dt`` under the velocity command ``v_cmd`` ``[B, 3]`` (m/s) issued now.
+
+        The command applied is the one issued ``action_latency`` steps ago (a zero command in the first steps
+        after a reset); it is returned. The gust advances first, and the step applies
+        the new wind (``wind``).
+        """
+        cfg, uc, tc, wc = self.cfg, self.cfg.uav, self.cfg.targets, self.cfg.wind
+        if uc.action_latency > 0:
+            fifo = torch.cat([self.cmd_fifo, v_cmd.unsqueeze(1)], dim=1)
+            v_cmd, self.cmd_fifo = fifo[:, 0].clone(), fifo[:, 1:].clone()
+        if wc.gust_std > 0:
+            xi = torch.randn(self.wind_gust.shape, generator=self.generator, device=self.device)
+            self.wind_gust = wind_gust_step(self.wind_gust, cfg.dt, wc.gust_std, wc.gust_tau, xi)
+        windy = wc.gust_std > 0 or any(float(x) != 0.0 for x in wc.mean)
+        if uc.model == "quadrotor":
+            self.uav_vel, self.uav_att, _ = quadrotor_step(
+                self.uav_vel, self.uav_att, v_cmd, self.wind, torch.zeros_like(self.uav_att[:, 2]), cfg.dt,
+                vel_gain=uc.vel_gain, drag=uc.drag, attitude_tau=uc.attitude_tau,
+                tilt_max=math.radians(uc.tilt_max_deg), thrust_max=uc.thrust_max_g * GRAVITY,
+                yaw_rate_max=uc.yaw_rate_max, a_max_xy=uc.a_max_xy, a_max_z=uc.a_max_z,
+            )
+        else:
+            target = wind_velocity_target(v_cmd, self.wind, uc.tau, uc.drag) if windy else v_cmd
+            self.uav_vel = uav_velocity_update(self.uav_vel, target, cfg.dt, uc.tau, uc.a_max_xy, uc.a_max_z)
         pos = point_mass_step(self.uav_pos, self.uav_vel, cfg.dt)
         # the altitude range is a hard floor and ceiling: the UAV stops there
         hit = (pos[:, 2] < uc.z_min) | (pos[:, 2] > uc.z_max)
@@ -180,6 +226,7 @@ class World:
         heading = torch.atan2(self.tgt_vel[..., 1], self.tgt_vel[..., 0])
         self.tgt_heading = torch.where(speed > 1e-3, heading, self.tgt_heading)
         self.step_count += 1
+        return v_cmd
 
     # ------------------------------------------------------------------ observation
     def project_targets(self):
@@ -228,8 +275,11 @@ class World:
     _STATE = (
         "uav_pos", "uav_vel", "tgt_pos", "tgt_vel", "tgt_acc", "tgt_heading", "tgt_yaw_rate", "tgt_size",
         "tgt_model", "tgt_class", "tgt_id", "appearance", "scene_seed", "step_count", "occ_centre", "occ_height",
-        "occ_radius",
+        "occ_radius", "uav_att", "cmd_fifo", "wind_gust",
     )
+    #: keys a checkpoint from before occluders (occ_*) or before the quadrotor, wind and latency may lack; they
+    #: keep their current values (an empty scene's discs, a level attitude, still air, an empty FIFO)
+    _OPTIONAL = ("occ_centre", "occ_height", "occ_radius", "uav_att", "cmd_fifo", "wind_gust")
 
     def state_dict(self) -> dict:
         state = {k: getattr(self, k).clone() for k in self._STATE}
@@ -239,7 +289,7 @@ class World:
 
     def load_state_dict(self, state: dict) -> None:
         for k in self._STATE:
-            if k in state or not k.startswith("occ_"):  # checkpoints from before occluders have none
+            if k in state or k not in self._OPTIONAL:
                 getattr(self, k).copy_(state[k])
         self.generator.set_state(state["generator"])
         self._next_id = int(state["next_id"])

@@ -56,6 +56,25 @@ class UAVConfig:
     z_max: float = 30.0
     init_altitude: List[float] = _list(8.0, 12.0)
     init_offset: float = 0.6    # initial target position: up to this fraction of the half-image from the centre
+    # the vehicle (envs/dynamics.py's docstring has the equations): point_mass (the lag above) | quadrotor
+    model: str = "point_mass"
+    action_latency: int = 0     # steps between issuing a velocity command and applying it (both models)
+    drag: float = 0.3           # linear drag against the air-relative velocity (1/s); how the wind acts
+    # quadrotor only
+    vel_gain: float = 2.0       # inner velocity loop: desired acceleration = vel_gain (v_cmd - v) + drag v_cmd (1/s)
+    attitude_tau: float = 0.1   # first-order attitude response (s); 0 = at once
+    tilt_max_deg: float = 35.0  # total tilt (and so roll and pitch) limit, in (0, 90) degrees
+    thrust_max_g: float = 2.0   # maximum thrust-to-weight ratio, >= 1
+    yaw_rate_max: float = 1.0   # rad/s; the yaw is held at its reset value (the action has no yaw channel)
+
+
+@dataclass
+class WindConfig:
+    """env.wind: a mean wind plus an Ornstein-Uhlenbeck gust per environment and axis, acting through env.uav.drag."""
+
+    mean: List[float] = _list(0.0, 0.0)   # m/s (east, north)
+    gust_std: float = 0.0                 # m/s, stationary standard deviation per axis; 0 = no gusts (no draws)
+    gust_tau: float = 2.0                 # s, correlation time
 
 
 @dataclass
@@ -82,6 +101,7 @@ class EnvConfig:
     dt: float = 0.1
     max_steps: int = 150        # 15 s episodes
     uav: UAVConfig = field(default_factory=UAVConfig)
+    wind: WindConfig = field(default_factory=WindConfig)
     camera: CameraConfig = field(default_factory=CameraConfig)
 
 
