@@ -238,12 +238,13 @@ def _defaults(cls) -> dict:
 
 
 def _runtime_pairs():
-    from envs.config import TargetConfig, UAVConfig
+    from envs.config import TargetConfig, UAVConfig, WindConfig
     from tracking_rl.core import schema as S
     from tracking_rl.geometry.camera import Camera
     from tracking_rl.mot.detections import ClutterConfig, NoisyDetectorConfig
 
-    assert UAVConfig is S.UAVConfig and TargetConfig is S.TargetsConfig  # the simulator uses the schema's own
+    # the simulator uses the schema's own
+    assert UAVConfig is S.UAVConfig and TargetConfig is S.TargetsConfig and WindConfig is S.WindConfig
     return [(S.CameraConfig, Camera), (S.MOTDetector, NoisyDetectorConfig), (S.MOTClutter, ClutterConfig)]
 
 
