@@ -9,6 +9,7 @@ defaults:
   - buffer: uniform
   - algo: td3
   - task: ibvs
+  - preset: ideal       # the UAV's dynamics, camera mount, wind and sensing: ideal | realistic | hard (conf/preset/)
   - logger: csv
   - data: null          # task=mot: a data set on disk instead of the simulator (data=mot17|visdrone|uavdt data.root=PATH)
   - experiment: null

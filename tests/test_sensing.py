@@ -4,7 +4,7 @@ import torch
 from tensordict import TensorDict
 
 from tracking_rl.tasks import make_env
-from tracking_rl.transforms.sensing import BurstDropoutTransform, DetectionDelayTransform
+from tracking_rl.transforms.sensing import AttitudeEstimateTransform, BurstDropoutTransform, DetectionDelayTransform
 
 
 def _detections(n, d=4, seed=0):
@@ -90,12 +90,34 @@ def test_latency_delays_the_detections_by_exactly_k_frames(compose, k):
         assert not late["detections", "valid"][:, :k].any()
     assert torch.equal(late["ibvs", "error"][:, k + 1:], now["ibvs", "error"][:, 1:-k])  # rates need a frame before
     assert torch.equal(late["truth", "boxes"], now["truth", "boxes"])  # the world itself is not delayed
+    assert torch.equal(late["sensing", "attitude"][:, k:], now["sensing", "attitude"][:, :-k])  # with its frame
 
 
-def test_the_default_chain_has_no_sensing_stage(compose):
+def test_the_default_chain_only_reports_the_true_attitude(compose):
     env = make_env(compose(), num_envs=2)
-    assert not any(isinstance(t, (BurstDropoutTransform, DetectionDelayTransform)) for t in env.transform)
-    assert ("sensing",) not in env.observation_spec.keys(include_nested=True)
+    stages = [t for t in env.transform if isinstance(t, (AttitudeEstimateTransform, BurstDropoutTransform,
+                                                        DetectionDelayTransform))]
+    assert [type(t) for t in stages] == [AttitudeEstimateTransform]
+    td = env.rollout(5, break_when_any_done=False)
+    assert torch.equal(td["sensing", "attitude"], td["uav", "attitude"])
+
+
+def test_attitude_estimate_has_a_bias_per_episode_and_white_noise(compose):
+    """Quadrotor with gusts (so the attitude moves): estimate - truth = a constant per episode (std bias_deg over
+    envs) plus independent noise (std noise_deg)."""
+    cfg = compose("env.uav.model=quadrotor", "env.wind.gust_std=1.0", "sensing.attitude_noise_deg=0.5",
+                  "sensing.attitude_bias_deg=2.0")
+    env = make_env(cfg, num_envs=256)
+    td = env.rollout(40, break_when_any_done=False)
+    err = torch.rad2deg(td["sensing", "attitude"] - td["uav", "attitude"])  # [E, T, 3]
+    assert td["uav", "attitude"][..., :2].abs().max() > 0.01  # the airframe does tilt
+    bias = err.mean(1)
+    noise = err - bias.unsqueeze(1)
+    n = bias.numel()
+    assert abs(bias.std().item() - 2.0) < 5 * 2.0 / (2 * n) ** 0.5 + 0.5 / 40**0.5
+    assert abs(noise.std().item() * (40 / 39) ** 0.5 - 0.5) < 0.02
+    lag1 = (noise[:, 1:] * noise[:, :-1]).mean() / noise.var()
+    assert abs(lag1.item() + 1 / 39) < 0.02  # white: uncorrelated from frame to frame (up to the mean removed)
 
 
 def test_delay_stage_rejects_a_zero_latency():

@@ -571,6 +571,8 @@ class SensingConfig:
 
     latency: int = 0                    # perception latency: the state at frame t is built from frame t - latency
     dropout: DropoutConfig = field(default_factory=DropoutConfig)
+    attitude_noise_deg: float = 0.0     # the attitude estimate ("sensing", "attitude"): white noise per frame (std)
+    attitude_bias_deg: float = 0.0      # and a bias per episode (std per axis)
 
 
 @dataclass
@@ -596,6 +598,8 @@ class Config:
     log: LogConfig = field(default_factory=LogConfig)
     report: ReportConfig = field(default_factory=ReportConfig)
     sensing: SensingConfig = field(default_factory=SensingConfig)
+    preset: str = "ideal"               # the name of the preset=ideal|realistic|hard (conf/preset/) that set env.uav,
+    #                                     env.camera.mount, env.wind and sensing; each preset file writes it
     # the groups: each option brings its own schema (GROUP_SCHEMAS below) in its defaults list
     task: Any = MISSING
     scene: Any = MISSING

@@ -79,5 +79,7 @@ def upgrade_config(config: dict) -> dict:
 #: (section, key, value); section "" is the root
 ADDED_KEYS = (
     ("optim", "compile", False),
-    ("", "sensing", {"latency": 0, "dropout": {"p_enter": 0.0, "p_exit": 0.5, "miss_bad": 1.0}}),
+    ("", "sensing", {"latency": 0, "dropout": {"p_enter": 0.0, "p_exit": 0.5, "miss_bad": 1.0},
+                     "attitude_noise_deg": 0.0, "attitude_bias_deg": 0.0}),
+    ("", "preset", "ideal"),
 )

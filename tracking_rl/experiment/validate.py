@@ -125,6 +125,7 @@ def _sensing(cfg) -> None:
            "an integer >= 0 (frames)", cfg.sensing.latency)
     C.in_unit(cfg, "sensing.dropout.p_enter", "sensing.dropout.p_exit", "sensing.dropout.miss_bad",
               what="a probability in [0, 1]")
+    C.at_least_zero(cfg, "sensing.attitude_noise_deg", "sensing.attitude_bias_deg")
     d = cfg.sensing.dropout
     C.need(d.p_enter == 0 or d.p_exit > 0, "sensing.dropout.p_exit",
            "a probability in (0, 1] when p_enter > 0 (else the channel never leaves the bad state)", d.p_exit)

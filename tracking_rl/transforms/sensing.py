@@ -14,13 +14,23 @@ The chain is stationary from the first frame: at reset the channel is bad with p
 losses come in bursts, unlike independent misses at the same rate. Draws come from the env's generator, and
 only when the transform is in the chain (``p_enter > 0``), so a chain without it keeps its random stream.
 
+``AttitudeEstimateTransform``: what the onboard attitude estimator reports, ``("sensing", "attitude")`` ``[3]``
+(roll, pitch, yaw in radians, as ``("uav", "attitude")``): the true attitude plus a bias drawn per episode
+(``N(0, attitude_bias_deg^2)`` per axis, an uncalibrated IMU) plus white noise per frame
+(``N(0, attitude_noise_deg^2)``). A controller may use it to de-rotate image features on a body-fixed camera.
+It is written at the frame's capture, so with a perception latency it is delayed with the detections: the
+estimate the state is built with belongs to the same frame as the detections. Draws only where a standard
+deviation is non-zero.
+
 ``DetectionDelayTransform``: the detections the state is built from at frame ``t`` are those of frame ``t - k``
-(``sensing.latency = k`` frames: capture, inference and transmission time). A first-in first-out queue of the
-last ``k`` detection groups lives in ``("sensing", "delay")`` (leaves ``[B, k, ...]``, oldest first). After a
-reset the queue holds ``k`` empty groups (no valid detection): the pipeline has seen nothing of the new
-episode yet.
+(``sensing.latency = k`` frames: capture, inference and transmission time), and so is the attitude estimate. A
+first-in first-out queue of the last ``k`` detection groups (and estimates) lives in ``("sensing", "delay")``
+(leaves ``[B, k, ...]``, oldest first). After a reset the queue holds ``k`` empty groups (no valid detection;
+a zero attitude): the pipeline has seen nothing of the new episode yet.
 """
 from __future__ import annotations
+
+import math
 
 import torch
 from tensordict import TensorDictBase
@@ -30,8 +40,12 @@ from tracking_rl.transforms.base import ChainTransform
 from tracking_rl.transforms.detections import ensure_group
 
 
-def _leaf_keys(group: Composite) -> list:
-    return [k for k in group.keys(include_nested=True, leaves_only=True)]
+def _leaf_keys(group) -> list:
+    return list(group.keys(include_nested=True, leaves_only=True))
+
+
+def _tuple(key) -> tuple:
+    return (key,) if isinstance(key, str) else tuple(key)
 
 
 def _drop(value: torch.Tensor, lost: torch.Tensor) -> torch.Tensor:
@@ -80,6 +94,38 @@ class BurstDropoutTransform(ChainTransform):
         return td
 
 
+class AttitudeEstimateTransform(ChainTransform):
+    """Writes ``("sensing", "attitude")`` ``[3]`` and, with a bias, ``("sensing", "attitude_bias")`` ``[3]``."""
+
+    def __init__(self, noise_deg: float = 0.0, bias_deg: float = 0.0):
+        super().__init__(in_keys=[("uav", "attitude")], out_keys=[("sensing", "attitude")])
+        for name, v in (("attitude_noise_deg", noise_deg), ("attitude_bias_deg", bias_deg)):
+            if not v >= 0:
+                raise ValueError(f"sensing.{name}: expected a standard deviation >= 0 (degrees), got {v}")
+        self.noise, self.bias = math.radians(noise_deg), math.radians(bias_deg)
+
+    def transform_observation_spec(self, observation_spec):
+        b, dev = observation_spec.shape, observation_spec.device
+        group = ensure_group(observation_spec, "sensing")
+        group["attitude"] = Unbounded(shape=(*b, 3), device=dev)
+        if self.bias > 0:
+            group["attitude_bias"] = Unbounded(shape=(*b, 3), device=dev)
+        return observation_spec
+
+    def compute(self, td: TensorDictBase, prev_td: TensorDictBase | None) -> TensorDictBase:
+        att = td.get(("uav", "attitude"))
+        estimate = att
+        if self.bias > 0:
+            bias = (self.bias * torch.randn(att.shape, generator=self.generator, device=att.device) if prev_td is None
+                    else prev_td.get(("sensing", "attitude_bias")))
+            td.set(("sensing", "attitude_bias"), bias)
+            estimate = estimate + bias
+        if self.noise > 0:
+            estimate = estimate + self.noise * torch.randn(att.shape, generator=self.generator, device=att.device)
+        td.set(("sensing", "attitude"), estimate.clone() if estimate is att else estimate)
+        return td
+
+
 class DetectionDelayTransform(ChainTransform):
     """Replaces the ``"detections"`` group by the one of ``latency`` frames ago; the queue is ``("sensing", "delay")``."""
 
@@ -91,36 +137,41 @@ class DetectionDelayTransform(ChainTransform):
         self._keys: list | None = None
 
     def transform_observation_spec(self, observation_spec):
-        group = observation_spec["detections"]
         b, dev = observation_spec.shape, observation_spec.device
         queue = Composite(shape=b, device=dev)
-        self._keys = _leaf_keys(group)
+        self._keys = [("detections", *_tuple(k)) for k in _leaf_keys(observation_spec["detections"])]
+        if ("sensing", "attitude") in observation_spec.keys(include_nested=True):
+            self._keys.append(("sensing", "attitude"))
         for key in self._keys:
-            leaf = group[key]
+            leaf = observation_spec[key]
             shape = (*b, self.latency, *leaf.shape[len(b):])
             queue[key] = Unbounded(shape=shape, dtype=leaf.dtype, device=dev)
         ensure_group(observation_spec, "sensing")["delay"] = queue
         return observation_spec
 
     def compute(self, td: TensorDictBase, prev_td: TensorDictBase | None) -> TensorDictBase:
-        det = td.get("detections")
-        keys = self._keys if self._keys is not None else _leaf_keys(det)
+        if self._keys is None:  # outside an env: the detections (and the estimate) the tensordict holds
+            self._keys = [("detections", *_tuple(k)) for k in _leaf_keys(td.get("detections"))]
+            if ("sensing", "attitude") in td.keys(include_nested=True):
+                self._keys.append(("sensing", "attitude"))
         queue = None if prev_td is None else prev_td.get(("sensing", "delay"), None)
         new_queue = {}
-        for key in keys:
-            now = det.get(key)
+        for key in self._keys:
+            now = td.get(key)
             old = (torch.zeros(now.shape[0], self.latency, *now.shape[1:], dtype=now.dtype, device=now.device)
                    if queue is None else queue.get(key))
-            det.set(key, old[:, 0])
+            td.set(key, old[:, 0])
             new_queue[key] = torch.cat([old[:, 1:], now.unsqueeze(1)], dim=1)
         for key, value in new_queue.items():
-            td.set(("sensing", "delay", *((key,) if isinstance(key, str) else key)), value)
+            td.set(("sensing", "delay", *key), value)
         return td
 
 
 def sensing_transforms(sensing) -> list:
-    """The stages ``sensing`` asks for, in capture order: the dropout channel, then the delay (none by default)."""
-    stages = []
+    """The stages ``sensing`` asks for, in capture order: the attitude estimate, the dropout channel, then the delay.
+
+    The estimate is always there (the truth, drawing nothing, when its deviations are 0); the others only when on."""
+    stages = [AttitudeEstimateTransform(float(sensing.attitude_noise_deg), float(sensing.attitude_bias_deg))]
     d = sensing.dropout
     if d.p_enter > 0:
         stages.append(BurstDropoutTransform(float(d.p_enter), float(d.p_exit), float(d.miss_bad)))

@@ -1,0 +1,31 @@
+# @package _global_
+# preset=realistic: what makes UAV visual servoing hard, at moderate strength.
+# - a quadrotor (envs/dynamics.py): the velocity command goes to an autopilot that tilts the thrust, the attitude
+#   answering with a 0.2 s lag (small multirotors: 0.1-0.3 s), at most 35 degrees of tilt;
+# - a body-fixed camera: it turns with the airframe, so every acceleration moves the image (the under-actuated
+#   IBVS problem: a controller must tell its own tilt from the target's motion);
+# - a gusty breeze: 1.8 m/s mean (Beaufort 2) with Ornstein-Uhlenbeck gusts of 0.7 m/s std and 2 s correlation;
+# - one frame (0.1 s) of perception latency: capture, inference and link at 10 Hz;
+# - detection dropouts in bursts (a Gilbert-Elliott channel): 6% of frames lost, 3.3 frames a burst on average
+#   (p_enter / (p_enter + p_exit) = 0.0625, 1 / p_exit);
+# - an attitude estimate with 0.5 degrees of noise and a 1 degree bias per episode (a controller may de-rotate with it).
+env:
+  uav:
+    model: quadrotor
+    attitude_tau: 0.2
+    tilt_max_deg: 35.0
+  camera:
+    mount: body
+  wind:
+    mean: [1.5, 1.0]
+    gust_std: 0.7
+    gust_tau: 2.0
+sensing:
+  latency: 1
+  dropout:
+    p_enter: 0.02
+    p_exit: 0.3
+    miss_bad: 1.0
+  attitude_noise_deg: 0.5
+  attitude_bias_deg: 1.0
+preset: realistic
