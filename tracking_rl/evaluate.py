@@ -4,7 +4,9 @@ The agent and task are rebuilt from the config stored in the checkpoint; each ov
 replaces that part of it (``perception=classical`` swaps the whole perception group, ``eval.episodes=50``
 one key), so a policy trained with one perception backend can be evaluated with another.
 ``python -m tracking_rl.evaluate policy=follow|dodge [overrides]`` evaluates a scripted, privileged reference
-(``tracking_rl.agents.scripted``) on the configured task instead. Writes
+(``tracking_rl.agents.scripted``) on the configured task instead, ``policy=pid|ibvs`` a classical controller that
+reads only the IBVS state and the altitude (``tracking_rl.agents.classical``; gains ``controller.*``). Returns
+``objective`` of the results to a sweeper (``-m experiment=tune_pid``). Writes
 ``eval.json`` and ``errors.png`` to the Hydra run directory.
 """
 from __future__ import annotations
@@ -18,7 +20,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 import tracking_rl.core.schema  # noqa: F401  (registers the config schema)
-from tracking_rl.agents import scripted
+from tracking_rl.agents import classical, scripted
 from tracking_rl.core import atomic
 from tracking_rl.core.config import run_dir
 from tracking_rl.core.errors import user_errors
@@ -27,6 +29,7 @@ from tracking_rl.experiment import checkpoint as ckpt
 from tracking_rl.experiment.policies import (
     EVAL_ONLY,
     EVAL_OUTPUTS,
+    classical_policy,
     load_agent,
     merged_config,
 )
@@ -49,6 +52,13 @@ def evaluate_scripted(cfg: DictConfig, out: Path) -> dict:
     return write_results(task, results, traces, out, f"scripted {cfg.policy}")
 
 
+def evaluate_classical(cfg: DictConfig, out: Path) -> dict:
+    """``policy=pid|ibvs``: a classical, non-privileged controller (``tracking_rl.agents.classical``)."""
+    task = make_task(cfg, action_adapter=classical.action_adapter)
+    results, traces = task.evaluate(classical_policy(cfg, task))
+    return write_results(task, results, traces, out, f"classical {cfg.policy}")
+
+
 def evaluate_checkpoint(cfg: DictConfig, overrides: list[str], out: Path) -> dict:
     if not cfg.get("checkpoint"):
         raise ValueError("checkpoint: expected the path of a checkpoint (checkpoint=outputs/train/<run>/checkpoints/final.pt)")
@@ -67,7 +77,9 @@ def main(cfg: DictConfig) -> float:
     with user_errors(), open_run(run_dir(), cfg, outputs=EVAL_OUTPUTS, overwrite=bool(cfg.get("overwrite", False))) as out:
         if cfg.get("policy") and cfg.get("checkpoint"):
             raise ValueError(f"policy={cfg.policy} and checkpoint=...: pass one of them")
-        if cfg.get("policy"):
+        if cfg.get("policy") in classical.POLICIES:
+            results = evaluate_classical(cfg, out)
+        elif cfg.get("policy"):
             results = evaluate_scripted(cfg, out)
         else:
             results = evaluate_checkpoint(cfg, list(HydraConfig.get().overrides.task), out)

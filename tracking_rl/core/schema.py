@@ -37,7 +37,8 @@ OCCLUSION_FEATURES = ("estimate", "t_occ", "t_exit", "depth")
 T_OCC_FORMULAS = ("exact", "thesis")
 KALMAN_MODELS = ("cv", "ca")
 DATA_FORMATS = ("mot", "visdrone", "uavdt")
-SCRIPTED_POLICIES = ("follow", "dodge")
+SCRIPTED_POLICIES = ("follow", "dodge")     # privileged references (tracking_rl.agents.scripted)
+CLASSICAL_POLICIES = ("pid", "ibvs")        # onboard classical controllers (tracking_rl.agents.classical)
 
 
 def _list(*values):
@@ -533,6 +534,44 @@ class ClassesDataConfig(DataConfig):
     classes: Optional[List[int]] = None
 
 
+# ---------------------------------------------------------------------------------------------------- controller
+@dataclass
+class PIDAxis:
+    """One axis of policy=pid: u = Z (kp e + ki I + kd de/dt), Z the depth from the altimeter (gains in 1/s)."""
+
+    kp: float = 3.0
+    ki: float = 0.3
+    kd: float = 0.05
+
+
+@dataclass
+class PIDController:
+    """policy=pid (tracking_rl.agents.classical.PIDPolicy): x, y on the normalised image coordinates of the box
+    centre, z on the area error e_a; conditional integration and |I| <= i_limit (anti-windup)."""
+
+    x: PIDAxis = field(default_factory=PIDAxis)
+    y: PIDAxis = field(default_factory=PIDAxis)
+    z: PIDAxis = field(default_factory=lambda: PIDAxis(kp=1.0, ki=0.0, kd=0.0))
+    i_limit: float = 0.5                # bound of each axis' integral (normalised error x s)
+
+
+@dataclass
+class IBVSController:
+    """policy=ibvs (tracking_rl.agents.classical.IBVSPolicy): v_c = -gain L^+ e (Chaumette & Hutchinson 2006)."""
+
+    gain: float = 3.0                   # lambda (1/s): the ideal error decays as exp(-lambda t)
+    derotate: bool = False              # re-project the features by ("uav", "attitude_estimate") (body-fixed camera)
+
+
+@dataclass
+class ControllerConfig:
+    """tracking_rl.evaluate policy=pid | ibvs: the classical controllers' gains and limits (the action limits are
+    env.uav.v_max_xy / v_max_z)."""
+
+    pid: PIDController = field(default_factory=PIDController)
+    ibvs: IBVSController = field(default_factory=IBVSController)
+
+
 # ---------------------------------------------------------------------------------------------------- the apps
 @dataclass
 class Config:
@@ -548,7 +587,8 @@ class Config:
     progress: bool = True               # tqdm bar
     objective: str = "mean_return"      # the eval.json key a sweeper optimises
     checkpoint: Optional[str] = None    # tracking_rl.evaluate: the checkpoint to evaluate
-    policy: Optional[str] = None        # tracking_rl.evaluate: or a scripted reference instead, follow | dodge
+    policy: Optional[str] = None        # tracking_rl.evaluate: or a scripted reference instead, follow | dodge, or a
+    #                                     classical controller, pid | ibvs (its gains: controller)
     env: EnvConfig = field(default_factory=EnvConfig)
     collector: CollectorConfig = field(default_factory=CollectorConfig)
     optim: OptimConfig = field(default_factory=OptimConfig)
@@ -556,6 +596,7 @@ class Config:
     checkpointing: CheckpointingConfig = field(default_factory=CheckpointingConfig)
     log: LogConfig = field(default_factory=LogConfig)
     report: ReportConfig = field(default_factory=ReportConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
     # the groups: each option brings its own schema (GROUP_SCHEMAS below) in its defaults list
     task: Any = MISSING
     scene: Any = MISSING

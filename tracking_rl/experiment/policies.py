@@ -1,12 +1,12 @@
 """Stored policies: rebuild a trained agent from a checkpoint, and merge an evaluation's overrides into the
-config it was trained with (the evaluation apps' shared part)."""
+config it was trained with (the evaluation apps' shared part); build a classical controller for a task."""
 from __future__ import annotations
 
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from tracking_rl.agents import make_agent
+from tracking_rl.agents import classical, make_agent
 from tracking_rl.experiment import checkpoint as ckpt
 from tracking_rl.tasks import make_env
 
@@ -45,3 +45,15 @@ def load_agent(path: str | Path, cfg: DictConfig | None = None, payload: dict | 
         raise ValueError(f"checkpoint: {path} does not fit algo={cfg.algo.name} on task={cfg.task.name}: {err}") from err
     env.close()
     return agent, cfg
+
+
+def classical_policy(cfg: DictConfig, task):
+    """``policy=pid | ibvs`` (``tracking_rl.agents.classical``) for ``task`` (built with
+    ``classical.action_adapter``), with the camera its simulator projects with (``UAVTrackingEnv.intrinsics``,
+    ``.rotation``, read from a one-env copy) and its step ``env.dt``."""
+    env = task.make_env(num_envs=1)
+    base = env.base_env
+    policy = classical.classical_policy(cfg.policy, cfg, base.camera.width, base.camera.height, base.intrinsics,
+                                        base.rotation, base.cfg.dt)
+    env.close()
+    return policy

@@ -17,7 +17,8 @@ from tracking_rl.agents import agent_class
 from tracking_rl.core import config as C
 from tracking_rl.core import schema as S
 from tracking_rl.core.config import ConfigError
-from tracking_rl.tasks import make_task
+from tracking_rl.tasks import make_task, task_class
+from tracking_rl.tasks.ibvs import IBVSTask
 
 #: the option schemas whose discriminating key must hold this value (task.name, buffer.kind, ...)
 _DISCRIMINATOR = {
@@ -93,7 +94,8 @@ def validate(cfg: DictConfig) -> None:
     C.greater_zero(cfg, "env.dt")
     C.need(bool(cfg.objective), "objective", "an eval.json key for sweepers to optimise", cfg.objective)
     if cfg.policy is not None:
-        C.choice(cfg, "policy", S.SCRIPTED_POLICIES)
+        C.choice(cfg, "policy", S.SCRIPTED_POLICIES + S.CLASSICAL_POLICIES)
+    _controller(cfg)
     _collector(cfg)
     _eval(cfg)
     make_task(cfg).check()  # the task's own keys (tracking_rl/tasks/<task>.py)
@@ -123,6 +125,17 @@ def _eval(cfg) -> None:
     C.greater_zero(cfg, "eval.converge_threshold")
     C.at_least_zero(cfg, "eval.converge_hold_s")
     C.in_unit(cfg, "eval.visible_threshold")
+
+
+def _controller(cfg) -> None:
+    """The classical controllers' gains (checked whatever ``policy`` is: a sweep may set them before it)."""
+    for axis in ("x", "y", "z"):
+        C.at_least_zero(cfg, *(f"controller.pid.{axis}.{k}" for k in ("kp", "ki", "kd")))
+    C.at_least_zero(cfg, "controller.pid.i_limit")
+    C.greater_zero(cfg, "controller.ibvs.gain")
+    if cfg.policy in S.CLASSICAL_POLICIES:
+        C.need(issubclass(task_class(cfg), IBVSTask), "task",
+               f"a task with the IBVS state (task=ibvs | occlusion) for policy={cfg.policy}", cfg.task.name)
 
 
 def _buffer(cfg) -> None:
