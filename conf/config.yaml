@@ -23,3 +23,16 @@ hydra:
   sweep:
     dir: outputs/sweeps/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}_${task.name}_${algo.name}_seed${seed}   # the job's overrides: <subdir>/.hydra/overrides.yaml
+
+# policy=pid | ibvs (tracking_rl/agents/classical.py): the shipped gains, tuned on the validation episodes
+# (eval.val_seed, 20 episodes, objective mean_return) with 12 Optuna TPE trials; the schema holds the derived ones.
+controller:
+  ibvs:
+    # python -m tracking_rl.evaluate -m experiment=tune_ibvs  -> best of 12: validation mean_return 137.60
+    gain: 5.68
+  pid:
+    # python -m tracking_rl.evaluate -m experiment=tune_pid  -> best of 12: validation mean_return 138.05 (y follows x)
+    x: {kp: 5.96, ki: 1.83, kd: 0.174}
+    'y': {kp: 5.96, ki: 1.83, kd: 0.174}
+    z: {kp: 2.32, ki: 0.0, kd: 0.0}
+    i_limit: 0.132

@@ -81,6 +81,8 @@ BUDGETS: dict[tuple[str, str | None], list[str]] = {
 #: an override of the command -> more budget after the app's (the sweeper's own counts)
 EXTRA_BUDGETS: dict[str, list[str]] = {
     "experiment=tune_td3": ["hydra.sweeper.n_trials=2"],
+    "experiment=tune_pid": ["hydra.sweeper.n_trials=2"],
+    "experiment=tune_ibvs": ["hydra.sweeper.n_trials=2"],
 }
 #: the task an app runs when the command names none (its config's default)
 DEFAULT_TASK = {"tracking_rl.mot_evaluate": "mot"}
