@@ -109,7 +109,9 @@ def test_attitude_estimate_has_a_bias_per_episode_and_white_noise(compose):
                   "sensing.attitude_bias_deg=2.0")
     env = make_env(cfg, num_envs=256)
     td = env.rollout(40, break_when_any_done=False)
-    err = torch.rad2deg(td["sensing", "attitude"] - td["uav", "attitude"])  # [E, T, 3]
+    whole = ~td["next", "done"].squeeze(-1).any(1)  # envs whose episode ran through the window (one bias each)
+    assert whole.sum() > 200
+    err = torch.rad2deg(td["sensing", "attitude"] - td["uav", "attitude"])[whole]  # [E, T, 3]
     assert td["uav", "attitude"][..., :2].abs().max() > 0.01  # the airframe does tilt
     bias = err.mean(1)
     noise = err - bias.unsqueeze(1)
