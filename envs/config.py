@@ -134,6 +134,11 @@ def build_dataclass(cls, node: Mapping[str, Any] | None, prefix: str, convert=No
     try:
         return cls(**kwargs)
     except ValueError as err:
+        # a message that names the key under this section (``camera.mount: ...`` for prefix ``env.camera``) is given
+        # the full key (``env.camera.mount: ...``)
+        head, _, last = prefix.rpartition(".")
+        if head and str(err).startswith(f"{last}."):
+            raise ConfigError(f"{head}.{err}") from err
         raise ConfigError(f"{prefix}: {err}") from err
 
 

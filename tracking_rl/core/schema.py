@@ -72,6 +72,7 @@ class CameraConfig:
     roll_deg: float = 0.0       # mounting angles about the camera axes (thesis seed eq. 3.1)
     pitch_deg: float = 0.0
     yaw_deg: float = 0.0
+    mount: str = "gimbal"       # gimbal: stabilised, the attitude does not turn it | body: fixed to the airframe
 
 
 @dataclass

@@ -7,9 +7,31 @@ Camera ``C`` (OpenCV convention): x to the image right, y to the image bottom, z
 With all mounting angles zero the camera looks straight down, the image's right is world +x and the
 image's top is world +y: ``R_WC0 = [[1, 0, 0], [0, -1, 0], [0, 0, -1]]`` (columns are the camera axes
 in world coordinates). Mounting angles rotate the camera about its own axes,
-``R_WC = R_WC0 @ Rz(yaw) @ Ry(pitch) @ Rx(roll)`` (intrinsic z-y-x, as the thesis seed's eq. 3.1
-parameterises the camera orientation by Euler angles ``phi, theta, psi``).
-The UAV is a point mass whose camera is gimbal-stabilised: its attitude does not tilt the camera.
+``R_BC = R_WC0 @ Rz(yaw) @ Ry(pitch) @ Rx(roll)`` (intrinsic z-y-x, as the thesis seed's eq. 3.1
+parameterises the camera orientation by Euler angles ``phi, theta, psi``): ``Camera.rotation()``.
+Body ``B``: the airframe's axes, x forward (the nose), y left, z up; at zero attitude they are the world's
+(nose east). The UAV's attitude ``(roll, pitch, yaw)`` (radians, ``World.uav_att``) gives
+``R_WB = Rz(yaw) @ Ry(pitch) @ Rx(roll)`` (:func:`attitude_rotation`): roll about body x, then pitch about
+body y, then yaw about z. With y left and z up, positive roll lowers the right side (the left side goes up) and
+positive pitch lowers the nose: ``R_WB e_x = (cos p, 0, -sin p)`` at zero roll and yaw.
+
+Mounting (``Camera.mount``)
+---------------------------
+* ``"gimbal"`` (default): the camera is stabilised, the attitude does not turn it: ``R_WC = R_BC`` for every
+  environment, one constant ``[3, 3]`` matrix (the mounting angles are then relative to the world).
+* ``"body"``: the camera is fixed to the airframe and turns with it: ``R_WC[b] = R_WB(att[b]) @ R_BC`` per
+  environment, ``[B, 3, 3]`` (:func:`camera_rotation`). At zero attitude ``R_WB = I`` exactly, so both mounts
+  give the same matrix, bit for bit.
+
+Signs, for a nadir mounting (``R_BC = R_WC0``) at altitude ``z`` above a ground point ``P`` directly below:
+``p_C = R_BC^T R_WB^T (P - C)`` with ``P - C = (0, 0, -z)``. Pitch ``p``: ``Ry(-p) (0, 0, -z) = (z sin p, 0,
+-z cos p)``, so ``p_C = (z sin p, 0, z cos p)`` and ``u = c_x + f_x tan p``: a nose-down pitch moves the point
+below the UAV to the image right (the optical axis ``R_WB (0, 0, -1) = (-sin p, 0, -cos p)`` swings back, west).
+Roll ``r``: ``Rx(-r) (0, 0, -z) = (0, -z sin r, -z cos r)``, ``p_C = (0, z sin r, z cos r)`` and
+``v = c_y + f_y tan r``: a right-side-down roll moves it to the image bottom.
+
+Every function that takes a rotation ``rot_wc`` accepts one ``[3, 3]`` matrix for all points or a batch
+``[..., 3, 3]`` that broadcasts against the leading dimensions of the points (those of ``cam_pos``).
 """
 from __future__ import annotations
 
@@ -32,6 +54,22 @@ def rotation_xyz(roll: float, pitch: float, yaw: float) -> torch.Tensor:
 
 R_WC_DOWN = torch.tensor([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
 
+#: ``Camera.mount``: a stabilised camera (the attitude does not turn it) or one fixed to the airframe
+MOUNTS = ("gimbal", "body")
+
+
+def attitude_rotation(att: torch.Tensor) -> torch.Tensor:
+    """``R_WB = Rz(yaw) @ Ry(pitch) @ Rx(roll)`` ``[..., 3, 3]`` of attitudes ``att`` ``[..., 3]`` (roll, pitch, yaw
+    in radians): the batched :func:`rotation_xyz`, written out entry by entry. Zero angles give the identity exactly."""
+    cr, cp, cy = torch.cos(att).unbind(-1)
+    sr, sp, sy = torch.sin(att).unbind(-1)
+    rows = (
+        (cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
+        (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
+        (-sp, cp * sr, cp * cr),
+    )
+    return torch.stack([torch.stack(r, -1) for r in rows], -2)
+
 
 @dataclass(frozen=True)
 class Camera:
@@ -51,8 +89,11 @@ class Camera:
     roll_deg: float = 0.0
     pitch_deg: float = 0.0
     yaw_deg: float = 0.0
+    mount: str = "gimbal"
 
     def __post_init__(self):
+        if self.mount not in MOUNTS:
+            raise ValueError(f"camera.mount: expected one of {MOUNTS}, got {self.mount!r}")
         if self.width <= 0 or self.height <= 0:
             raise ValueError(f"camera.width/height must be positive integers, got {self.width}x{self.height}")
         if not 0.0 < self.hfov_deg < 180.0:
@@ -80,20 +121,41 @@ class Camera:
         return torch.tensor([[self.focal_x, 0.0, cx], [0.0, self.focal_y, cy], [0.0, 0.0, 1.0]])
 
     def rotation(self) -> torch.Tensor:
-        """``R_WC``: camera axes expressed in the world frame."""
+        """The mounting rotation ``R_BC`` ``[3, 3]`` (module docstring): for ``mount="gimbal"`` it is ``R_WC`` itself,
+        for ``"body"`` the camera's axes in the body frame (:func:`camera_rotation` turns it by the attitude)."""
         mount = rotation_xyz(math.radians(self.roll_deg), math.radians(self.pitch_deg), math.radians(self.yaw_deg))
         return R_WC_DOWN @ mount
+
+
+def camera_rotation(mount: str, rot_bc: torch.Tensor, att: torch.Tensor | None = None) -> torch.Tensor:
+    """The current ``R_WC``: ``rot_bc`` ``[3, 3]`` itself for ``mount="gimbal"`` (whatever the attitude), and
+    ``R_WB(att) @ rot_bc`` ``[..., 3, 3]`` for ``"body"`` (``att`` ``[..., 3]`` roll, pitch, yaw in radians)."""
+    if mount == "gimbal":
+        return rot_bc
+    if mount != "body":
+        raise ValueError(f"camera.mount: expected one of {MOUNTS}, got {mount!r}")
+    return attitude_rotation(att) @ rot_bc.to(att)
+
+
+def rotate(vec: torch.Tensor, rot: torch.Tensor, inverse: bool = False) -> torch.Tensor:
+    """``rot @ vec`` (``inverse``: ``rot^T @ vec``) for row vectors ``vec`` ``[..., 3]`` and ``rot`` ``[3, 3]`` or
+    ``[..., 3, 3]`` broadcasting against ``vec``'s leading dimensions. A ``[3, 3]`` rotation is one matmul
+    (``vec @ rot^T``, resp. ``vec @ rot``), the arithmetic the callers always used."""
+    if rot.dim() == 2:
+        return vec @ (rot if inverse else rot.T)
+    return (vec.unsqueeze(-2) @ (rot if inverse else rot.mT)).squeeze(-2)
 
 
 def project(points_w: torch.Tensor, cam_pos: torch.Tensor, rot_wc: torch.Tensor, k: torch.Tensor):
     """Pinhole projection ``s [u, v, 1]^T = K R_WC^T (P_W - C_W)``.
 
-    ``points_w``: ``[..., N, 3]`` world points; ``cam_pos``: ``[..., 3]``; ``rot_wc``, ``k``: ``[3, 3]``.
+    ``points_w``: ``[..., N, 3]`` world points; ``cam_pos``: ``[..., 3]``; ``k``: ``[3, 3]``; ``rot_wc``: ``[3, 3]`` or
+    ``[..., 3, 3]`` (per camera, broadcasting against ``cam_pos``'s leading dimensions).
     Returns ``uv`` ``[..., N, 2]`` in pixels and the depth ``z_C`` ``[..., N]`` (points with ``z_C <= 0``
     are behind the camera; their ``uv`` is meaningless and callers must mask them).
     """
     rel = points_w - cam_pos.unsqueeze(-2)
-    p_c = rel @ rot_wc.to(rel)  # (R^T rel^T)^T = rel R
+    p_c = rel @ rot_wc.to(rel)  # (R^T rel^T)^T = rel R; [..., N, 3] @ [..., 3, 3] per camera
     z = p_c[..., 2]
     safe_z = torch.where(z.abs() > 1e-9, z, torch.full_like(z, 1e-9))
     k = k.to(rel)
@@ -137,13 +199,14 @@ def backproject_to_ground(uv: torch.Tensor, cam_pos: torch.Tensor, rot_wc: torch
     """Ground point ``[..., 3]`` (``z = 0``) seen at pixel ``uv`` ``[..., 2]`` from a camera at ``cam_pos`` ``[..., 3]``.
 
     The ray ``d_W = R_WC K^{-1} [u, v, 1]^T`` from ``C_W`` meets the ground at ``C_W + t d_W`` with
-    ``t = -z_C / d_z``; rays that do not point down give NaN.
+    ``t = -z_C / d_z``; rays that do not point down give NaN. ``rot_wc``: ``[3, 3]`` or ``[..., 3, 3]``
+    broadcasting against ``uv``'s leading dimensions.
     """
     k = k.to(uv)
     x = (uv[..., 0] - k[0, 2]) / k[0, 0]
     y = (uv[..., 1] - k[1, 2]) / k[1, 1]
     ray_c = torch.stack([x, y, torch.ones_like(x)], dim=-1)
-    ray_w = ray_c @ rot_wc.to(uv).T
+    ray_w = rotate(ray_c, rot_wc.to(uv))
     t = -cam_pos[..., 2] / ray_w[..., 2]
     t = torch.where(ray_w[..., 2] < 0, t, torch.full_like(t, float("nan")))
     return cam_pos + t.unsqueeze(-1) * ray_w

@@ -4,7 +4,10 @@ Groundwork for occlusion-aware tracking, after the thesis seed (``shared/seeds/
 occlusion_avoidance_aerial_tracking_thesis.txt``, sections 3.2-3.5 and chapter 5, Eq. 2), with each
 formula re-derived here (the seed has sign and x/y typos).
 
-Conventions (as ``tracking_rl.geometry.camera``): world z up, ground ``z = 0``. Occluders are horizontal discs
+Conventions (as ``tracking_rl.geometry.camera``): world z up, ground ``z = 0``. A camera rotation ``rot_wc`` is
+``[3, 3]`` or one per element ``[..., 3, 3]`` broadcasting against the points' leading dimensions (a body-fixed
+camera, ``camera.mount=body``). Shadows and occlusion depend on the camera centre only, not on its orientation
+(central projection from ``C``), so ``disc_shadow``, ``is_occluded`` and ``time_to_occlusion`` take no rotation. Occluders are horizontal discs
 (table tops) of centre ``O`` (xy), height ``0 < h`` and radius ``r``. The target is a point on the
 ground. Every function broadcasts over leading dimensions; functions taking several occluders expect
 them on a trailing axis ``K`` (``disc_centre [..., K, 2]``, ``disc_height [..., K]``,
@@ -35,7 +38,7 @@ import math
 
 import torch
 
-from tracking_rl.geometry.camera import R_WC_DOWN, Camera, backproject_to_ground
+from tracking_rl.geometry.camera import R_WC_DOWN, Camera, backproject_to_ground, rotate
 
 __all__ = [
     "disc_shadow",
@@ -302,11 +305,11 @@ def thesis_time_to_occlusion_linear(
     border_dir = torch.as_tensor(border_dir, dtype=dtype)
     occ_w_xy = disc_centre + disc_radius.unsqueeze(-1) * border_dir
     occ_w = torch.cat([occ_w_xy, disc_height.unsqueeze(-1).expand(occ_w_xy.shape[:-1] + (1,))], -1)
-    occ_c = (occ_w - cam_pos) @ rot  # R_WC^T (Occ_W - C_W)
-    lam = -cam_pos[..., 2] / (occ_c @ rot.T)[..., 2]  # eq. 3.4b with the sign fixed
+    occ_c = rotate(occ_w - cam_pos, rot, inverse=True)  # R_WC^T (Occ_W - C_W)
+    lam = -cam_pos[..., 2] / rotate(occ_c, rot)[..., 2]  # eq. 3.4b with the sign fixed
     l_c = lam.unsqueeze(-1) * occ_c  # eq. 3.3b
     m_w = torch.cat([target_xy, torch.zeros_like(target_xy[..., :1])], -1)
-    m_c = (m_w - cam_pos) @ rot
+    m_c = rotate(m_w - cam_pos, rot, inverse=True)
     return (m_c - l_c).norm(dim=-1) / target_v.norm(dim=-1)
 
 
@@ -377,8 +380,8 @@ def thesis_time_to_occlusion_accel(
 
     def gamma(occ_xy):  # eq. 3.14-3.16, 3.18e-f: gamma = beta / alpha of one border point
         occ_w = torch.cat([occ_xy, disc_height.unsqueeze(-1).expand(occ_xy.shape[:-1] + (1,))], -1)
-        occ_c = (occ_w - cam_pos) @ rot  # ^C Occ = R_WC^T (Occ_W - C_W)
-        w = occ_c @ rot.T  # R_WC ^C Occ: (beta_1, beta_2, alpha)
+        occ_c = rotate(occ_w - cam_pos, rot, inverse=True)  # ^C Occ = R_WC^T (Occ_W - C_W)
+        w = rotate(occ_c, rot)  # R_WC ^C Occ: (beta_1, beta_2, alpha)
         return w[..., :2] / w[..., 2:]
 
     g = gamma(disc_centre + r * (u + u_perp))
@@ -423,16 +426,22 @@ def _first_root_from_inside(qa, qb, qc, quadratic: bool = True) -> torch.Tensor:
     return torch.where(qa == 0, lin, quad)
 
 
-def time_to_exit_fov(p0, v, a, cam_pos, cam_v, camera: Camera, horizon: float = 10.0) -> torch.Tensor:
-    """First time the target's ground point leaves the image's ground footprint (nadir camera).
+def time_to_exit_fov(p0, v, a, cam_pos, cam_v, camera: Camera, horizon: float = 10.0, rot_wc=None) -> torch.Tensor:
+    """First time the target's ground point leaves the image's ground footprint.
 
-    ``camera`` must have zero mounting angles (else ``ValueError``): the footprint is then the rectangle
+    Without ``rot_wc`` (a nadir camera) ``camera`` must have zero mounting angles (else ``ValueError``): the
+    footprint is then the rectangle
     ``x - C_x in [-c_x, W - c_x] z / f_x``, ``y - C_y in [-(H - c_y), c_y] z / f_y`` (image right = +x,
     image top = +y), i.e. half-sizes ``z (W/2) / f_x`` and ``z (H/2) / f_y`` for a centred principal point.
     Constant altitude (``cam_v[..., 2] == 0``, else ``ValueError``). The relative position
     ``e(t) = p0 - C_xy + (v - v_c) t + a t^2 / 2`` crosses each of the four sides at the first positive root
     of a per-axis quadratic; the answer is the smallest, 0 if already outside, ``inf`` if after ``horizon``.
+
+    With ``rot_wc`` (``R_WC``, ``[3, 3]`` or ``[..., 3, 3]``: any mounting, a body-fixed camera's current one, held
+    constant over the horizon) see :func:`_time_to_exit_fov_tilted`.
     """
+    if rot_wc is not None:
+        return _time_to_exit_fov_tilted(p0, v, a, cam_pos, cam_v, camera, horizon, rot_wc)
     if camera.roll_deg or camera.pitch_deg or camera.yaw_deg:
         raise ValueError("time_to_exit_fov needs a downward camera with zero mounting angles")
     _check_level_flight(cam_v)
@@ -457,13 +466,54 @@ def time_to_exit_fov(p0, v, a, cam_pos, cam_v, camera: Camera, horizon: float = 
     return torch.where(outside, torch.zeros_like(t), t)
 
 
+def _time_to_exit_fov_tilted(p0, v, a, cam_pos, cam_v, camera: Camera, horizon: float, rot_wc) -> torch.Tensor:
+    """:func:`time_to_exit_fov` for a camera of any orientation ``rot_wc`` (constant over the horizon).
+
+    A point of camera coordinates ``p_C = (x, y, z)`` projects inside the image iff ``0 <= u <= W`` and
+    ``0 <= v <= H`` with ``u = f_x x / z + c_x``, ``v = f_y y / z + c_y`` and ``z > 0``; multiplied by ``z``: the four
+    half-spaces ``n_i . p_C >= 0`` with ``n = (f_x, 0, c_x)``, ``(-f_x, 0, W - c_x)``, ``(0, f_y, c_y)``,
+    ``(0, -f_y, H - c_y)`` (their sum over each pair is ``(0, 0, W) . p_C``, so together they imply ``z >= 0``: the
+    depth condition needs no fifth side). With ``p_C = R_WC^T rel`` they are ``m_i . rel >= 0``, ``m_i = R_WC n_i``,
+    planes through the camera centre; a ground target's ``rel(t) = (e(t), -z_c)``, ``e(t) = e0 + (v - v_c) t +
+    a t^2 / 2``, gives ``g_i(t) = m_i,xy . e(t) - m_i,z z_c``, a quadratic in ``t``. Exit: the first positive root of
+    a ``g_i`` from inside (``_first_root_from_inside`` on ``-g_i``); 0 if some ``g_i(0) <= 0`` (outside or on an
+    edge); ``inf`` after ``horizon``. The nadir case (``R_WC0``: ``m_1 = (f_x, 0, -c_x)``, ``g_1 = f_x e_x + c_x
+    z_c``) is the rectangle of :func:`time_to_exit_fov`.
+    """
+    _check_level_flight(cam_v)
+    z = cam_pos[..., 2]
+    if bool((z <= 0).any()):
+        raise ValueError("camera must be above the ground (z > 0)")
+    cx, cy = camera.centre
+    fx, fy = camera.focal_x, camera.focal_y
+    w, h = camera.width, camera.height
+    rot = torch.as_tensor(rot_wc).to(p0.dtype)
+    n = torch.tensor([[fx, 0.0, cx], [-fx, 0.0, w - cx], [0.0, fy, cy], [0.0, -fy, h - cy]], dtype=p0.dtype, device=p0.device)
+    m = n @ rot.transpose(-1, -2)  # [..., 4, 3]: m_i = R_WC n_i
+    e0 = p0 - cam_pos[..., :2]
+    rv = v - cam_v[..., :2]
+    e0, rv, a = torch.broadcast_tensors(e0, rv, torch.as_tensor(a, dtype=e0.dtype))
+    mxy = m[..., :2]
+    g0 = (mxy * e0.unsqueeze(-2)).sum(-1) - m[..., 2] * z.unsqueeze(-1)  # [..., 4]
+    g1 = (mxy * rv.unsqueeze(-2)).sum(-1)
+    g2 = 0.5 * (mxy * a.unsqueeze(-2)).sum(-1)
+    g0, g1, g2 = torch.broadcast_tensors(g0, g1, g2)
+    outside = (g0 <= 0).any(-1)
+    t = _first_root_from_inside(-g2, -g1, -g0, bool(a.any())).amin(-1)
+    t = torch.where(t <= horizon, t, torch.full_like(t, math.inf))
+    return torch.where(outside, torch.zeros_like(t), t)
+
+
 def depth_from_box_height(pixel_height, target_height, focal):
     """Triangle similarity (thesis ch. 5, Eq. 2): ``D = H F / P``.
 
     ``H``: the target's metric extent perpendicular to the optical axis along the image's vertical axis
     (for our nadir camera: its ground extent along world y), ``P``: its box height in pixels, ``F``: the
     focal length in pixels (``Camera.focal_y``); ``D`` is the depth along the optical axis. Exact for an
-    extent perpendicular to the axis (a pinhole maps it to ``F H / D`` pixels). Batched, broadcasting.
+    extent perpendicular to the axis (a pinhole maps it to ``F H / D`` pixels). Batched, broadcasting. It needs no
+    rotation: a tilted camera (a mounting pitch, or a body-fixed camera on a tilted airframe) sees the ground extent
+    foreshortened, so ``D`` is then biased high by about ``1 / cos`` of the tilt between the optical axis and the
+    ground normal (the thesis's known-size assumption, like the heading bias).
     """
     return target_height * focal / pixel_height
 
@@ -475,7 +525,9 @@ def ground_point_from_box(box_xyxy, cam_pos, camera: Camera, anchor: str = "cent
     ground footprint's projection is a similarity of it, so the centre of the box of a centrally
     symmetric footprint (a rectangle, any heading) is the image of the footprint centre. ``"bottom"``
     back-projects the bottom-centre ``((x1 + x2)/2, y2)``, the foot of an upright target for a camera
-    looking forward. ``rot_wc`` / ``k``: ``camera.rotation()`` / ``camera.intrinsics()``, if the caller has them.
+    looking forward. ``rot_wc`` / ``k``: ``camera.rotation()`` / ``camera.intrinsics()``, if the caller has them;
+    ``rot_wc`` may be the current per-element rotation ``[..., 3, 3]`` of a body-fixed camera (for a tilted camera
+    the box centre is the footprint centre's image only approximately: perspective is not a similarity).
     """
     u = 0.5 * (box_xyxy[..., 0] + box_xyxy[..., 2])
     if anchor == "centre":
