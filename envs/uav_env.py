@@ -3,7 +3,9 @@
 Output keys (batch ``[num_envs]``; ``T`` targets):
 
 * ``("uav", "position")`` ``[3]`` m, ``("uav", "velocity")`` ``[3]`` m/s, ``("uav", "command")`` ``[3]`` the
-  velocity command the step applied (zero after a reset)
+  velocity command the step applied (zero after a reset), ``("uav", "attitude")`` ``[3]`` roll, pitch, yaw in
+  radians (``World.uav_att``; the camera turns with it when ``env.camera.mount=body``, conventions in
+  ``tracking_rl.geometry.camera``)
 * ``("targets", "position" | "velocity" | "acceleration")`` ``[T, 2]``, ``("targets", "heading")`` ``[T]``,
   ``("targets", "size")`` ``[T, 2]`` (length, width in m), ``("targets", "class" | "id")`` ``[T]``,
   ``("targets", "appearance")`` ``[T, 4]`` (hue, saturation, value, texture phase in [0, 1))
@@ -59,7 +61,15 @@ class UAVTrackingEnv(EnvBase):
 
     @property
     def rotation(self) -> torch.Tensor:
-        """The camera's world-to-camera rotation the simulator projects with (``camera.rotation()``)."""
+        """The current camera rotation ``R_WC`` ``[num_envs, 3, 3]`` the simulator projects with
+        (``World.camera_rotation``: the mounting ``camera.rotation()`` for a gimbal, turned by the attitude for a
+        body-fixed camera)."""
+        return self.world.camera_rotation()
+
+    @property
+    def mount_rotation(self) -> torch.Tensor:
+        """The camera's mounting rotation ``R_BC`` ``[3, 3]`` (``camera.rotation()``), constant over a run: ``R_WC``
+        itself for a gimbal."""
         return self.world.R
 
     @property
@@ -84,7 +94,7 @@ class UAVTrackingEnv(EnvBase):
         lim = torch.tensor([uc.v_max_xy, uc.v_max_xy, uc.v_max_z], device=dev).expand(*b, 3)
         self.action_spec = Bounded(low=-lim, high=lim, shape=(*b, 3), device=dev)
         self.observation_spec = Composite(
-            uav=Composite(position=f(3), velocity=f(3), command=f(3), shape=b),
+            uav=Composite(position=f(3), velocity=f(3), command=f(3), attitude=f(3), shape=b),
             targets=Composite(
                 position=f(t, 2), velocity=f(t, 2), acceleration=f(t, 2), heading=f(t), size=f(t, 2),
                 **{"class": Categorical(self.cfg.targets.num_classes, shape=(*b, t), device=dev)},
@@ -129,6 +139,7 @@ class UAVTrackingEnv(EnvBase):
                     "position": w.uav_pos.clone(),
                     "velocity": w.uav_vel.clone(),
                     "command": torch.zeros_like(w.uav_vel) if command is None else command,
+                    "attitude": w.uav_att.clone(),
                 },
                 "targets": {
                     "position": w.tgt_pos.clone(), "velocity": w.tgt_vel.clone(), "acceleration": w.tgt_acc.clone(),

@@ -17,6 +17,7 @@ from envs.dynamics import (
 )
 from tracking_rl.geometry.camera import (
     backproject_to_ground,
+    camera_rotation,
     footprint_corners,
     project,
     project_boxes,
@@ -36,10 +37,13 @@ class World:
         self.generator.manual_seed(0)
         cam = cfg.camera
         self.K = cam.intrinsics().to(self.device)
-        self.R = cam.rotation().to(self.device)
+        self.R = cam.rotation().to(self.device)  # the mounting R_BC; R_WC itself for a gimbal (camera_rotation)
         b, t = self.n, cfg.targets.num
         z = lambda *s: torch.zeros(*s, device=self.device)  # noqa: E731
         self.uav_pos, self.uav_vel = z(b, 3), z(b, 3)
+        # attitude (roll, pitch, yaw) in radians, R_WB = Rz(yaw) Ry(pitch) Rx(roll) (tracking_rl.geometry.camera):
+        # zero at reset; the point-mass dynamics never tilt the airframe, a dynamics model may write it
+        self.uav_att = z(b, 3)
         self.tgt_pos, self.tgt_vel, self.tgt_acc = z(b, t, 2), z(b, t, 2), z(b, t, 2)
         self.tgt_heading, self.tgt_yaw_rate = z(b, t), z(b, t)
         self.tgt_size = z(b, t, 2)
@@ -111,7 +115,10 @@ class World:
         off = self._u(k, 2, lo=-uc.init_offset, hi=uc.init_offset)
         uv = torch.stack([cx + off[:, 0] * cam.width / 2, cy + off[:, 1] * cam.height / 2], -1)
         probe = torch.stack([torch.zeros_like(z), torch.zeros_like(z), z], -1)
-        ground = backproject_to_ground(uv, probe, self.R, self.K)  # where that pixel meets the ground from (0, 0, z)
+        self.uav_att[m] = 0.0
+        rot = self._rot()
+        rot = rot if rot.dim() == 2 else rot[m]
+        ground = backproject_to_ground(uv, probe, rot, self.K)  # where that pixel meets the ground from (0, 0, z)
         self.uav_pos[m] = torch.stack([pos[:, 0, 0] - ground[:, 0], pos[:, 0, 1] - ground[:, 1], z], -1)
         self.uav_vel[m] = 0.0
         self.step_count[m] = 0
@@ -182,6 +189,16 @@ class World:
         self.step_count += 1
 
     # ------------------------------------------------------------------ observation
+    def _rot(self) -> torch.Tensor:
+        """The current ``R_WC`` as the projections take it: ``[3, 3]`` for a gimbal (one matrix, the arithmetic of a
+        fixed camera), ``[B, 3, 3]`` for a body-fixed camera (``geometry.camera.camera_rotation``)."""
+        return camera_rotation(self.cfg.camera.mount, self.R, self.uav_att)
+
+    def camera_rotation(self) -> torch.Tensor:
+        """The current camera rotation ``R_WC`` of every environment, ``[B, 3, 3]`` (camera axes in the world frame;
+        the same matrix for all with a gimbal, ``R_WB(uav_att) @ R_BC`` with a body-fixed camera)."""
+        return self._rot().expand(self.n, 3, 3)
+
     def project_targets(self):
         """Ground-truth image boxes of all targets.
 
@@ -192,7 +209,7 @@ class World:
         cam = self.cfg.camera
         corners_w = footprint_corners(self.tgt_pos, self.tgt_size, self.tgt_heading)  # [B, T, 4, 3]
         b, t = corners_w.shape[:2]
-        uv, depth = project(corners_w.reshape(b, t * 4, 3), self.uav_pos, self.R, self.K)
+        uv, depth = project(corners_w.reshape(b, t * 4, 3), self.uav_pos, self._rot(), self.K)
         uv, depth = uv.reshape(b, t, 4, 2), depth.reshape(b, t, 4)
         boxes, clipped, inside = project_boxes(uv, depth > 0, cam.width, cam.height)
         centre = 0.5 * (boxes[..., :2] + boxes[..., 2:])
@@ -216,7 +233,8 @@ class World:
         c, s = torch.cos(self.tgt_heading).unsqueeze(-1), torch.sin(self.tgt_heading).unsqueeze(-1)
         pts = self.tgt_pos.unsqueeze(-2) + torch.stack([c * lx - s * ly, s * lx + c * ly], -1)  # [B, T, G, 2]
         cam = self.cfg.camera
-        uv, depth = project(torch.cat([pts, torch.zeros_like(pts[..., :1])], -1).reshape(b, -1, 3), self.uav_pos, self.R, self.K)
+        uv, depth = project(torch.cat([pts, torch.zeros_like(pts[..., :1])], -1).reshape(b, -1, 3), self.uav_pos, self._rot(),
+                            self.K)
         uv, depth = uv.reshape(b, t, -1, 2), depth.reshape(b, t, -1)
         in_image = (depth > 0) & (uv[..., 0] >= 0) & (uv[..., 0] < cam.width) & (uv[..., 1] >= 0) & (uv[..., 1] < cam.height)
         hidden = is_occluded(pts, self.uav_pos[:, None, None, :], self.occ_centre[:, None, None],
@@ -228,7 +246,7 @@ class World:
     _STATE = (
         "uav_pos", "uav_vel", "tgt_pos", "tgt_vel", "tgt_acc", "tgt_heading", "tgt_yaw_rate", "tgt_size",
         "tgt_model", "tgt_class", "tgt_id", "appearance", "scene_seed", "step_count", "occ_centre", "occ_height",
-        "occ_radius",
+        "occ_radius", "uav_att",
     )
 
     def state_dict(self) -> dict:
@@ -239,7 +257,11 @@ class World:
 
     def load_state_dict(self, state: dict) -> None:
         for k in self._STATE:
-            if k in state or not k.startswith("occ_"):  # checkpoints from before occluders have none
+            if k in state:
                 getattr(self, k).copy_(state[k])
+            elif k == "uav_att":  # checkpoints from before the attitude: a level airframe
+                self.uav_att.zero_()
+            elif not k.startswith("occ_"):  # checkpoints from before occluders have none
+                raise KeyError(f"world state: missing {k!r}")
         self.generator.set_state(state["generator"])
         self._next_id = int(state["next_id"])
