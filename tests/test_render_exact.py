@@ -162,7 +162,7 @@ def make_scenes() -> dict:
                 frames.append(td)
             a = torch.zeros(b, 3) if step < 30 else torch.rand(b, 3, generator=g) * 2 - 1
             td = env.step(td.set("action", a))["next"]
-        scene = {"width": w, "height": h, "R": env.rotation.clone(), "K": env.intrinsics.clone()}
+        scene = {"width": w, "height": h, "R": env.mount_rotation.clone(), "K": env.intrinsics.clone()}
         scene.update({"/".join(k): torch.cat([f.get(k) for f in frames]) for k in keys if k in frames[0].keys(True)})
         scenes[f"{w}x{h}_occ{occ}_t{t}"] = scene
     half = dict(scenes["128x128_occ3_t10"])

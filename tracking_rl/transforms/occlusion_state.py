@@ -14,13 +14,17 @@
   constant-acceleration one; :func:`~tracking_rl.geometry.occlusion.thesis_time_to_occlusion_linear` and
   ``..._accel``, chosen by ``accel_case``: the Kalman model is ``ca``), which ignore the UAV's motion and treat the shadow's border as a point or a straight line);
 * ``"t_exit"`` (1): the urgency of the time until the target leaves the field of view
-  (:func:`~tracking_rl.geometry.occlusion.time_to_exit_fov`);
+  (:func:`~tracking_rl.geometry.occlusion.time_to_exit_fov`; for a camera with mounting angles or a body-fixed one,
+  its tilted form with the current rotation, held over the horizon);
 * ``"depth"`` (1): ``log(D / depth_ref)`` with ``D = H_t F / P`` by triangle similarity (thesis ch. 5, Eq. 2;
   :func:`~tracking_rl.geometry.occlusion.depth_from_box_height`), ``P`` the detection's box height in pixels and
   ``H_t`` an assumed target extent (``target_extent_m``): the thesis's known-size assumption, so it is biased
   by the target's heading; 0 without a detection.
 
-Every feature is 0 until the Kalman filter has a first detection. Also writes ``("occlusion", "t_occ" |
+The camera's orientation is the current one of each frame: the mounting rotation for a gimbal (``camera.mount``),
+turned by ``("uav", "attitude")`` for a body-fixed camera (``tracking_rl.geometry.camera.camera_rotation``); it
+enters the image error, ``t_exit`` and the thesis formulas (the exact ``t_occ`` and the shadows depend on the camera
+centre only). Every feature is 0 until the Kalman filter has a first detection. Also writes ``("occlusion", "t_occ" |
 "t_exit" | "depth")`` ``[1]`` (seconds, capped at ``H``; metres) for inspection.
 """
 from __future__ import annotations
@@ -31,7 +35,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.data import Unbounded
 
-from tracking_rl.geometry.camera import Camera, project
+from tracking_rl.geometry.camera import Camera, camera_rotation, project
 from tracking_rl.geometry.occlusion import (
     depth_from_box_height,
     thesis_time_to_occlusion_accel,
@@ -55,14 +59,13 @@ def urgency(t: torch.Tensor, horizon: float) -> torch.Tensor:
 class OcclusionStateTransform(ChainTransform):
     def __init__(self, camera: Camera, features=("estimate", "t_occ", "t_exit", "depth"), horizon_s: float = 5.0,
                  target_extent_m: float = 2.8, depth_ref: float = 10.0, formula: str = "exact", accel_case: bool = False):
-        super().__init__(in_keys=["observation", ("estimate", "mean")], out_keys=["observation"])
+        body = camera.mount == "body"
+        super().__init__(in_keys=["observation", ("estimate", "mean")] + ([("uav", "attitude")] if body else []),
+                         out_keys=["observation"])
         features = tuple(features)
         bad = [f for f in features if f not in FEATURES]
         if bad or len(set(features)) != len(features):
             raise ValueError(f"task.features: expected distinct names from {tuple(FEATURES)}, got {list(features)}")
-        if "t_exit" in features and (camera.roll_deg or camera.pitch_deg or camera.yaw_deg):
-            raise ValueError("task.features: 't_exit' needs a downward camera with zero mounting angles "
-                             f"(camera.roll_deg/pitch_deg/yaw_deg), got {camera.roll_deg}/{camera.pitch_deg}/{camera.yaw_deg}")
         if formula not in FORMULAS:
             raise ValueError(f"task.t_occ_formula: expected one of {FORMULAS}, got {formula!r}")
         self.formula, self.accel_case = formula, bool(accel_case)
@@ -73,6 +76,8 @@ class OcclusionStateTransform(ChainTransform):
         self.features, self.camera, self.horizon = tuple(order), camera, float(horizon_s)
         self.target_extent, self.depth_ref = float(target_extent_m), float(depth_ref)
         self.R, self.K = camera.rotation(), camera.intrinsics()
+        # a nadir gimbal camera takes time_to_exit_fov's rectangle; any other its tilted form with the current R_WC
+        self._tilted = body or bool(camera.roll_deg or camera.pitch_deg or camera.yaw_deg)
 
     @property
     def obs_dim(self) -> int:
@@ -87,15 +92,21 @@ class OcclusionStateTransform(ChainTransform):
         return observation_spec
 
     # ------------------------------------------------------------------ features
-    def _image_error(self, pos: torch.Tensor, cam: torch.Tensor) -> torch.Tensor:
+    def _rotation(self, td: TensorDictBase, like: torch.Tensor) -> torch.Tensor:
+        """This frame's ``R_WC``: ``[3, 3]`` for a gimbal, ``[B, 3, 3]`` for a body-fixed camera."""
+        if self.camera.mount == "gimbal":
+            return self.R.to(like)
+        return camera_rotation("body", self.R, td.get(("uav", "attitude")).to(like))
+
+    def _image_error(self, pos: torch.Tensor, cam: torch.Tensor, rot: torch.Tensor) -> torch.Tensor:
         ground = torch.cat([pos, torch.zeros_like(pos[..., :1])], -1).unsqueeze(-2)
-        uv, depth = project(ground, cam, self.R.to(pos), self.K.to(pos))
+        uv, depth = project(ground, cam, rot, self.K.to(pos))
         uv = uv.squeeze(-2)
         w, h = self.camera.width, self.camera.height
         err = torch.stack([(uv[..., 0] - w / 2) / (w / 2), (uv[..., 1] - h / 2) / (h / 2)], -1)
         return err.masked_fill_(~(depth > 0), 0.0).clamp_(-REL_CLIP, REL_CLIP)
 
-    def _t_occ(self, td, pos, vel, acc, cam, cam_v):
+    def _t_occ(self, td, pos, vel, acc, cam, cam_v, rot):
         centre, height = td.get(("occluders", "centre")), td.get(("occluders", "height"))
         radius = td.get(("occluders", "radius"))
         b = pos.shape[0]
@@ -105,10 +116,11 @@ class OcclusionStateTransform(ChainTransform):
             t = time_to_occlusion(pos, vel, acc, cam, cam_v, centre, height, radius, horizon=self.horizon, reduce=False)
         else:
             p, v, a, c = pos.unsqueeze(-2), vel.unsqueeze(-2), acc.unsqueeze(-2), cam.unsqueeze(-2)
+            r = rot if rot.dim() == 2 else rot.unsqueeze(-3)  # [B, 1, 3, 3] against the disc axis
             if self.accel_case:  # the thesis's Case 2 for a constant-acceleration estimate, Case 1 otherwise
-                t = thesis_time_to_occlusion_accel(p, v, a, c, centre, height, radius, rot_wc=self.R.to(pos))
+                t = thesis_time_to_occlusion_accel(p, v, a, c, centre, height, radius, rot_wc=r)
             else:
-                t = thesis_time_to_occlusion_linear(p, v, c, centre, height, radius, rot_wc=self.R.to(pos))
+                t = thesis_time_to_occlusion_linear(p, v, c, centre, height, radius, rot_wc=r)
             t = torch.nan_to_num(t, nan=math.inf)  # eq. 3.5 at zero speed: 0 / 0
         # the shadows (disc_shadow's arithmetic; the camera-above check was done by the t_occ functions)
         c = cam.unsqueeze(-2)
@@ -133,6 +145,7 @@ class OcclusionStateTransform(ChainTransform):
         # shadow only slowly
         cam_v = td.get(("uav", "velocity"))[..., :2]
         b, dev = pos.shape[0], pos.device
+        rot = self._rotation(td, pos)
         out = [td.get("observation")[..., :6]]
         inf = None
         if "t_occ" not in feats or "t_exit" not in feats:
@@ -141,12 +154,13 @@ class OcclusionStateTransform(ChainTransform):
         if "estimate" in feats or "depth" in feats:
             found = td.get(("ibvs", "found")).squeeze(-1)
         if "estimate" in feats:
-            out += [self._image_error(pos, cam), (~found).unsqueeze(-1)]
+            out += [self._image_error(pos, cam, rot), (~found).unsqueeze(-1)]
         if "t_occ" in feats:
-            t_occ, rel = self._t_occ(td, pos, vel, acc, cam, cam_v)
+            t_occ, rel = self._t_occ(td, pos, vel, acc, cam, cam_v, rot)
             out += [urgency(t_occ, self.horizon).unsqueeze(-1), rel]
         if "t_exit" in feats:
-            t_exit = time_to_exit_fov(pos, vel, acc, cam, cam_v, self.camera, horizon=self.horizon)
+            t_exit = time_to_exit_fov(pos, vel, acc, cam, cam_v, self.camera, horizon=self.horizon,
+                                      rot_wc=rot if self._tilted else None)
             out.append(urgency(t_exit, self.horizon).unsqueeze(-1))
         if "depth" in feats:
             box = td.get(("ibvs", "box"))

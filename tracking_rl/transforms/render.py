@@ -38,6 +38,10 @@ Appearance:
 Constructor: ``RenderTransform(camera, world_R=None, world_K=None, *, ...)`` with ``camera`` an
 ``tracking_rl.geometry.camera.Camera`` (the env's ``env.camera``); ``world_R``/``world_K`` default to ``camera.rotation()`` and
 ``camera.intrinsics()``, which is what ``envs.world.World`` uses. ``RenderTransform.from_env(env, **kw)`` does this.
+``world_R`` is the mounting rotation ``R_BC``. The camera pose is read per frame from the tensordict: the position
+``("uav", "position")`` and, for ``camera.mount="body"``, the attitude ``("uav", "attitude")``, which turns the camera
+with the airframe (``R_WC[b] = R_WB(att[b]) @ R_BC``, ``tracking_rl.geometry.camera.camera_rotation``); a gimbal
+camera (the default) projects every frame with ``world_R`` itself, one ``[3, 3]`` matrix.
 """
 from __future__ import annotations
 
@@ -55,7 +59,7 @@ from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite, Unbounded
 
 from envs.uav_env import UAVTrackingEnv
-from tracking_rl.geometry.camera import Camera
+from tracking_rl.geometry.camera import Camera, camera_rotation
 from tracking_rl.transforms.base import ChainTransform
 
 _SHIFT = 4  # fractional bits of the polygon coordinates given to OpenCV
@@ -162,7 +166,8 @@ def _corners_rel(rel: np.ndarray, cx, cy, c, s, hl, hw, cam: np.ndarray) -> None
 
 
 def _project(buf: torch.Tensor, R: torch.Tensor, k: np.ndarray):
-    """``project`` of the points in ``buf`` ``[3, B, ..., V]`` (``points - camera``): ``u, v, z`` as ``[B * ..., V]``."""
+    """``project`` of the points in ``buf`` ``[3, B, ..., V]`` (``points - camera``) with ``R`` ``[3, 3]`` or one per frame
+    ``[B, 3, 3]``: ``u, v, z`` as ``[B * ..., V]``."""
     b, v = buf.shape[1], buf.shape[-1]
     rel = buf.permute(*range(1, buf.dim()), 0).reshape(b, buf[0, 0].numel(), 3)  # [B, N, 3] contiguous, as project's
     p_c = (rel @ R).numpy()
@@ -271,7 +276,7 @@ class RenderTransform(ChainTransform):
             raise ValueError(f"RenderTransform.num_textures: expected an integer >= 1, got {num_textures}")
         super().__init__(
             in_keys=[("uav", "position"), ("targets", "position"), ("targets", "size"), ("targets", "heading"),
-                     ("targets", "appearance"), ("scene", "seed")],
+                     ("targets", "appearance"), ("scene", "seed")] + ([("uav", "attitude")] if camera.mount == "body" else []),
             out_keys=["pixels", ("truth", "instance_map"), ("truth", "visible")],
         )
         self.camera = camera
@@ -289,7 +294,7 @@ class RenderTransform(ChainTransform):
     def from_env(cls, env, **kwargs) -> "RenderTransform":
         """A renderer for ``env`` (a ``UAVTrackingEnv`` or a ``TransformedEnv`` around one)."""
         base = getattr(env, "base_env", env)
-        return cls(base.camera, base.rotation, base.intrinsics, **kwargs)
+        return cls(base.camera, base.mount_rotation, base.intrinsics, **kwargs)
 
     # ------------------------------------------------------------------ specs
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
@@ -316,7 +321,7 @@ class RenderTransform(ChainTransform):
         size_t = td.get(("targets", "size")).float().cpu()
         heading = td.get(("targets", "heading")).float().cpu()
         b, t = pos_t.shape[:2]
-        R, k = self.world_R.cpu(), self.world_K.cpu().numpy()
+        R, k = self._rotation(td), self.world_K.cpu().numpy()
         cam, pos, size = cam_t.numpy().T, pos_t.numpy(), size_t.numpy()  # cam: [3, B]
         c, s = torch.cos(heading).numpy(), torch.sin(heading).numpy()
         buf, rel = _rel_buffer(b, t)
@@ -348,6 +353,13 @@ class RenderTransform(ChainTransform):
             stripes = _polygons(*_inset(sx, sy, sx1, sy1, s_shoelace, 0.5 * np.abs(s_shoelace)), (b, t, _STRIPES, 4, 2))
         area = torch.from_numpy(area.reshape(b, t)).to(td.get(("targets", "position")).device)
         return corners, stripes, area, draw, self._occluder_polygons(td, cam, R, k)
+
+    def _rotation(self, td: TensorDictBase) -> torch.Tensor:
+        """This frame's ``R_WC`` on the CPU: ``world_R`` ``[3, 3]`` for a gimbal, ``[B, 3, 3]`` from ``("uav", "attitude")``
+        for a body-fixed camera (``_project``'s ``rel @ R`` then multiplies each frame by its own)."""
+        if self.camera.mount == "gimbal":
+            return self.world_R.cpu()
+        return camera_rotation("body", self.world_R.cpu(), td.get(("uav", "attitude")).float().cpu()).contiguous()
 
     def _occluder_polygons(self, td: TensorDictBase, cam: np.ndarray, R: torch.Tensor, k: np.ndarray):
         """OpenCV polygons ``[B, Kd, _RIM, 2]`` of the occluder discs' projected rims and their pixel boxes (``_boxes``),

@@ -17,7 +17,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.data import Categorical, Unbounded
 
-from tracking_rl.geometry.camera import Camera
+from tracking_rl.geometry.camera import Camera, camera_rotation
 from tracking_rl.estimation import kalman
 from tracking_rl.geometry.occlusion import ground_point_from_box
 from tracking_rl.transforms.base import ChainTransform
@@ -27,7 +27,8 @@ from tracking_rl.transforms.detections import ensure_group
 class TargetEstimateTransform(ChainTransform):
     def __init__(self, camera: Camera, dt: float, model: str = "cv", accel_std: float = 0.5,
                  meas_std_px: float = 1.5, init_vel_std: float = 2.0, init_acc_std: float = 1.0):
-        super().__init__(in_keys=[("ibvs", "box"), ("ibvs", "found"), ("uav", "position")],
+        super().__init__(in_keys=[("ibvs", "box"), ("ibvs", "found"), ("uav", "position")]
+                         + ([("uav", "attitude")] if camera.mount == "body" else []),
                          out_keys=[("estimate", "mean")])
         self.n = kalman.state_dim(model)
         if meas_std_px <= 0:
@@ -53,7 +54,10 @@ class TargetEstimateTransform(ChainTransform):
         """Ground position ``[B, 2]`` of the tracked target's detection, whether there is one, and its std (m)."""
         box, found = td.get(("ibvs", "box")), td.get(("ibvs", "found")).squeeze(-1)
         cam = td.get(("uav", "position"))
-        ground = ground_point_from_box(box, cam, self.camera, rot_wc=self.R_wc, k=self.K_cam)[..., :2]
+        rot = self.R_wc  # the current R_WC: the mounting's for a gimbal, turned by the attitude for a body-fixed camera
+        if self.camera.mount == "body":
+            rot = camera_rotation("body", rot, td.get(("uav", "attitude")).to(cam))
+        ground = ground_point_from_box(box, cam, self.camera, rot_wc=rot, k=self.K_cam)[..., :2]
         found = found & torch.isfinite(ground).all(-1)
         ground = torch.where(found.unsqueeze(-1), ground, torch.zeros_like(ground))
         return ground, found, self.meas_std_px * cam[..., 2] / self.camera.focal_y
