@@ -21,7 +21,11 @@ from tracking_rl.geometry.camera import (
     project,
     rotation_xyz,
 )
-from tracking_rl.geometry.occlusion import time_to_exit_fov
+from tracking_rl.geometry.occlusion import (
+    thesis_time_to_occlusion_accel,
+    thesis_time_to_occlusion_linear,
+    time_to_exit_fov,
+)
 from tracking_rl.transforms.render import RenderTransform
 
 D = torch.float64
@@ -320,7 +324,7 @@ def test_time_to_exit_fov_of_a_tilted_camera_matches_projection(accel):
     a = torch.rand(n, 2, generator=g, dtype=D) * 4 - 2 if accel else torch.zeros(n, 2, dtype=D)
     cam_v = torch.cat([torch.rand(n, 2, generator=g, dtype=D) * 2 - 1, torch.zeros(n, 1, dtype=D)], -1)
     exact = time_to_exit_fov(p0, v, a, cam, cam_v, camera, horizon=horizon, rot_wc=rot)
-    t = torch.arange(int(round(horizon / dt)) + 1, dtype=D)[:, None, None] * dt
+    t = torch.arange(round(horizon / dt) + 1, dtype=D)[:, None, None] * dt
     p = p0 + v * t + 0.5 * a * t**2
     pts = torch.cat([p, torch.zeros_like(p[..., :1])], -1).unsqueeze(-2)
     uv, z = project(pts, cam + cam_v * t, rot, camera.intrinsics().double())
@@ -337,6 +341,22 @@ def test_time_to_exit_fov_of_a_tilted_camera_matches_projection(accel):
     tilted = time_to_exit_fov(p0, v, a, cam, cam_v, camera, horizon=horizon, rot_wc=camera.rotation().double())
     both = torch.isfinite(nadir)
     assert torch.equal(both, torch.isfinite(tilted)) and torch.allclose(nadir[both], tilted[both], atol=1e-9)
+
+
+def test_thesis_formulas_take_one_rotation_per_element():
+    """A ``[B, 1, 3, 3]`` rotation against a disc axis ``K``: the camera orientation cancels in eq. 3.5 / 3.10
+    (test_occlusion_geometry.py), so per-element tilted rotations give the nadir values."""
+    n, k = 64, 3
+    att, pos, g = random_poses(n, 11)
+    rot = camera_rotation("body", Camera().rotation().double(), att).unsqueeze(-3)  # [B, 1, 3, 3]
+    p = pos[:, None, :2] + torch.rand(n, 1, 2, generator=g, dtype=D) * 4 - 2
+    v, a = torch.rand(n, 1, 2, generator=g, dtype=D) * 2 - 1, torch.rand(n, 1, 2, generator=g, dtype=D) - 0.5
+    centre = pos[:, None, :2] + torch.rand(n, k, 2, generator=g, dtype=D) * 10 - 5
+    h, r = 0.5 + torch.rand(n, k, generator=g, dtype=D), 0.5 + torch.rand(n, k, generator=g, dtype=D)
+    c = pos[:, None]
+    for fn, args in ((thesis_time_to_occlusion_linear, (p, v, c)), (thesis_time_to_occlusion_accel, (p, v, a, c))):
+        tilted, nadir = fn(*args, centre, h, r, rot_wc=rot), fn(*args, centre, h, r)
+        assert tilted.shape == (n, k) and torch.allclose(tilted, nadir, rtol=1e-6, atol=1e-9)
 
 
 # ---------------------------------------------------------------------------------------------- config, state
