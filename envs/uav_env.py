@@ -63,7 +63,15 @@ class UAVTrackingEnv(EnvBase):
 
     @property
     def rotation(self) -> torch.Tensor:
-        """The camera's world-to-camera rotation the simulator projects with (``camera.rotation()``)."""
+        """The current camera rotation ``R_WC`` ``[num_envs, 3, 3]`` the simulator projects with
+        (``World.camera_rotation``: the mounting ``camera.rotation()`` for a gimbal, turned by the attitude for a
+        body-fixed camera)."""
+        return self.world.camera_rotation()
+
+    @property
+    def mount_rotation(self) -> torch.Tensor:
+        """The camera's mounting rotation ``R_BC`` ``[3, 3]`` (``camera.rotation()``), constant over a run: ``R_WC``
+        itself for a gimbal."""
         return self.world.R
 
     @property
