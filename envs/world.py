@@ -292,7 +292,7 @@ class World:
         "occ_radius", "uav_att", "cmd_fifo", "wind_gust",
     )
     #: keys a checkpoint from before occluders (occ_*) or before the quadrotor, wind and latency may lack; they
-    #: keep their current values (an empty scene's discs, a level attitude, still air, an empty FIFO)
+    #: load as zeros (an empty scene's discs, a level attitude, still air, an empty FIFO)
     _OPTIONAL = ("occ_centre", "occ_height", "occ_radius", "uav_att", "cmd_fifo", "wind_gust")
 
     def state_dict(self) -> dict:
@@ -305,5 +305,7 @@ class World:
         for k in self._STATE:
             if k in state or k not in self._OPTIONAL:
                 getattr(self, k).copy_(state[k])
+            else:  # an older checkpoint: no discs, a level airframe, still air, nothing in the FIFO
+                getattr(self, k).zero_()
         self.generator.set_state(state["generator"])
         self._next_id = int(state["next_id"])

@@ -170,6 +170,10 @@ def test_the_integrator_is_carried_per_env_and_reset_at_staggered_resets(compose
     assert torch.equal(out.get(classical.INTEGRAL)[~mask], before[~mask]) and before[~mask].abs().sum() > 0
 
 
+def plain_law(cam, err, rate, found, pos):
+    return classical.IBVSPolicy(cam, (3.0, 3.0, 1.5), 2.0)(err, rate, found, pos)
+
+
 def test_derotation_reprojects_the_features_into_the_level_camera():
     level = CAM.rotation().double()
     tilted = level @ rotation_xyz(math.radians(8.0), math.radians(-12.0), math.radians(5.0)).double()
@@ -184,9 +188,16 @@ def test_derotation_reprojects_the_features_into_the_level_camera():
     err, rate = torch.tensor([[0.3, -0.2, 0.1]]), torch.zeros(1, 3)
     found, pos = torch.ones(1, 1, dtype=torch.bool), torch.tensor([[0.0, 0.0, 10.0]])
     plain = classical.IBVSPolicy(cam, (3.0, 3.0, 1.5), 2.0)(err, rate, found, pos)
-    hooked = classical.IBVSPolicy(cam, (3.0, 3.0, 1.5), 2.0, derotate=True)(err, rate, found, pos,
-                                                                           CAM.rotation().expand(1, 3, 3))
-    torch.testing.assert_close(plain, hooked)
+    hooked = classical.IBVSPolicy(cam, (3.0, 3.0, 1.5), 2.0, derotate=True)
+    torch.testing.assert_close(plain, hooked(err, rate, found, pos, torch.zeros(1, 3)))  # level: the same action
+    # tilted by the estimate: the features it sees are those re-projected into the level camera
+    att = torch.tensor([[math.radians(8.0), math.radians(-12.0), math.radians(5.0)]])
+    body = rotation_xyz(*att[0].tolist()) @ CAM.rotation()
+    e = err * torch.tensor([320 / K[0, 0], 240 / K[1, 1], 1.0]).float()
+    x, y, s_a = classical.derotate(e[:, 0], e[:, 1], e[:, 2] + 1.0, body, CAM.rotation())
+    level_err = torch.stack([x * K[0, 0] / 320, y * K[1, 1] / 240, s_a - 1.0], -1).float()
+    torch.testing.assert_close(hooked(err, rate, found, pos, att), plain_law(cam, level_err, rate, found, pos),
+                               rtol=1e-4, atol=1e-5)
 
 
 @pytest.mark.parametrize("name", ["pid", "ibvs"])

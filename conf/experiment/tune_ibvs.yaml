@@ -1,7 +1,7 @@
 # @package _global_
 # Optuna (TPE) search over policy=ibvs's gain lambda on the IBVS task, scored on the validation episodes
 # (eval.val_seed), never on the held-out eval.seed; maximises `objective` (mean_return, the agents' objective).
-# python -m tracking_rl.evaluate -m experiment=tune_ibvs [hydra.sweeper.n_trials=...]
+# python -m tracking_rl.evaluate -m experiment=tune_ibvs [preset=realistic] [hydra.sweeper.n_trials=...]
 defaults:
   - override /hydra/sweeper: optuna
   - override /hydra/sweeper/sampler: tpe
@@ -19,4 +19,4 @@ hydra:
     sampler:
       seed: 0
     params:
-      controller.ibvs.gain: tag(log, interval(0.5, 12.0))
+      controller.ibvs.gain: tag(log, interval(0.1, 12.0))   # preset=realistic needs far gentler gains than ideal

@@ -1,7 +1,7 @@
 # @package _global_
 # Optuna (TPE) search over policy=pid's gains on the IBVS task, scored on the validation episodes (eval.val_seed),
 # never on the held-out eval.seed; maximises `objective` (mean_return, the agents' objective) as tune_td3 does.
-# python -m tracking_rl.evaluate -m experiment=tune_pid [hydra.sweeper.n_trials=...]
+# python -m tracking_rl.evaluate -m experiment=tune_pid [preset=realistic] [hydra.sweeper.n_trials=...]
 # x and y share their gains (y follows x): on normalised image coordinates the two lateral loops are the same plant.
 defaults:
   - override /hydra/sweeper: optuna
@@ -23,8 +23,9 @@ hydra:
     sampler:
       seed: 0
     params:
-      controller.pid.x.kp: interval(0.5, 6.0)
+      # log-wide ranges: preset=realistic (quadrotor, body camera) needs gains ten times gentler than preset=ideal
+      controller.pid.x.kp: tag(log, interval(0.1, 8.0))
       controller.pid.x.ki: interval(0.0, 2.0)
       controller.pid.x.kd: interval(0.0, 0.5)
-      controller.pid.z.kp: interval(0.2, 3.0)
+      controller.pid.z.kp: tag(log, interval(0.1, 3.0))
       controller.pid.i_limit: interval(0.1, 1.0)

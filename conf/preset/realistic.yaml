@@ -29,3 +29,6 @@ sensing:
   attitude_noise_deg: 0.5
   attitude_bias_deg: 1.0
 preset: realistic
+controller:
+  ibvs:
+    derotate: true    # the body-fixed camera's features, re-projected into a level camera by the attitude estimate

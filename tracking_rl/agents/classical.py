@@ -51,10 +51,15 @@ while the altitude saturates (scaling the whole vector instead, which keeps IBVS
 trajectory, let the vertical bound slow the lateral axes: 3.35 s median convergence against 1.6 s on the
 validation episodes); the world command ``R_WC v_c`` is then divided by the action bounds and clipped per axis.
 
-De-rotation hook (``controller.ibvs.derotate``, off by default): a body-fixed camera tilts with the UAV, so the
-features then move with the attitude. With the hook on, the policy also reads ``("uav", "attitude_estimate")``
-``[3, 3]``, the estimated rotation ``R_WC`` of the camera in the world, and re-projects the features into the
-virtual, level camera ``R_WC0`` (the environment's ``rotation``): ``p = R_WC0^T R_WC_est [x, y, 1]``,
+De-rotation (``controller.ibvs.derotate``; off by default, on in ``preset=realistic|hard``): a body-fixed camera
+(``env.camera.mount=body``) tilts with the UAV, so the features then move with the attitude as much as with the
+target (Hamel and Mahony's point for UAV IBVS). With it on, the policy also reads the attitude estimate
+``("sensing", "attitude")`` (roll, pitch, yaw of the frame the features come from,
+``tracking_rl.transforms.sensing``), forms the estimated camera rotation ``R_WC_est = R_WB(est) R_BC``
+(``geometry.camera.attitude_rotation``; ``R_BC`` the mounting rotation, ``UAVTrackingEnv.mount_rotation``) and
+re-projects the features into the virtual, level camera ``R_WC0 = R_BC``: ``p = R_WC0^T R_WC_est [x, y, 1]``
+(with ``env.camera.mount=gimbal`` the camera is level whatever the airframe does: nothing to de-rotate, the key
+changes nothing),
 ``(x, y) <- (p_x / p_z, p_y / p_z)``, ``s_a <- s_a / p_z`` (the depth ratio of the two views; first order: the
 foreshortening of the box is neglected). The law then runs in the virtual camera, whose ``omega`` is zero.
 """
@@ -66,12 +71,13 @@ from torch import nn
 from torchrl.data import Composite, Unbounded
 from torchrl.envs import Compose, TensorDictPrimer
 
+from tracking_rl.geometry.camera import attitude_rotation
 from tracking_rl.transforms.scale_action import NormalizedActionTransform
 
 POLICIES = ("pid", "ibvs")
 #: the PID's integrator, one per env and axis (x, y, e_a), carried by the environment (TensorDictPrimer)
 INTEGRAL = ("controller", "integral")
-ATTITUDE = ("uav", "attitude_estimate")
+ATTITUDE = ("sensing", "attitude")
 IN_KEYS = [("ibvs", "error"), ("ibvs", "rate"), ("ibvs", "found"), ("uav", "position")]
 
 
@@ -137,7 +143,8 @@ class IBVSPolicy(nn.Module):
         e, _ = self.camera.features(error, rate)
         x, y, s_a = e[..., 0], e[..., 1], e[..., 2] + 1.0
         if self.derotate:
-            x, y, s_a = derotate(x, y, s_a, attitude, self.camera.rot)
+            rot = self.camera.rot.to(e)
+            x, y, s_a = derotate(x, y, s_a, attitude_rotation(attitude.to(e)) @ rot, rot)
         z = self.camera.depth(torch.stack([x, y], -1), position[..., 2])
         e = torch.stack([x, y, s_a - 1.0], -1)
         v_c = ibvs_law(x, y, s_a.clamp(min=1e-3), z, e, self.gain, vz_max=float(self.v_max[2]))
@@ -190,9 +197,9 @@ def action_adapter(levels=None) -> Compose:
 
 def classical_policy(name: str, cfg, width: int, height: int, intrinsics: torch.Tensor, rotation: torch.Tensor,
                      dt: float) -> TensorDictModule:
-    """``pid`` or ``ibvs`` for ``cfg`` (``controller.*``, ``env.uav.v_max_xy`` / ``v_max_z``) and the camera the
-    environment projects with (``UAVTrackingEnv.intrinsics``, ``.rotation``), on a task built with
-    :func:`action_adapter`."""
+    """``pid`` or ``ibvs`` for ``cfg`` (``controller.*``, ``env.uav.v_max_xy`` / ``v_max_z``) and the camera of
+    the environment (``UAVTrackingEnv.intrinsics`` and ``.mount_rotation``, the rotation ``R_WC`` of a level
+    airframe's camera), on a task built with :func:`action_adapter`."""
     if name not in POLICIES:
         raise ValueError(f"policy: expected one of {POLICIES}, got {name!r}")
     camera = Camera(width, height, intrinsics, rotation)
@@ -204,5 +211,6 @@ def classical_policy(name: str, cfg, width: int, height: int, intrinsics: torch.
         module = PIDPolicy(camera, v_max, dt, i_limit=float(p.i_limit), **gains)
         return TensorDictModule(module, in_keys=[*IN_KEYS, INTEGRAL], out_keys=["action", INTEGRAL])
     c = cfg.controller.ibvs
-    module = IBVSPolicy(camera, v_max, gain=float(c.gain), derotate=bool(c.derotate))
-    return TensorDictModule(module, in_keys=IN_KEYS + ([ATTITUDE] if c.derotate else []), out_keys=["action"])
+    derotate = bool(c.derotate) and cfg.env.camera.mount == "body"  # a gimbal's camera does not turn with the airframe
+    module = IBVSPolicy(camera, v_max, gain=float(c.gain), derotate=derotate)
+    return TensorDictModule(module, in_keys=IN_KEYS + ([ATTITUDE] if derotate else []), out_keys=["action"])

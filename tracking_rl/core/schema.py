@@ -583,7 +583,8 @@ class IBVSController:
     """policy=ibvs (tracking_rl.agents.classical.IBVSPolicy): v_c = -gain L^+ e (Chaumette & Hutchinson 2006)."""
 
     gain: float = 3.0                   # lambda (1/s): the ideal error decays as exp(-lambda t)
-    derotate: bool = False              # re-project the features by ("uav", "attitude_estimate") (body-fixed camera)
+    derotate: bool = False              # body-fixed camera: re-project the features by the attitude estimate
+    #                                     ("sensing", "attitude") into a level camera (no effect on a gimbal)
 
 
 @dataclass

@@ -49,11 +49,11 @@ def load_agent(path: str | Path, cfg: DictConfig | None = None, payload: dict | 
 
 def classical_policy(cfg: DictConfig, task):
     """``policy=pid | ibvs`` (``tracking_rl.agents.classical``) for ``task`` (built with
-    ``classical.action_adapter``), with the camera its simulator projects with (``UAVTrackingEnv.intrinsics``,
-    ``.rotation``, read from a one-env copy) and its step ``env.dt``."""
+    ``classical.action_adapter``), with the camera of its simulator (``UAVTrackingEnv.intrinsics``,
+    ``.mount_rotation``, read from a one-env copy) and its step ``env.dt``."""
     env = task.make_env(num_envs=1)
     base = env.base_env
     policy = classical.classical_policy(cfg.policy, cfg, base.camera.width, base.camera.height, base.intrinsics,
-                                        base.rotation, base.cfg.dt)
+                                        base.mount_rotation, base.cfg.dt)
     env.close()
     return policy
