@@ -27,13 +27,13 @@ hydra:
 
 # policy=pid | ibvs (tracking_rl/agents/classical.py): the shipped gains, tuned on the validation episodes
 # (eval.val_seed, 20 episodes, objective mean_return) with 12 Optuna TPE trials; the schema holds the derived ones.
-controller:
+controller:  # preset=ideal's tuned gains (the other presets bring their own: conf/preset/)
   ibvs:
-    # python -m tracking_rl.evaluate -m experiment=tune_ibvs  -> best of 12: validation mean_return 137.60
-    gain: 5.68
+    # python -m tracking_rl.evaluate -m experiment=tune_ibvs  -> best of 12: validation mean_return 137.59
+    gain: 6.00
   pid:
-    # python -m tracking_rl.evaluate -m experiment=tune_pid  -> best of 12: validation mean_return 138.05 (y follows x)
-    x: {kp: 5.96, ki: 1.83, kd: 0.174}
-    'y': {kp: 5.96, ki: 1.83, kd: 0.174}
-    z: {kp: 2.32, ki: 0.0, kd: 0.0}
-    i_limit: 0.132
+    # python -m tracking_rl.evaluate -m experiment=tune_pid  -> best of 12: validation mean_return 137.91 (y follows x)
+    x: {kp: 6.39, ki: 1.97, kd: 0.153}
+    'y': {kp: 6.39, ki: 1.97, kd: 0.153}
+    z: {kp: 0.974, ki: 0.0, kd: 0.0}
+    i_limit: 0.270

@@ -16,4 +16,14 @@ sensing:
   dropout:
     p_enter: 0.0222
     p_exit: 0.2
+controller:  # tuned on this preset's validation episodes (12 Optuna trials each)
+  ibvs:
+    # python -m tracking_rl.evaluate -m experiment=tune_ibvs preset=hard  -> validation mean_return -4.97
+    gain: 0.329
+  pid:
+    # python -m tracking_rl.evaluate -m experiment=tune_pid preset=hard  -> validation mean_return -84.74
+    x: {kp: 0.0104, ki: 0.119, kd: 0.149}
+    'y': {kp: 0.0104, ki: 0.119, kd: 0.149}
+    z: {kp: 0.813, ki: 0.0, kd: 0.0}
+    i_limit: 0.995
 preset: hard

@@ -29,6 +29,15 @@ sensing:
   attitude_noise_deg: 0.5
   attitude_bias_deg: 1.0
 preset: realistic
-controller:
+controller:  # tuned on this preset's validation episodes (12 Optuna trials each, as on ideal)
   ibvs:
     derotate: true    # the body-fixed camera's features, re-projected into a level camera by the attitude estimate
+    # python -m tracking_rl.evaluate -m experiment=tune_ibvs preset=realistic  -> validation mean_return 96.15
+    gain: 0.329
+  pid:
+    # python -m tracking_rl.evaluate -m experiment=tune_pid preset=realistic  -> validation mean_return 85.64: the
+    # lateral gain ends at the bottom of its range; any faster lateral loop tilts the body camera off the target
+    x: {kp: 0.0115, ki: 0.0468, kd: 0.0104}
+    'y': {kp: 0.0115, ki: 0.0468, kd: 0.0104}
+    z: {kp: 0.969, ki: 0.0, kd: 0.0}
+    i_limit: 0.971
