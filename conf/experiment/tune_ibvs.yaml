@@ -19,4 +19,4 @@ hydra:
     sampler:
       seed: 0
     params:
-      controller.ibvs.gain: tag(log, interval(0.1, 12.0))   # preset=realistic needs far gentler gains than ideal
+      controller.ibvs.gain: tag(log, interval(0.02, 12.0))   # preset=realistic needs far gentler gains than ideal

@@ -24,8 +24,8 @@ hydra:
       seed: 0
     params:
       # log-wide ranges: preset=realistic (quadrotor, body camera) needs gains ten times gentler than preset=ideal
-      controller.pid.x.kp: tag(log, interval(0.1, 8.0))
+      controller.pid.x.kp: tag(log, interval(0.01, 8.0))
       controller.pid.x.ki: interval(0.0, 2.0)
       controller.pid.x.kd: interval(0.0, 0.5)
-      controller.pid.z.kp: tag(log, interval(0.1, 3.0))
+      controller.pid.z.kp: tag(log, interval(0.05, 3.0))
       controller.pid.i_limit: interval(0.1, 1.0)
