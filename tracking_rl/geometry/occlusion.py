@@ -444,15 +444,9 @@ def time_to_exit_fov(p0, v, a, cam_pos, cam_v, camera: Camera, horizon: float = 
         return _time_to_exit_fov_tilted(p0, v, a, cam_pos, cam_v, camera, horizon, rot_wc)
     if camera.roll_deg or camera.pitch_deg or camera.yaw_deg:
         raise ValueError("time_to_exit_fov needs a downward camera with zero mounting angles")
-    _check_level_flight(cam_v)
-    z = cam_pos[..., 2]
-    if bool((z <= 0).any()):
-        raise ValueError("camera must be above the ground (z > 0)")
+    z, e0, rv, a = _relative_motion(p0, v, a, cam_pos, cam_v)
     cx, cy = camera.centre
     fx, fy = camera.focal_x, camera.focal_y
-    e0 = p0 - cam_pos[..., :2]
-    rv = v - cam_v[..., :2]
-    e0, rv, a = torch.broadcast_tensors(e0, rv, torch.as_tensor(a, dtype=e0.dtype))
     z = z.expand(e0.shape[:-1])
     lo = torch.stack([-cx * z / fx, -(camera.height - cy) * z / fy], -1)
     hi = torch.stack([(camera.width - cx) * z / fx, cy * z / fy], -1)
@@ -464,6 +458,19 @@ def time_to_exit_fov(p0, v, a, cam_pos, cam_v, camera: Camera, horizon: float = 
     t = torch.minimum(t_hi, t_lo).amin(-1)
     t = torch.where(t <= horizon, t, torch.full_like(t, math.inf))
     return torch.where(outside, torch.zeros_like(t), t)
+
+
+def _relative_motion(p0, v, a, cam_pos, cam_v):
+    """The camera's altitude and the target's offset, relative velocity and acceleration from the camera (level flight
+    only; the camera above the ground), broadcast together: ``(z, e0, rv, a)``."""
+    _check_level_flight(cam_v)
+    z = cam_pos[..., 2]
+    if bool((z <= 0).any()):
+        raise ValueError("camera must be above the ground (z > 0)")
+    e0 = p0 - cam_pos[..., :2]
+    rv = v - cam_v[..., :2]
+    e0, rv, a = torch.broadcast_tensors(e0, rv, torch.as_tensor(a, dtype=e0.dtype))
+    return z, e0, rv, a
 
 
 def _time_to_exit_fov_tilted(p0, v, a, cam_pos, cam_v, camera: Camera, horizon: float, rot_wc) -> torch.Tensor:
@@ -480,19 +487,13 @@ def _time_to_exit_fov_tilted(p0, v, a, cam_pos, cam_v, camera: Camera, horizon: 
     edge); ``inf`` after ``horizon``. The nadir case (``R_WC0``: ``m_1 = (f_x, 0, -c_x)``, ``g_1 = f_x e_x + c_x
     z_c``) is the rectangle of :func:`time_to_exit_fov`.
     """
-    _check_level_flight(cam_v)
-    z = cam_pos[..., 2]
-    if bool((z <= 0).any()):
-        raise ValueError("camera must be above the ground (z > 0)")
+    z, e0, rv, a = _relative_motion(p0, v, a, cam_pos, cam_v)
     cx, cy = camera.centre
     fx, fy = camera.focal_x, camera.focal_y
     w, h = camera.width, camera.height
     rot = torch.as_tensor(rot_wc).to(p0.dtype)
     n = torch.tensor([[fx, 0.0, cx], [-fx, 0.0, w - cx], [0.0, fy, cy], [0.0, -fy, h - cy]], dtype=p0.dtype, device=p0.device)
     m = n @ rot.transpose(-1, -2)  # [..., 4, 3]: m_i = R_WC n_i
-    e0 = p0 - cam_pos[..., :2]
-    rv = v - cam_v[..., :2]
-    e0, rv, a = torch.broadcast_tensors(e0, rv, torch.as_tensor(a, dtype=e0.dtype))
     mxy = m[..., :2]
     g0 = (mxy * e0.unsqueeze(-2)).sum(-1) - m[..., 2] * z.unsqueeze(-1)  # [..., 4]
     g1 = (mxy * rv.unsqueeze(-2)).sum(-1)
