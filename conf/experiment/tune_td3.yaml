@@ -1,17 +1,27 @@
 # @package _global_
-# Optuna (TPE) search over TD3's discount, learning rates and exploration noise on the IBVS task; maximises `objective`.
-# python -m tracking_rl.train -m experiment=tune_td3 [hydra.sweeper.n_trials=...]
+# Optuna (TPE) search over TD3's discount, learning rates and exploration noise on the IBVS task
+# (any preset=...), each trial a shorter training run (60k frames) scored on the validation episodes
+# (eval.seed = eval.val_seed), never on the held-out eval.seed; maximises `objective` (mean_return, as tune_pid and
+# tune_ibvs). 12 trials: the budget every controller gets (issue 14).
+# python -m tracking_rl.train -m experiment=tune_td3 [preset=realistic] [hydra.sweeper.n_trials=...]
+# To continue a study another time, keep it in a database: add hydra.sweeper.storage=sqlite:///outputs/optuna.db
+# (the folder must exist); the same command later, with hydra.sweeper.n_trials=<the trials left>, adds that many
+# trials to the study's finished ones.
 defaults:
   - override /algo: td3
   - override /hydra/sweeper: optuna
   - override /hydra/sweeper/sampler: tpe
 objective: mean_return
+eval:
+  seed: ${eval.val_seed}     # validation episodes: the held-out eval.seed stays unseen by the tuning
+collector:
+  total_frames: 60_000
 hydra:
   sweeper:
     direction: maximize
-    study_name: tune_td3
+    study_name: tune_td3_${preset}
     storage: null
-    n_trials: 20
+    n_trials: 12
     n_jobs: 1
     sampler:
       seed: 0
@@ -19,4 +29,4 @@ hydra:
       algo.gamma: choice(0.9, 0.95, 0.99)
       algo.actor_lr: tag(log, interval(1e-4, 1e-3))
       algo.critic_lr: tag(log, interval(3e-4, 3e-3))
-      algo.noise.scale: interval(0.2, 1.0)
+      algo.noise.scale: interval(0.1, 1.0)

@@ -12,10 +12,10 @@ TRANSITION_KEYS = ("observation", "action", ("next", "observation"), ("next", "r
                    ("next", "terminated"))
 
 
-def make_buffer(cfg, batch_size: int, device="cpu"):
+def make_buffer(cfg, batch_size: int, device=None):
     """``buffer.kind``'s replay buffer; its storage lives on ``device`` (the env's: ``device=cuda`` keeps the
-    transitions on the GPU)."""
-    storage = LazyTensorStorage(int(cfg.size), device=device)
+    transitions on the GPU; ``None``, an env without a device: the CPU)."""
+    storage = LazyTensorStorage(int(cfg.size), device=device if device is not None else "cpu")
     if cfg.kind == "uniform":
         return TensorDictReplayBuffer(storage=storage, batch_size=batch_size)
     if cfg.kind == "prioritized":

@@ -1,0 +1,32 @@
+# @package _global_
+# Optuna (TPE) search over DDDQN's discount, learning rate, final epsilon and target interval on the IBVS task
+# (any preset=...), each trial a shorter training run (60k frames) scored on the validation episodes
+# (eval.seed = eval.val_seed), never on the held-out eval.seed; maximises `objective` (mean_return, as tune_pid and
+# tune_ibvs). 12 trials: the budget every controller gets (issue 14).
+# python -m tracking_rl.train -m experiment=tune_dddqn [preset=realistic] [hydra.sweeper.n_trials=...]
+# To continue a study another time, keep it in a database: add hydra.sweeper.storage=sqlite:///outputs/optuna.db
+# (the folder must exist); the same command later, with hydra.sweeper.n_trials=<the trials left>, adds that many
+# trials to the study's finished ones.
+defaults:
+  - override /algo: dddqn
+  - override /hydra/sweeper: optuna
+  - override /hydra/sweeper/sampler: tpe
+objective: mean_return
+eval:
+  seed: ${eval.val_seed}     # validation episodes: the held-out eval.seed stays unseen by the tuning
+collector:
+  total_frames: 60_000
+hydra:
+  sweeper:
+    direction: maximize
+    study_name: tune_dddqn_${preset}
+    storage: null
+    n_trials: 12
+    n_jobs: 1
+    sampler:
+      seed: 0
+    params:
+      algo.gamma: choice(0.9, 0.95, 0.99)
+      algo.lr: tag(log, interval(3e-5, 1e-3))
+      algo.eps_end: interval(0.01, 0.2)
+      algo.target.interval: choice(250, 500, 1000)
