@@ -4,9 +4,8 @@
 # (eval.seed = eval.val_seed), never on the held-out eval.seed; maximises `objective` (mean_return, as tune_pid and
 # tune_ibvs). 12 trials: the budget every controller gets (issue 14).
 # python -m tracking_rl.train -m experiment=tune_ddpg [preset=realistic] [hydra.sweeper.n_trials=...]
-# To continue a study another time, keep it in a database: add hydra.sweeper.storage=sqlite:///outputs/optuna.db
-# (the folder must exist); the same command later, with hydra.sweeper.n_trials=<the trials left>, adds that many
-# trials to the study's finished ones.
+# A study runs in one go (12 trials of a few minutes each here): Optuna's RDB storage, which would let one continue,
+# fails in this environment (optuna 2.10.1 with SQLAlchemy 2: an AssertionError in the schema-version check).
 defaults:
   - override /algo: ddpg
   - override /hydra/sweeper: optuna
