@@ -200,6 +200,19 @@ def test_derotation_reprojects_the_features_into_the_level_camera():
                                rtol=1e-4, atol=1e-5)
 
 
+@pytest.mark.parametrize("preset", ["realistic", "hard"])
+def test_each_preset_gives_the_same_eval_json_for_the_same_seed(tmp_path, preset):
+    """The presets' random parts (gusts, burst dropouts, the attitude estimate's noise and bias) all draw from the
+    env's seeded generator: the same command twice writes the same eval.json."""
+    saved = []
+    for run in ("a", "b"):
+        run_app("tracking_rl.evaluate", "policy=ibvs", f"preset={preset}", "eval.episodes=3", "env.max_steps=30",
+                f"hydra.run.dir={tmp_path / run}")
+        saved.append((tmp_path / run / "eval.json").read_bytes())
+    assert saved[0] == saved[1]
+    assert json.loads(saved[0])["episodes"] == 3
+
+
 @pytest.mark.parametrize("name", ["pid", "ibvs"])
 def test_the_evaluate_app_runs_them_and_the_same_seed_gives_the_same_eval_json(tmp_path, name):
     saved = []
