@@ -4,8 +4,8 @@
 # (eval.seed = eval.val_seed), never on the held-out eval.seed; maximises `objective` (mean_return, as tune_pid and
 # tune_ibvs). 12 trials: the budget every controller gets (issue 14).
 # python -m tracking_rl.train -m experiment=tune_ddpg [preset=realistic] [hydra.sweeper.n_trials=...]
-# A study runs in one go (12 trials of a few minutes each here): Optuna's RDB storage, which would let one continue,
-# fails in this environment (optuna 2.10.1 with SQLAlchemy 2: an AssertionError in the schema-version check).
+# The study lives in outputs/studies/tune_ddpg_<preset>.db: n_trials is the study's total, so running the same
+# command again continues a killed sweep (tracking_rl/experiment/studies.py).
 defaults:
   - override /algo: ddpg
   - override /hydra/sweeper: optuna
@@ -16,10 +16,13 @@ eval:
 collector:
   total_frames: 60_000
 hydra:
+  callbacks:
+    study:
+      _target_: tracking_rl.experiment.studies.ResumeStudy
   sweeper:
     direction: maximize
     study_name: tune_ddpg_${preset}
-    storage: null
+    storage: sqlite:///outputs/studies/tune_ddpg_${preset}.db
     n_trials: 12
     n_jobs: 1
     sampler:

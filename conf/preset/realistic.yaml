@@ -9,6 +9,10 @@
 # - detection dropouts in bursts (a Gilbert-Elliott channel): 6% of frames lost, 3.3 frames a burst on average
 #   (p_enter / (p_enter + p_exit) = 0.0625, 1 / p_exit);
 # - an attitude estimate with 0.5 degrees of noise and a 1 degree bias per episode (a controller may de-rotate with it).
+task:
+  # the agents' observation holds the attitude estimate's roll and pitch: their counterpart of the ibvs law's
+  # de-rotation (controller.ibvs.derotate below), the same information for both sides
+  state_attitude: true
 env:
   uav:
     model: quadrotor

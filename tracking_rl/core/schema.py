@@ -179,6 +179,9 @@ class IBVSTask:
     desired_area_frac: float = 0.02     # desired box area A_d as a fraction of the image (e_a = sqrt(A / A_d) - 1)
     action_levels: List[int] = _list(5, 5, 3)  # DQN family: velocity grid per axis (vx, vy, vz) -> 75 actions
     lost_reward: float = -100.0         # and the episode ends when the target's centre leaves the image
+    # the observation also holds the attitude estimate's roll and pitch ([8] instead of eq. 8's [6]): on a body
+    # camera the agent's counterpart of the ibvs law's de-rotation (on in preset=realistic|hard)
+    state_attitude: bool = False
     reward: IBVSReward = field(default_factory=IBVSReward)
 
 

@@ -34,7 +34,9 @@ from tracking_rl.transforms.sensing import sensing_transforms
 
 class IBVSTask(Task):
     uses_sensing = True  # sensing.* (latency, burst dropouts) between perception and the state
-    report_metrics = ("mean_return", "lost_rate", "convergence_time_median_s", "final_error_median")
+    # issue 14's controller table: its columns, in this order
+    report_metrics = ("convergence_time_median_s", "converged_rate", "lost_rate", "final_error_median", "mean_error",
+                      "control_effort", "mean_return")
 
     # ------------------------------------------------------------------ config
     def check(self) -> None:
@@ -70,7 +72,8 @@ class IBVSTask(Task):
         cam = base.camera
         stages = perception_transforms(cfg.perception, base)
         stages += sensing_transforms(cfg.sensing)  # burst dropouts, then latency (tracking_rl/transforms/sensing.py)
-        stages.append(IBVSStateTransform(cam.width, cam.height, base.cfg.dt, desired_area_frac=task.desired_area_frac))
+        stages.append(IBVSStateTransform(cam.width, cam.height, base.cfg.dt, desired_area_frac=task.desired_area_frac,
+                                          attitude=bool(task.state_attitude)))
         stages.append(IBVSRewardTransform(cam.width, cam.height, base.cfg.uav.v_max_xy, lost_reward=task.lost_reward,
                                           **task.reward))
         stages += self.extra_stages(base)
@@ -113,6 +116,8 @@ class IBVSTask(Task):
             converged_rate=float((conv < horizon * dt).float().mean()),
             final_error_median=median(final_err),
             mean_error=float((norm * alive).sum() / alive.sum()),
+            # the velocity command each step applied (m/s, ("uav", "command")), its norm averaged over alive steps
+            control_effort=float((td.get(("next", "uav", "command")).norm(dim=-1) * alive).sum() / alive.sum()),
         )
         # checkpoints from before the occlusion task have no eval.visible_threshold: its default applies
         threshold = float(OmegaConf.select(self.cfg, "eval.visible_threshold", default=0.5))

@@ -41,7 +41,8 @@ class OcclusionTask(IBVSTask):
                 TargetEstimateTransform(base.camera, base.cfg.dt, **kf),
                 OcclusionStateTransform(base.camera, features=list(task.features), horizon_s=task.horizon_s,
                                         target_extent_m=task.target_extent_m, depth_ref=task.depth_ref,
-                                        formula=task.t_occ_formula, accel_case=kf.get("model") == "ca"),
+                                        formula=task.t_occ_formula, accel_case=kf.get("model") == "ca",
+                                        base_dim=8 if task.state_attitude else 6),
                 OcclusionRewardTransform(penalty=task.hidden_penalty, visible_threshold=task.visible_threshold),
             ]
         except TypeError as err:

@@ -15,6 +15,8 @@ from torchrl.data import Categorical, Unbounded
 from tracking_rl.transforms.base import ChainTransform
 from tracking_rl.transforms.detections import ensure_group
 
+ATTITUDE = ("sensing", "attitude")  # roll, pitch, yaw estimate (tracking_rl.transforms.sensing)
+
 
 def select_target(confidence: torch.Tensor, labels: torch.Tensor, valid: torch.Tensor, target_class: int):
     """Index ``[B]`` of the most confident valid detection of ``target_class`` and whether one exists."""
@@ -49,10 +51,19 @@ def backward_rate(error: torch.Tensor, prev_error: torch.Tensor, dt: float) -> t
 
 class IBVSStateTransform(ChainTransform):
     """Writes ``observation`` ``[6]`` (eq. 8), ``("ibvs", "error")`` ``[3]``, ``("ibvs", "rate")`` ``[3]``,
-    ``("ibvs", "found")`` ``[1]``, ``("ibvs", "box")`` ``[4]`` (xyxy; meaningless where not found)."""
+    ``("ibvs", "found")`` ``[1]``, ``("ibvs", "box")`` ``[4]`` (xyxy; meaningless where not found).
 
-    def __init__(self, width: int, height: int, dt: float, desired_area_frac: float = 0.02, target_class: int = 0):
-        super().__init__(in_keys=[("detections", "fused_boxes")], out_keys=["observation"])
+    With ``attitude=True`` (``task.state_attitude``) the observation is ``[8]``: eq. 8 and then the roll and pitch
+    of the attitude estimate ``("sensing", "attitude")`` in radians, of the frame the detections come from. On a
+    body-fixed camera the image moves with the airframe's tilt; with it an agent can tell its own motion from the
+    target's, the information the ``ibvs`` law's de-rotation uses (``controller.ibvs.derotate``).
+    """
+
+    def __init__(self, width: int, height: int, dt: float, desired_area_frac: float = 0.02, target_class: int = 0,
+                 attitude: bool = False):
+        in_keys = [("detections", "fused_boxes")] + ([ATTITUDE] if attitude else [])
+        super().__init__(in_keys=in_keys, out_keys=["observation"])
+        self.attitude = bool(attitude)
         if not 0 < desired_area_frac < 1:
             raise ValueError(f"task.desired_area_frac: expected a fraction of the image in (0, 1), got {desired_area_frac}")
         self.width, self.height, self.dt = width, height, dt
@@ -61,7 +72,7 @@ class IBVSStateTransform(ChainTransform):
 
     def transform_observation_spec(self, observation_spec):
         b, dev = observation_spec.shape, observation_spec.device
-        observation_spec["observation"] = Unbounded(shape=(*b, 6), device=dev)
+        observation_spec["observation"] = Unbounded(shape=(*b, 8 if self.attitude else 6), device=dev)
         group = ensure_group(observation_spec, "ibvs")
         group["error"] = Unbounded(shape=(*b, 3), device=dev)
         group["rate"] = Unbounded(shape=(*b, 3), device=dev)
@@ -87,5 +98,6 @@ class IBVSStateTransform(ChainTransform):
         td.set(("ibvs", "rate"), rate)
         td.set(("ibvs", "found"), f)
         td.set(("ibvs", "box"), box)
-        td.set("observation", torch.cat([error, rate], dim=-1))
+        parts = [error, rate] + ([td.get(ATTITUDE)[..., :2].to(error)] if self.attitude else [])
+        td.set("observation", torch.cat(parts, dim=-1))
         return td

@@ -1,6 +1,6 @@
 """``OcclusionStateTransform``: the IBVS state plus occlusion-aware features, each switchable for ablation.
 
-``observation = [s_ibvs (6, seed drl_ibvs eq. 8), features...]`` with ``features`` any of (in this order):
+``observation = [s_ibvs (6, seed drl_ibvs eq. 8; 8 with task.state_attitude), features...]`` with ``features`` any of (in this order):
 
 * ``"estimate"`` (3): the Kalman estimate's image error ``(e_x, e_y)`` (the estimated ground position
   projected into the image, normalised as eq. 8) and ``1`` while the target is not detected (0 otherwise): what
@@ -58,7 +58,8 @@ def urgency(t: torch.Tensor, horizon: float) -> torch.Tensor:
 
 class OcclusionStateTransform(ChainTransform):
     def __init__(self, camera: Camera, features=("estimate", "t_occ", "t_exit", "depth"), horizon_s: float = 5.0,
-                 target_extent_m: float = 2.8, depth_ref: float = 10.0, formula: str = "exact", accel_case: bool = False):
+                 target_extent_m: float = 2.8, depth_ref: float = 10.0, formula: str = "exact", accel_case: bool = False,
+                 base_dim: int = 6):
         body = camera.mount == "body"
         super().__init__(in_keys=["observation", ("estimate", "mean")] + ([("uav", "attitude")] if body else []),
                          out_keys=["observation"])
@@ -69,6 +70,7 @@ class OcclusionStateTransform(ChainTransform):
         if formula not in FORMULAS:
             raise ValueError(f"task.t_occ_formula: expected one of {FORMULAS}, got {formula!r}")
         self.formula, self.accel_case = formula, bool(accel_case)
+        self.base_dim = int(base_dim)  # the IBVS state's length: 6, or 8 with task.state_attitude
         if horizon_s <= 0 or target_extent_m <= 0 or depth_ref <= 0:
             raise ValueError("task.horizon_s, task.target_extent_m and task.depth_ref must be positive, got "
                              f"{horizon_s}, {target_extent_m}, {depth_ref}")
@@ -81,7 +83,7 @@ class OcclusionStateTransform(ChainTransform):
 
     @property
     def obs_dim(self) -> int:
-        return 6 + sum(FEATURES[f] for f in self.features)
+        return self.base_dim + sum(FEATURES[f] for f in self.features)
 
     def transform_observation_spec(self, observation_spec):
         b, dev = observation_spec.shape, observation_spec.device
@@ -146,7 +148,7 @@ class OcclusionStateTransform(ChainTransform):
         cam_v = td.get(("uav", "velocity"))[..., :2]
         b, dev = pos.shape[0], pos.device
         rot = self._rotation(td, pos)
-        out = [td.get("observation")[..., :6]]
+        out = [td.get("observation")[..., :self.base_dim]]
         inf = None
         if "t_occ" not in feats or "t_exit" not in feats:
             inf = torch.full((b,), math.inf, device=dev)
@@ -170,7 +172,7 @@ class OcclusionStateTransform(ChainTransform):
         else:
             depth = torch.zeros(b, device=dev)
         obs = torch.cat([o.to(torch.float32) for o in out], -1)
-        obs[:, 6:].masked_fill_(~ready.unsqueeze(-1), 0.0)
+        obs[:, self.base_dim:].masked_fill_(~ready.unsqueeze(-1), 0.0)
         td.set("observation", obs)
         for key, value in (("t_occ", t_occ.clamp(max=self.horizon)), ("t_exit", t_exit.clamp(max=self.horizon)),
                            ("depth", depth)):

@@ -1,0 +1,126 @@
+"""``hydra.callbacks.study._target_: tracking_rl.experiment.studies.ResumeStudy``: an Optuna sweep whose study
+continues where a killed sweep stopped (the ``tune_*`` agent experiments).
+
+Hydra's Optuna sweeper loads an existing study (``load_if_exists``) but then runs ``hydra.sweeper.n_trials``
+*more* trials, and a trial killed with its sweep stays ``RUNNING`` in the storage for ever. Before the sweeper is
+made (``on_multirun_start``), with an RDB storage (``hydra.sweeper.storage``, for example
+``sqlite:///outputs/studies/tune_td3_realistic.db``) this callback
+
+* creates the directory of a ``sqlite:///`` database file;
+* holds ``<db>.lock`` (``flock``, until the sweep ends or its process dies), so two sweeps never write one study;
+* refuses to continue a study with other overrides than those it was started with (kept in the study's user
+  attribute ``overrides``; an error naming ``hydra.sweeper.study_name``): trials of another frame budget or preset
+  are not comparable;
+* marks the trials left ``RUNNING`` by a killed sweep as ``FAIL``: they never reported, and they run again;
+* makes ``n_trials`` the study's total: the sweep runs only the trials the study still lacks (complete, pruned
+  and failed trials count as spent budget). Rerunning the same command continues a killed sweep; rerunning a
+  finished one runs no trial and writes its ``optimization_results.yaml`` again.
+
+A continued study's sampler is seeded again (``hydra.sweeper.sampler.seed``), so its remaining suggestions are not
+those an uninterrupted sweep would have made: reproducible per launch, not across an interruption. Each launch
+writes its own sweep directory (``hydra.sweep.dir``), whose job directories start again at 0.
+"""
+from __future__ import annotations
+
+import logging
+import sys
+from pathlib import Path
+from typing import Any
+
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig, open_dict
+
+from tracking_rl.core.config import ConfigError
+from tracking_rl.core.rundir import RunDirInUse, RunLock
+
+log = logging.getLogger(__name__)
+
+SQLITE = "sqlite:///"
+OVERRIDES = "overrides"  # the study's user attribute: the task overrides it was started with
+
+
+def sqlite_path(storage: str) -> Path | None:
+    """The database file of a ``sqlite:///`` URL (relative to the working directory), else ``None``."""
+    if not storage.startswith(SQLITE) or storage[len(SQLITE):] in ("", ":memory:"):
+        return None
+    return Path(storage[len(SQLITE):])
+
+
+def spent_trials(study) -> int:
+    """The trials of ``study`` that finished (complete, pruned or failed), after marking those left running by a
+    killed sweep as failed."""
+    from optuna.trial import TrialState  # lazy: optuna is the optional `sweep` extra
+
+    spent = 0
+    for trial in study.get_trials(deepcopy=False):
+        if trial.state == TrialState.RUNNING:
+            study._storage.set_trial_state(trial._trial_id, TrialState.FAIL)  # never reported: runs again
+            log.warning("study %s: trial %d was left running by a killed sweep; marked failed", study.study_name,
+                        trial.number)
+        elif trial.state in (TrialState.COMPLETE, TrialState.PRUNED, TrialState.FAIL):
+            spent += 1
+    return spent
+
+
+def check_overrides(study, overrides: list[str], storage: str) -> None:
+    """A study continues only with the task overrides it was started with (module docstring)."""
+    given = sorted(str(a) for a in overrides)
+    kept = study.user_attrs.get(OVERRIDES)
+    if kept is None:
+        study.set_user_attr(OVERRIDES, given)
+    elif list(kept) != given:
+        raise ConfigError(f"hydra.sweeper.study_name: study {study.study_name!r} in {storage} was started with the "
+                          f"overrides {list(kept)}, this sweep has {given}; rerun it with those to continue it, or "
+                          "name a new study (hydra.sweeper.study_name=...)")
+
+
+class ResumeStudy(Callback):
+    """The Hydra callback of the module docstring."""
+
+    def __init__(self) -> None:
+        self.lock: RunLock | None = None
+
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        # Hydra turns a callback's exception into a warning and sweeps on: a bad study ends the sweep here instead,
+        # as tracking_rl.core.errors.user_errors ends an app (one line, status 2)
+        try:
+            self._prepare(config)
+        except ConfigError as err:
+            print(f"error: {err}", file=sys.stderr, flush=True)
+            raise SystemExit(2) from None
+
+    def _prepare(self, config: DictConfig) -> None:
+        import optuna  # lazy: optuna is the optional `sweep` extra
+
+        sweeper = config.hydra.sweeper
+        storage, name = sweeper.get("storage"), sweeper.get("study_name")
+        if not storage:
+            return
+        if not isinstance(storage, str) or not name:
+            raise ConfigError("hydra.sweeper.storage: expected an RDB URL (e.g. sqlite:///outputs/studies/NAME.db) "
+                              f"with hydra.sweeper.study_name set, got storage={storage!r}, study_name={name!r}")
+        db = sqlite_path(storage)
+        lock_dir, lock_name = (db.parent, db.name + ".lock") if db is not None else (Path("outputs/studies"),
+                                                                                     f"{name}.lock")
+        lock = RunLock(lock_dir, name=lock_name)
+        try:
+            lock.acquire()  # creates the database's directory too
+        except RunDirInUse:
+            raise ConfigError(f"hydra.sweeper.storage: study {name!r} in {storage} is being run by another sweep "
+                              f"(lock {lock.path}); wait for it to end") from None
+        self.lock = lock
+        direction = sweeper.direction
+        directions = [str(d) for d in direction] if not isinstance(direction, str) else [str(direction)]
+        study = optuna.create_study(study_name=name, storage=storage, directions=directions, load_if_exists=True)
+        check_overrides(study, list(config.hydra.overrides.task), storage)
+        total = int(sweeper.n_trials)
+        spent = spent_trials(study)
+        left = max(0, total - spent)
+        log.info("study %s: %d of %d trials done, %d to run", name, min(spent, total), total, left)
+        with open_dict(sweeper):
+            sweeper.n_trials = left
+
+    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        if self.lock is not None:
+            self.lock.release()
+            self.lock = None
