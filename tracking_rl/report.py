@@ -1,9 +1,10 @@
-"""``python -m tracking_rl.report report.dir=outputs/sweeps/<sweep>``: one table for a sweep.
+"""``python -m tracking_rl.report report.dir=outputs/sweeps/<sweep>``: one table for a sweep (or a run directory).
 
 Also a Hydra callback (``ReportCallback``) that writes the same files when a multirun ends.
 Collects every ``eval.json`` under ``report.dir`` with its job's resolved config, groups the runs by the
 ``report.group_by`` config keys (seeds pooled), and writes ``report.csv``, ``report.md`` (mean, std and
-count per metric) and ``report.png`` (a bar per group and metric) into ``report.dir``; the table also goes to the log.
+count per metric), ``report.png`` (a bar per group and metric) and ``report.html`` (self-contained: the table, plots
+and videos; for one run directory its config and metrics) into ``report.dir``; the table also goes to the log.
 """
 from __future__ import annotations
 

@@ -3,15 +3,21 @@
 Also a Hydra callback (``ReportCallback``) that writes the same files when a multirun ends.
 Collects every ``eval.json`` under ``report.dir`` with its job's resolved config, groups the runs by the
 ``report.group_by`` config keys (seeds pooled), and writes ``report.csv``, ``report.md`` (mean, std and
-count per metric) and ``report.png`` (a bar per group and metric) into ``report.dir``; the table also goes to the log.
+count per metric), ``report.png`` (a bar per group and metric) and ``report.html`` into ``report.dir``; the table
+also goes to the log. ``report.html`` is self-contained in ``report.dir`` (relative links, inline CSS, no script):
+for a run directory its resolved config, metrics, plots and videos (``videos/*.webm|mp4``); for a sweep the table
+and ``report.png``, then each group's plots (its first run's) and one video (the first of its runs that has one).
 """
 from __future__ import annotations
 
 import csv
+import html
+import json
 import logging
 import math
 import textwrap
 from pathlib import Path
+from urllib.parse import quote
 
 import yaml
 from hydra.experimental.callback import Callback
@@ -36,8 +42,8 @@ def _select(cfg: dict, key: str):
     return node
 
 
-def collect(root: Path) -> list[tuple[dict, dict]]:
-    """``(config, eval)`` pairs of every finished run under ``root``."""
+def collect(root: Path) -> list[tuple[dict, dict, Path]]:
+    """``(config, eval, run directory)`` of every finished run under ``root`` (``root`` itself for a run directory)."""
     runs = []
     for ev in sorted(root.rglob("eval.json")):
         conf = ev.parent / ".hydra" / "config.yaml"
@@ -48,7 +54,7 @@ def collect(root: Path) -> list[tuple[dict, dict]]:
         results = atomic.read_json(ev, who="report")
         if not isinstance(results, dict):
             raise ValueError(f"report: {ev}: expected a JSON object of metrics, got {type(results).__name__}")
-        runs.append((cfg if isinstance(cfg, dict) else {}, results))
+        runs.append((cfg if isinstance(cfg, dict) else {}, results, ev.parent))
     return runs
 
 
@@ -57,10 +63,15 @@ def _label(value):
     return "[" + ", ".join(str(v) for v in value) + "]" if isinstance(value, list) else value
 
 
+def group_key(cfg: dict, group_by: list[str]) -> tuple:
+    """The group of a run's config: its labels of the ``group_by`` keys (a row of :func:`summarise` holds them)."""
+    return tuple(_label(_select(cfg, k)) for k in group_by)
+
+
 def summarise(runs, group_by: list[str], metrics: list[str]) -> list[dict]:
     groups: dict[tuple, list[dict]] = {}
-    for cfg, ev in runs:
-        groups.setdefault(tuple(_label(_select(cfg, k)) for k in group_by), []).append(ev)
+    for cfg, ev, _ in runs:
+        groups.setdefault(group_key(cfg, group_by), []).append(ev)
     rows = []
     for key, evs in sorted(groups.items(), key=lambda kv: tuple(str(x) for x in kv[0])):
         row = dict(zip(group_by, key))
@@ -76,14 +87,18 @@ def summarise(runs, group_by: list[str], metrics: list[str]) -> list[dict]:
     return rows
 
 
+def cells(row: dict, group_by: list[str], metrics: list[str]) -> list[str]:
+    """A row of the table as text: its group labels, run count, and ``mean ± std`` per metric (``-`` if none)."""
+    out = [str(row.get(k)) for k in group_by] + [str(row["runs"])]
+    for m in metrics:
+        out.append(f"{row[m + '_mean']:.3f} ± {row[m + '_std']:.3f}" if f"{m}_mean" in row else "-")
+    return out
+
+
 def to_markdown(rows: list[dict], group_by: list[str], metrics: list[str]) -> str:
     head = group_by + ["runs"] + metrics
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for r in rows:
-        cells = [str(r.get(k)) for k in group_by] + [str(r["runs"])]
-        for m in metrics:
-            cells.append(f"{r[m + '_mean']:.3f} ± {r[m + '_std']:.3f}" if f"{m}_mean" in r else "-")
-        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["| " + " | ".join(cells(r, group_by, metrics)) + " |" for r in rows]
     return "\n".join(lines) + "\n"
 
 
@@ -91,15 +106,16 @@ def default_metrics(runs) -> list[str]:
     """The metrics of ``report.metrics=null``: each run's task's ``report_metrics`` (``task._target_``), in order,
     without repeats; a run whose config names no task class (saved before tasks had one) adds ``mean_return``."""
     out: list[str] = []
-    for cfg, _ in runs:
+    for cfg, *_ in runs:
         target = _select(cfg, "task._target_")
         out += [m for m in (class_at(target, Task, "report: a run's task._target_").report_metrics if target else Task.report_metrics) if m not in out]
     return out
 
 
 def write_report(root: Path, group_by: list[str], metrics: list[str] | None) -> tuple[list[dict], list[str]]:
-    """Write ``report.csv``, ``report.md`` and ``report.png`` of the runs under ``root``; returns the rows and the
-    metrics tabulated (``metrics``, or :func:`default_metrics` when it is ``None``)."""
+    """Write ``report.csv``, ``report.md``, ``report.png`` and ``report.html`` of the runs under ``root`` (a sweep,
+    or one run directory: a group of one); returns the rows and the metrics tabulated (``metrics``, or
+    :func:`default_metrics` when it is ``None``)."""
     if not root.is_dir():
         raise FileNotFoundError(f"report.dir: no directory at {root}")
     runs = collect(root)
@@ -118,7 +134,65 @@ def write_report(root: Path, group_by: list[str], metrics: list[str] | None) -> 
             w.writerows(rows)
         atomic.write_text(root / "report.md", to_markdown(rows, group_by, metrics))
         plot_report(rows, group_by, metrics, root / "report.png")
+        groups: dict[tuple, list[Path]] = {}
+        for cfg, _, run in runs:
+            groups.setdefault(group_key(cfg, group_by), []).append(run)
+        atomic.write_text(root / "report.html", to_html(root, rows, group_by, metrics,
+                                                        [groups[tuple(r[k] for k in group_by)] for r in rows]))
     return rows, metrics
+
+
+VIDEO_TYPES = {".webm": "video/webm", ".mp4": "video/mp4"}
+CSS = ("body{font-family:sans-serif;margin:1.5em;max-width:80em}table{border-collapse:collapse}"
+       "td,th{border:1px solid #bbb;padding:.25em .6em;text-align:right}th{background:#eee}"
+       "td:first-child{text-align:left}pre{background:#f6f6f6;padding:.8em;overflow:auto;font-size:85%}"
+       "img,video{max-width:100%;margin:.3em}")
+
+
+def _videos(run: Path) -> list[Path]:
+    return sorted(p for p in (run / "videos").glob("*") if p.suffix in VIDEO_TYPES)
+
+
+def to_html(root: Path, rows: list[dict], group_by: list[str], metrics: list[str], runs: list[list[Path]]) -> str:
+    """``report.html``: ``runs[i]`` are the run directories of ``rows[i]``. For a run directory (``root`` holds
+    ``eval.json``) its metrics, every ``*.png``, its videos and its resolved config; for a sweep the table,
+    ``report.png`` and each group's plots (its first run's) and first video. Links are relative to ``root``; no CSS
+    or script is fetched."""
+    esc = html.escape
+
+    def src(p: Path) -> str:
+        return esc(quote(p.relative_to(root).as_posix()))
+
+    def media(pngs: list[Path], videos: list[Path]) -> list[str]:
+        out = [f'<img src="{src(p)}" alt="{esc(p.name)}">' for p in pngs]
+        return out + [f'<video controls muted loop preload="auto"><source src="{src(v)}" '
+                      f'type="{VIDEO_TYPES[v.suffix]}"></video>' for v in videos]
+
+    def table(head: list[str], body: list[list[str]]) -> str:
+        return ("<table><tr>" + "".join(f"<th>{esc(h)}</th>" for h in head) + "</tr>"
+                + "".join("<tr>" + "".join(f"<td>{esc(c)}</td>" for c in r) + "</tr>" for r in body) + "</table>")
+
+    single = (root / "eval.json").is_file()
+    parts = [f"<h1>{'Run' if single else 'Sweep'} report: {esc(root.name)}</h1>"]
+    if single:
+        results = atomic.read_json(root / "eval.json", who="report")
+        conf = root / ".hydra" / "config.yaml"
+        values = [[k, json.dumps(v) if isinstance(v, (dict, list)) else str(v)] for k, v in results.items()]
+        parts += ["<h2>Metrics</h2>", table(["metric", "value"], values)]
+        parts += ["<h2>Plots and videos</h2>", *media(sorted(root.glob("*.png")), _videos(root))]
+        config = conf.read_text() if conf.is_file() else "(no .hydra/config.yaml)"
+        parts += ["<h2>Config</h2>", f"<pre>{esc(config)}</pre>"]
+    else:
+        parts += [table(group_by + ["runs"] + metrics, [cells(r, group_by, metrics) for r in rows])]
+        parts += media([root / "report.png"] if (root / "report.png").is_file() else [], [])
+        for r, group in zip(rows, runs):
+            video = next((v for run in group for v in _videos(run)), None)
+            label = ", ".join(f"{k}={r[k]}" for k in group_by) or "all runs"
+            first = group[0].relative_to(root).as_posix()
+            parts += [f"<h2>{esc(label)}</h2>", f"<p>{len(group)} run(s); the first: {esc(first)}</p>",
+                      *media(sorted(group[0].glob("*.png")), [video] if video else [])]
+    return ("<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>" + esc(f"report: {root.name}")
+            + f"</title><style>{CSS}</style></head><body>\n" + "\n".join(parts) + "\n</body></html>\n")
 
 
 def plot_report(rows: list[dict], group_by: list[str], metrics: list[str], path: Path) -> Path | None:
