@@ -7,7 +7,8 @@ one key), so a policy trained with one perception backend can be evaluated with 
 (``tracking_rl.agents.scripted``) on the configured task instead, ``policy=pid|ibvs`` a classical controller that
 reads only the IBVS state and the altitude (``tracking_rl.agents.classical``; gains ``controller.*``). Returns
 ``objective`` of the results to a sweeper (``-m experiment=tune_pid``). Writes
-``eval.json`` and ``errors.png`` to the Hydra run directory.
+``eval.json`` and ``errors.png`` to the Hydra run directory, and with ``eval.video=N`` the first N held-out
+episodes as annotated videos in its ``videos/`` (``video.*``; ``tracking_rl.viz``).
 """
 from __future__ import annotations
 
@@ -33,7 +34,7 @@ from tracking_rl.experiment.policies import (
     load_agent,
     merged_config,
 )
-from tracking_rl.experiment.validate import validate
+from tracking_rl.experiment.validate import validate, video_dir
 from tracking_rl.tasks import make_task
 
 log = logging.getLogger("tracking_rl.evaluate")
@@ -42,7 +43,18 @@ def write_results(task, results: dict, traces: dict, out: Path, title: str) -> d
     atomic.write_json(out / "eval.json", results)
     task.plots(traces, out, title=title)
     log.info("eval: %s", json.dumps(results))
+    write_videos(task, traces, out)
     return results
+
+
+def write_videos(task, traces: dict, out: Path) -> list[Path]:
+    """``eval.video`` > 0: the first N held-out episodes as videos in ``out/videos``."""
+    n = int(task.cfg.eval.get("video", 0))
+    if not n:
+        return []
+    paths = task.videos(traces, video_dir(out), n)
+    log.info("videos: %s", ", ".join(str(p) for p in paths))
+    return paths
 
 
 def evaluate_scripted(cfg: DictConfig, out: Path) -> dict:

@@ -136,6 +136,16 @@ class EvalConfig:
     converge_hold_s: float = 1.0
     visible_threshold: float = 0.5      # visible_fraction: frames where at least this fraction of the target is in
     #                                     view and unoccluded
+    video: int = 0                      # the first N held-out episodes as annotated videos, <run>/videos/ (0: none)
+
+
+@dataclass
+class VideoConfig:
+    """video: how episode videos are written (eval.video, logger.video_every_frames; tracking_rl/viz)."""
+
+    codec: str = "vp8"                  # vp8 (WebM, plays in every browser) | vp9 (WebM) | h264 (MP4, needs libx264)
+    fps: Optional[float] = None         # null: real time (1 / env.dt)
+    inset: bool = True                  # the top-down world inset (UAV tasks)
 
 
 @dataclass
@@ -537,6 +547,9 @@ class PrioritizedBuffer:
 class LoggerConfig:
     backend: str = MISSING              # csv | none | tensorboard | wandb | mlflow (metrics.csv is always written)
     project: str = "tracking-rl"
+    # every this many frames, one validation episode as a video through the logger's log_video and into
+    # <run>/videos/train/ (0: none; the UAV tasks)
+    video_every_frames: int = 0
 
 
 @dataclass
@@ -636,6 +649,7 @@ class Config:
     policy: Optional[str] = None        # tracking_rl.evaluate: or a scripted reference instead, follow | dodge, or a
     #                                     classical controller, pid | ibvs (its gains: controller)
     env: EnvConfig = field(default_factory=EnvConfig)
+    video: VideoConfig = field(default_factory=VideoConfig)
     collector: CollectorConfig = field(default_factory=CollectorConfig)
     optim: OptimConfig = field(default_factory=OptimConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)

@@ -82,4 +82,8 @@ ADDED_KEYS = (
     ("", "sensing", {"latency": 0, "dropout": {"p_enter": 0.0, "p_exit": 0.5, "miss_bad": 1.0},
                      "attitude_noise_deg": 0.0, "attitude_bias_deg": 0.0}),
     ("", "preset", "ideal"),
+    ("task", "state_attitude", False),
+    ("eval", "video", 0),
+    ("", "video", {"codec": "vp8", "fps": None, "inset": True}),
+    ("logger", "video_every_frames", 0),
 )

@@ -13,7 +13,7 @@ from tracking_rl.tasks import make_env
 #: keys of the command line that say where and how to evaluate, not what was trained
 EVAL_ONLY = ("checkpoint", "policy", "overwrite")
 #: what marks a directory as holding an evaluation already (a failed attempt may be retried in place)
-EVAL_OUTPUTS = ("eval.json",)
+EVAL_OUTPUTS = ("eval.json", "videos")
 
 
 def merged_config(saved: dict, current: DictConfig, overrides: list[str]) -> DictConfig:

@@ -8,7 +8,9 @@ cannot restrict (ranges, choices, keys that depend on each other), each with one
 from __future__ import annotations
 
 import dataclasses
+import os
 import re
+from pathlib import Path
 
 import torch
 from omegaconf import DictConfig, OmegaConf
@@ -157,6 +159,41 @@ def _eval(cfg) -> None:
     C.greater_zero(cfg, "eval.converge_threshold")
     C.at_least_zero(cfg, "eval.converge_hold_s")
     C.in_unit(cfg, "eval.visible_threshold")
+    _video(cfg)
+
+
+def video_dir(out: Path) -> Path:
+    """``out/videos``, created; an error naming ``eval.video`` where it cannot be written."""
+    path = Path(out) / "videos"
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / f".probe.{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as err:
+        raise ConfigError(f"eval.video: cannot write the videos into {path} ({err.strerror or err}); choose a "
+                          "writable run directory (hydra.run.dir=...) or set eval.video=0") from None
+    return path
+
+
+def _video(cfg) -> None:
+    """``eval.video`` (the first N held-out episodes) and the ``video.*`` keys."""
+    n = cfg.eval.get("video", 0)
+    C.need(isinstance(n, int) and not isinstance(n, bool) and 0 <= n <= cfg.eval.episodes, "eval.video",
+           f"an integer in [0, eval.episodes={cfg.eval.episodes}] (the first N held-out episodes)", n)
+    every = cfg.logger.get("video_every_frames", 0)
+    C.need(isinstance(every, int) and not isinstance(every, bool) and every >= 0, "logger.video_every_frames",
+           "an integer >= 0 (frames between recorded validation episodes; 0: none)", every)
+    if "video" not in cfg:
+        return
+    fps = cfg.video.fps
+    C.need(fps is None or (isinstance(fps, (int, float)) and fps > 0), "video.fps", "null (real time) or > 0", fps)
+    if n or every:
+        C.need(make_task(cfg).writes_videos, "eval.video" if n else "logger.video_every_frames",
+               f"0: task={cfg.task.name} writes no videos (ibvs, occlusion and mot do)", n or every)
+        from tracking_rl.viz.video import check_codec  # lazy: PyAV loads only when videos are asked for
+
+        check_codec(str(cfg.video.codec))
 
 
 def _controller(cfg) -> None:

@@ -36,6 +36,7 @@ class Task:
 
     #: the ``eval.json`` keys ``python -m tracking_rl.report`` tabulates when ``report.metrics`` is not set
     report_metrics: tuple[str, ...] = ("mean_return",)
+    writes_videos: bool = False  # whether :meth:`videos` writes episode videos (eval.video)
     uses_sensing: bool = False  # whether the task puts the sensing.* stages in its chain (tracking_rl/transforms/sensing.py)
 
     def __init__(self, cfg: DictConfig, action_adapter: Callable[..., Transform] | None = None):
@@ -70,6 +71,11 @@ class Task:
     def plots(self, traces: dict, out: Path, title: str) -> list[Path]:
         """Write the task's plots of an evaluation's ``traces`` into ``out``; returns their paths."""
         return []
+
+    def videos(self, traces: dict, out: Path, episodes: int) -> list[Path]:
+        """Write the first ``episodes`` episodes of an evaluation's ``traces`` as annotated videos into ``out``
+        (``eval.video``, ``video.*``); returns their paths. A task with :attr:`writes_videos` defines it."""
+        raise ConfigError(f"eval.video: expected 0, task={self.name} writes no videos")
 
     def env_state(self, env: EnvBase) -> dict | None:
         """What a checkpoint keeps of ``env`` to resume it exactly; ``None``: nothing (gymnasium keeps its state

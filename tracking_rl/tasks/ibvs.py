@@ -30,11 +30,14 @@ from tracking_rl.tasks.plots import plot_errors
 from tracking_rl.transforms.ibvs_reward import IBVSRewardTransform
 from tracking_rl.transforms.ibvs_state import IBVSStateTransform
 from tracking_rl.transforms.sensing import sensing_transforms
+from tracking_rl.viz.episodes import video_renderer, write_servo_videos
+from tracking_rl.viz.servo import ServoView
 
 
 class IBVSTask(Task):
     uses_sensing = True  # sensing.* (latency, burst dropouts) between perception and the state
     # issue 14's controller table: its columns, in this order
+    writes_videos = True
     report_metrics = ("convergence_time_median_s", "converged_rate", "lost_rate", "final_error_median", "mean_error",
                       "control_effort", "mean_return")
 
@@ -122,8 +125,19 @@ class IBVSTask(Task):
         # checkpoints from before the occlusion task have no eval.visible_threshold: its default applies
         threshold = float(OmegaConf.select(self.cfg, "eval.visible_threshold", default=0.5))
         metrics.update(visibility_metrics(td, alive, dt, threshold))
-        traces.update(time=torch.arange(norm.shape[1]) * dt, error=err, alive=alive, convergence=conv)
+        traces.update(time=torch.arange(norm.shape[1]) * dt, error=err, alive=alive, convergence=conv,
+                      rollout=td, env=env, seed=seed)  # the last three for videos()
         return metrics, traces
+
+    def videos(self, traces: dict, out: Path, episodes: int) -> list[Path]:
+        """The first ``episodes`` held-out episodes as annotated videos (``tracking_rl.viz.episodes``)."""
+        v = self.cfg.video
+        env = traces["env"]
+        view = ServoView.from_env(env, self.cfg.task.desired_area_frac,
+                                  horizon_s=float(self.cfg.task.get("horizon_s", 5.0)), inset=bool(v.inset))
+        return write_servo_videos(traces["rollout"], view, out, episodes, fps=v.fps, codec=str(v.codec),
+                                  renderer=None if "pixels" in traces["rollout"].keys() else
+                                  video_renderer(env, traces["seed"]))
 
     def plots(self, traces: dict, out: Path, title: str) -> list[Path]:
         return [plot_errors(traces, out / "errors.png", title=f"{title}: normalised image error (held-out episodes)")]
