@@ -34,7 +34,8 @@ from tracking_rl.experiment.policies import (
     load_agent,
     merged_config,
 )
-from tracking_rl.experiment.validate import validate, video_dir
+from tracking_rl.experiment.validate import validate
+from tracking_rl.experiment.videos import write_videos
 from tracking_rl.tasks import make_task
 
 log = logging.getLogger("tracking_rl.evaluate")
@@ -45,16 +46,6 @@ def write_results(task, results: dict, traces: dict, out: Path, title: str) -> d
     log.info("eval: %s", json.dumps(results))
     write_videos(task, traces, out)
     return results
-
-
-def write_videos(task, traces: dict, out: Path) -> list[Path]:
-    """``eval.video`` > 0: the first N held-out episodes as videos in ``out/videos``."""
-    n = int(task.cfg.eval.get("video", 0))
-    if not n:
-        return []
-    paths = task.videos(traces, video_dir(out), n)
-    log.info("videos: %s", ", ".join(str(p) for p in paths))
-    return paths
 
 
 def evaluate_scripted(cfg: DictConfig, out: Path) -> dict:

@@ -5,7 +5,8 @@ checkpoint, then a final held-out evaluation that writes ``eval.json`` and the p
 ``eval.select=best`` (default) the final evaluation uses the policy that scored best (``objective``) on the
 periodic validation episodes (``eval.val_seed``), which are disjoint from the held-out test episodes
 (``eval.seed``); ``eval.select=last`` takes the policy as it is at the end. The run directory
-holds Hydra's resolved config (``.hydra/``), ``metrics.csv``, ``checkpoints/``, ``eval.json`` and PNG plots.
+holds Hydra's resolved config (``.hydra/``), ``metrics.csv``, ``checkpoints/``, ``eval.json`` and PNG plots,
+and with ``eval.video`` / ``logger.video_every_frames`` episode videos (``tracking_rl.experiment.videos``).
 """
 from __future__ import annotations
 
@@ -32,6 +33,7 @@ from tracking_rl.core.rundir import (
 from tracking_rl.experiment import checkpoint as ckpt
 from tracking_rl.experiment.loggers import MetricsLog
 from tracking_rl.experiment.validate import validate
+from tracking_rl.experiment.videos import training_video, write_videos
 from tracking_rl.tasks import make_task
 from tracking_rl.tasks.plots import plot_returns
 
@@ -108,6 +110,8 @@ def _train(cfg: DictConfig, out: Path) -> dict:
 
     state = {"frames": 0, "batches": 0, "next_eval": int(cfg.eval.every_frames), "next_ckpt": int(cfg.checkpointing.every_frames),
              "episode_frames": [], "episode_returns": [], "losses": {}, "best": None}
+    video_every = int(cfg.logger.get("video_every_frames", 0))
+    state["next_video"] = video_every  # older checkpoints have none: the resumed state keeps this
     if resumed is not None:
         try:
             agent.load_state_dict(resumed["agent"])
@@ -163,6 +167,9 @@ def _train(cfg: DictConfig, out: Path) -> dict:
             row.update({f"eval_{k}": v for k, v in ev.items()})
             if bar is not None:
                 bar.set_postfix(eval_return=f"{ev['mean_return']:.1f}")
+        if video_every and state["frames"] >= state["next_video"]:
+            training_video(task, agent.actor, state["frames"], out, logger=metrics.logger)
+            state["next_video"] += video_every
         if row is not None:
             metrics.write(row)
         if state["frames"] >= state["next_ckpt"] and state["frames"] < total:
@@ -188,6 +195,7 @@ def _train(cfg: DictConfig, out: Path) -> dict:
     results["selected_frames"] = selected
     atomic.write_json(out / "eval.json", results)
     task.plots(traces, out, title=cfg.algo.name)
+    write_videos(task, traces, out)
     plot_returns(state["episode_frames"], state["episode_returns"], out / "returns.png",
                  title=f"{cfg.task.name} / {cfg.algo.name}: return per training episode")
     log.info("eval: %s", json.dumps(results))

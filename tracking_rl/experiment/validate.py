@@ -8,9 +8,7 @@ cannot restrict (ranges, choices, keys that depend on each other), each with one
 from __future__ import annotations
 
 import dataclasses
-import os
 import re
-from pathlib import Path
 
 import torch
 from omegaconf import DictConfig, OmegaConf
@@ -162,20 +160,6 @@ def _eval(cfg) -> None:
     _video(cfg)
 
 
-def video_dir(out: Path) -> Path:
-    """``out/videos``, created; an error naming ``eval.video`` where it cannot be written."""
-    path = Path(out) / "videos"
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-        probe = path / f".probe.{os.getpid()}"
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError as err:
-        raise ConfigError(f"eval.video: cannot write the videos into {path} ({err.strerror or err}); choose a "
-                          "writable run directory (hydra.run.dir=...) or set eval.video=0") from None
-    return path
-
-
 def _video(cfg) -> None:
     """``eval.video`` (the first N held-out episodes) and the ``video.*`` keys."""
     n = cfg.eval.get("video", 0)
@@ -194,6 +178,12 @@ def _video(cfg) -> None:
         from tracking_rl.viz.video import check_codec  # lazy: PyAV loads only when videos are asked for
 
         check_codec(str(cfg.video.codec))
+    if every and cfg.logger.backend in ("tensorboard", "wandb"):
+        try:
+            import moviepy  # noqa: F401  # lazy: only to check that the logger can encode its clips
+        except ImportError:
+            C.need(False, "logger.video_every_frames", f"0, or moviepy installed: logger={cfg.logger.backend}'s "
+                   "log_video encodes with it (pip install 'moviepy>=1.0.3,<2')", every)
 
 
 def _controller(cfg) -> None:
