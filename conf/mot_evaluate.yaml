@@ -14,6 +14,7 @@ motmetrics: true           # also py-motmetrics' overall MOTA / MOTP / IDF1 / ID
 eval:
   episodes: 20             # held-out simulated sequences (a data set's eval_split is used whole)
   seed: 100_000
+  video: 0                 # the first N sequences of each tracker as annotated videos, videos/<tracker>/episode_<k>.webm
 
 hydra:
   run:

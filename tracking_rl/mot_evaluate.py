@@ -9,7 +9,9 @@ Every tracker sees identical detections. For each tracker the run directory gets
 IDF1, IDSW, Frag ... combined over the sequences and per sequence, the decision rewards and accuracy, and the
 frames per second of each stage (``fps_association``, ``fps_agent``, ``fps_tracker``; ``fps_detection`` when a
 detector runs). With one tracker the keys are plain (``HOTA``); with several they are ``<tracker>/HOTA``,
-and ``report.md`` tabulates them. ``motmetrics=true`` (default) adds py-motmetrics' overall MOTA, MOTP
+and ``report.md`` tabulates them. With ``eval.video=N`` each tracker's first N sequences also become annotated
+videos, ``videos/<tracker>/episode_<k>.webm`` (``video.*``; ``tracking_rl.mot.videos``; eval.json is the same
+with and without them). ``motmetrics=true`` (default) adds py-motmetrics' overall MOTA, MOTP
 (a distance), IDF1 and IDSW as ``motmetrics/<name>``, an independent check of the TrackEval numbers. Simulated sequences are also written as MOTChallenge folders under
 ``sequences/`` (``seqinfo.ini``, ``gt/gt.txt``, ``det/det.txt``), so other tools can score the same data.
 With ``tracker=rl`` the agent and its task settings come from ``checkpoint``; overrides on the command line
@@ -44,10 +46,11 @@ from tracking_rl.experiment.policies import (
     load_agent,
     merged_config,
 )
-from tracking_rl.experiment.validate import validate
+from tracking_rl.experiment.validate import validate, video_dir
 from tracking_rl.mot.evaluation import TRACKERS, run_tracker_on, score
 from tracking_rl.mot.metrics import motmetrics_overall
 from tracking_rl.mot.sources import data_config, eval_sequences
+from tracking_rl.mot.videos import check_video_count, write_mot_videos
 from tracking_rl.tasks import task_class
 from tracking_rl.tasks.mot import MOTTask
 
@@ -100,6 +103,7 @@ def evaluate(cfg: DictConfig, out: Path, overrides: list[str] | None = None) -> 
         agent, rl_cfg = load_agent(cfg.checkpoint, rl_cfg, payload)
         actor = agent.actor
     sequences = eval_sequences(cfg, int(cfg.eval.episodes), int(cfg.eval.seed))
+    videos = check_video_count(cfg.eval.get("video", 0), len(sequences))
     if data_config(cfg) is None:
         write_sequences(sequences, out / "sequences")
     results = {}
@@ -113,6 +117,10 @@ def evaluate(cfg: DictConfig, out: Path, overrides: list[str] | None = None) -> 
         if cfg.get("motmetrics", True):
             results[name].update(motmetrics_overall(sequences, preds))
         log.info("%s: %s", name, {k: results[name].get(k) for k in HEADLINE})
+        if videos:
+            paths = write_mot_videos(rl_cfg if name == "rl" else cfg, name, sequences[:videos],
+                                     video_dir(out) / name, actor=actor, preds=preds, video=cfg.video)
+            log.info("%s videos: %s", name, ", ".join(str(p) for p in paths))
     flat = results[names[0]] if len(names) == 1 else {f"{n}/{k}": v for n, r in results.items() for k, v in r.items()}
     atomic.write_json(out / "eval.json", flat)
     atomic.write_text(out / "report.md", f"# MOT evaluation: {len(sequences)} sequences\n\n" + report_table(results))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -22,6 +23,9 @@ class Sequence:
     * ``classes``: the evaluated category codes (``None``: every category in ``gt``).
     * ``detect_seconds``: the detector's wall time over the frames, when detections came from a detector
       run here (``data.detections=detector``); 0 for files and simulated detections.
+    * ``frame_dir``: the folder of the sequence's frame images (one per frame, in name order) where a data set on
+      disk has them; ``None`` for simulated sequences (image-plane only) and frames not on disk.
+    * ``frame_rate``: frames per second where the data set says (``seqinfo.ini``), else ``None``.
     """
 
     name: str
@@ -33,6 +37,8 @@ class Sequence:
     ignore: Tracks | None = None
     classes: tuple[int, ...] | None = None
     detect_seconds: float = 0.0
+    frame_dir: Path | None = None
+    frame_rate: float | None = None
 
     def frame_detections(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """Per frame ``1 .. num_frames``: ``(boxes_xyxy [N, 4], scores [N])`` (input of ``run_tracker``)."""

@@ -179,8 +179,12 @@ def video_dir(out: Path) -> Path:
 def _video(cfg) -> None:
     """``eval.video`` (the first N held-out episodes) and the ``video.*`` keys."""
     n = cfg.eval.get("video", 0)
-    C.need(isinstance(n, int) and not isinstance(n, bool) and 0 <= n <= cfg.eval.episodes, "eval.video",
-           f"an integer in [0, eval.episodes={cfg.eval.episodes}] (the first N held-out episodes)", n)
+    if OmegaConf.select(cfg, "data", default=None) is None:
+        C.need(isinstance(n, int) and not isinstance(n, bool) and 0 <= n <= cfg.eval.episodes, "eval.video",
+               f"an integer in [0, eval.episodes={cfg.eval.episodes}] (the first N held-out episodes)", n)
+    else:  # a data set's evaluation split is played whole: its size bounds eval.video once it is read
+        C.need(isinstance(n, int) and not isinstance(n, bool) and n >= 0, "eval.video",
+               "an integer >= 0 (the first N sequences of the evaluation split)", n)
     every = cfg.logger.get("video_every_frames", 0)
     C.need(isinstance(every, int) and not isinstance(every, bool) and every >= 0, "logger.video_every_frames",
            "an integer >= 0 (frames between recorded validation episodes; 0: none)", every)

@@ -57,6 +57,11 @@ def _image_size(data, frame_dir: Path, name: str) -> tuple[int, int]:
     return int(img.shape[1]), int(img.shape[0])
 
 
+def _frames(frame_dir: Path) -> Path | None:
+    """``frame_dir`` if it is a folder (the sequence's frame images, for the videos), else ``None``."""
+    return frame_dir if frame_dir.is_dir() else None
+
+
 def _detections(data, name: str, own: Tracks | None, root: Path, frame_dir: Path | None = None,
                 predictor=None, info: motfmt.SeqInfo | None = None,
                 info_path: Path | None = None) -> tuple[Tracks, float]:
@@ -133,7 +138,9 @@ def load_mot(data, split_dir: Path, predictor=None) -> list[Sequence]:
                                 info=seq.info, info_path=split_dir / name / "seqinfo.ini")
         n = int(seq.info.seq_length)  # every gt / det row lies in 1 .. seqLength (checked when read)
         out.append(Sequence(name, int(seq.info.im_width), int(seq.info.im_height), n, seq.gt, det,
-                            classes=tuple(data.get("classes") or (1,)), detect_seconds=secs))
+                            classes=tuple(data.get("classes") or (1,)), detect_seconds=secs,
+                            frame_dir=_frames(split_dir / name / seq.info.im_dir),
+                            frame_rate=float(seq.info.frame_rate)))
     return out
 
 
@@ -151,7 +158,8 @@ def load_visdrone(data, split_dir: Path, predictor=None) -> list[Sequence]:
         det, secs = _detections(data, name, None, split_dir, split_dir / "sequences" / name, predictor)
         w, h = _image_size(data, split_dir / "sequences" / name, name)
         out.append(Sequence(name, w, h, _num_frames(gt_all, det), gt, det, ignore=regions,
-                            classes=tuple(data.get("classes") or sorted(visfmt.EVAL_CATEGORIES)), detect_seconds=secs))
+                            classes=tuple(data.get("classes") or sorted(visfmt.EVAL_CATEGORIES)), detect_seconds=secs,
+                            frame_dir=_frames(split_dir / "sequences" / name)))
     return out
 
 
@@ -165,7 +173,7 @@ def load_uavdt(data, split_dir: Path, predictor=None) -> list[Sequence]:
         det, secs = _detections(data, name, None, split_dir, split_dir / name, predictor)
         w, h = _image_size(data, split_dir / name, name)
         out.append(Sequence(name, w, h, _num_frames(gt, det), gt, det, ignore=raw.ignore,
-                            classes=(uavdtfmt.CAR,), detect_seconds=secs))
+                            classes=(uavdtfmt.CAR,), detect_seconds=secs, frame_dir=_frames(split_dir / name)))
     return out
 
 

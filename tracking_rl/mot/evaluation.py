@@ -121,9 +121,10 @@ def score(sequences, preds, stats: PlayStats) -> dict:
 
 def evaluate_mot_policy(cfg: DictConfig, actor, episodes: int, seed: int) -> tuple[dict, dict]:
     """``train.py``'s evaluation for ``task=mot``: the greedy agent (``tracker=rl``) on ``episodes`` held-out
-    sequences from index ``seed`` on (or the data set's evaluation split)."""
+    sequences from index ``seed`` on (or the data set's evaluation split). The traces: the ``sequences`` and the
+    ``actor`` (what ``MOTTask.videos`` re-plays, ``tracking_rl.mot.videos``)."""
     sequences = eval_sequences(cfg, episodes, seed)
     preds, stats = run_tracker_on(cfg, "rl", sequences, actor)
     metrics = score(sequences, preds, stats)
     metrics["episodes"] = len(sequences)
-    return metrics, {}
+    return metrics, {"sequences": sequences, "actor": actor}

@@ -4,19 +4,24 @@
 ``answer_decisions``, as ``Tracker.step`` does, so the output equals ``run_tracker``'s; around it, it times the decision calls
 (``agent``) apart from the rest of the step (``association``: prediction, matching, features, track
 bookkeeping) and, given a :class:`~tracking_rl.mot.rewards.RewardBook`, scores every decision as the training
-environment does (the scoring is not timed).
+environment does (the scoring is not timed). Given ``on_frame``, it hands that callable a :class:`FrameStep`
+after each frame (outside the timed part; the tracker is only read), e.g. a
+:class:`~tracking_rl.mot.videos.FrameRecorder` keeping what a video of the sequence draws.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from tracking_rl.data.tracks import Tracks
 from tracking_rl.mot.rewards import RewardBook
 from tracking_rl.data.sequence import Sequence
 from tracking_rl.tracking.runner import tracks_from_results
-from tracking_rl.tracking.tracker import answer_decisions
+from tracking_rl.tracking.tracker import FrameResult, answer_decisions
 
 
 @dataclass
@@ -38,10 +43,27 @@ class PlayStats:
         self.right += other.right
 
 
-def play_sequence(tracker, sequence: Sequence, book: RewardBook | None = None) -> tuple[Tracks, PlayStats]:
+@dataclass
+class FrameStep:
+    """One played frame, for ``play_sequence``'s ``on_frame``: the (1-based) ``frame``, its detections
+    (``boxes`` xyxy ``[N, 4]``, ``scores`` ``[N]``), the tracker's :class:`FrameResult` (its decision record too),
+    the ``tracker`` itself after the frame (read it, do not step it) and the decisions' ``rewards`` by kind (one
+    per decision row, in the record's order; empty without a reward book)."""
+
+    frame: int
+    boxes: np.ndarray
+    scores: np.ndarray
+    result: FrameResult
+    tracker: object
+    rewards: dict[str, np.ndarray]
+
+
+def play_sequence(tracker, sequence: Sequence, book: RewardBook | None = None,
+                  on_frame: Callable[[FrameStep], None] | None = None) -> tuple[Tracks, PlayStats]:
     """Run ``tracker`` (reset first) over ``sequence``'s detections; the output rows as MOTChallenge
-    :class:`Tracks` (frame, id, xywh, score) and the :class:`PlayStats`."""
+    :class:`Tracks` (frame, id, xywh, score) and the :class:`PlayStats`. ``on_frame``: see the module."""
     tracker.reset()
+    rewards: dict[str, np.ndarray] = {}
     stats = PlayStats()
     clock = {"agent": 0.0, "scoring": 0.0}
 
@@ -54,6 +76,8 @@ def play_sequence(tracker, sequence: Sequence, book: RewardBook | None = None) -
     def score(pending, actions):
         t = time.perf_counter()
         r = book.rewards(pending.kind, pending.track_id, pending.det_index, actions, pending.track_box)
+        if on_frame is not None:
+            rewards[pending.kind] = np.asarray(r, np.float64).copy()
         stats.decisions += len(r)
         stats.reward += float(r.sum())
         stats.right += int((r == book.cfg.correct).sum())
@@ -73,4 +97,7 @@ def play_sequence(tracker, sequence: Sequence, book: RewardBook | None = None) -
         stats.seconds["association"] += total - clock["agent"]
         stats.frames += 1
         results.append(result)
+        if on_frame is not None:
+            on_frame(FrameStep(frame, boxes, scores, result, tracker, dict(rewards)))
+            rewards.clear()
     return tracks_from_results(results), stats

@@ -190,3 +190,13 @@ class QPolicy:
         c = features[:, F.DET_SCORE]
         keep = accept(fusion_score(c, tracking_confidence(q, ACCEPT[kind]), self.fusion.alpha), self.fusion.threshold)
         return np.where(keep, ACCEPT[kind], DISCARD[kind]).astype(np.int64)
+
+    def explain(self, kind: str, features: np.ndarray) -> dict[str, np.ndarray]:
+        """What :meth:`decide` weighs for the rows ``[n, NUM_FEATURES]`` (recomputed, the same numbers; for the
+        videos): ``q`` ``[n, 2]``, ``q_ratio`` ``[n]`` (:func:`tracking_confidence` of the accept action) and,
+        for the fusion's kinds, ``fusion`` ``[n]`` (``F_i``, eq. 11)."""
+        q = self.q_values(kind, features)
+        out = {"q": q, "q_ratio": tracking_confidence(q, ACCEPT[kind])}
+        if self.fusion is not None and kind in self.fusion.kinds:
+            out["fusion"] = fusion_score(features[:, F.DET_SCORE], out["q_ratio"], self.fusion.alpha)
+        return out

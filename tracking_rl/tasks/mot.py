@@ -3,9 +3,12 @@
 One environment step is one decision (``tracking_rl.mot.env.MOTDecisionEnv``) over sequences of the simulator
 (``scene=table4 | mot_crowd``) or of a data set on disk (``data=<format> data.root=PATH``,
 ``tracking_rl.mot.sources``). The evaluation runs the greedy agent as the tracker (``tracker=rl``) over held-out
-sequences and scores it with TrackEval's metrics (HOTA, MOTA, IDF1, ...).
+sequences and scores it with TrackEval's metrics (HOTA, MOTA, IDF1, ...); with ``eval.video=N`` the first N
+of them as annotated videos (:meth:`MOTTask.videos`).
 """
 from __future__ import annotations
+
+from pathlib import Path
 
 from torchrl.envs import Compose, InitTracker, RewardSum, TransformedEnv
 
@@ -21,12 +24,14 @@ from tracking_rl.mot.evaluation import (
     reward_config,
 )
 from tracking_rl.mot.sources import train_stream
+from tracking_rl.mot.videos import check_video_count, write_mot_videos
 from tracking_rl.tasks.base import Task
 from tracking_rl.tasks.ibvs import scene_name
 
 
 class MOTTask(Task):
     report_metrics = ("HOTA", "MOTA", "IDF1", "IDSW", "decision_accuracy")
+    writes_videos = True
 
     def check(self) -> None:
         cfg, t = self.cfg, self.cfg.task
@@ -50,3 +55,10 @@ class MOTTask(Task):
     def evaluate(self, actor, episodes: int | None = None, seed: int | None = None) -> tuple[dict, dict]:
         episodes, seed = self._eval_counts(episodes, seed)
         return evaluate_mot_policy(self.cfg, actor, episodes, seed)
+
+    def videos(self, traces: dict, out: Path, episodes: int) -> list[Path]:
+        """The first ``episodes`` evaluation sequences played again by the agent, as annotated videos
+        (``tracking_rl.mot.videos``): ``out/episode_<k>.webm``."""
+        sequences = traces["sequences"]
+        n = check_video_count(episodes, len(sequences))
+        return write_mot_videos(self.cfg, "rl", sequences[:n], out, actor=traces["actor"])

@@ -65,6 +65,37 @@ def box(img: np.ndarray, xyxy, colour, thickness: int = 1) -> None:
         cv2.rectangle(img, (a + k, b + k), (c - k, d - k), colour, 1, cv2.LINE_8)
 
 
+def dashed_box(img: np.ndarray, xyxy, colour, dash: int = 6, gap: int = 4) -> None:
+    """A one-pixel dashed outline of ``xyxy`` on the same edge pixels as :func:`box` (the corners always drawn)."""
+    h, w = img.shape[:2]
+    x1, y1, x2, y2 = (float(v) for v in xyxy)
+    if not all(math.isfinite(v) for v in (x1, y1, x2, y2)):
+        return
+    a, b = _pt(min(x1, x2), min(y1, y2))
+    c, d = _pt(max(x1, x2), max(y1, y2))
+    if c < 0 or d < 0 or a >= w or b >= h:
+        return
+    period = max(1, int(dash)) + max(0, int(gap))
+    for (p0, p1) in (((a, b), (c, b)), ((a, d), (c, d)), ((a, b), (a, d)), ((c, b), (c, d))):
+        length = max(p1[0] - p0[0], p1[1] - p0[1])
+        for s in range(0, length + 1, period):
+            e = min(length, s + max(1, int(dash)) - 1)
+            dx, dy = (1, 0) if p1[1] == p0[1] else (0, 1)
+            cv2.line(img, (p0[0] + dx * s, p0[1] + dy * s), (p0[0] + dx * e, p0[1] + dy * e), colour, 1, cv2.LINE_8)
+
+
+def text_size(s: str, scale: float = 0.4) -> tuple[int, int]:
+    """Width and height of the backing box :func:`text` draws for ``s``."""
+    (tw, th), base = cv2.getTextSize(s, FONT, scale, 1)
+    return tw + 4, th + base + 3
+
+
+def contrast(colour) -> tuple[int, int, int]:
+    """Black or white, whichever reads better on ``colour`` (by its luma)."""
+    r, g, b = (float(v) for v in colour)
+    return BLACK if 0.299 * r + 0.587 * g + 0.114 * b > 140 else WHITE
+
+
 def text(img: np.ndarray, s: str, org, colour=WHITE, scale: float = 0.4, backing=BLACK) -> tuple[int, int]:
     """``s`` with its top-left corner at ``org`` on a filled backing box; returns the box's bottom-right."""
     (tw, th), base = cv2.getTextSize(s, FONT, scale, 1)
