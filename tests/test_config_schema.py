@@ -297,3 +297,17 @@ def test_a_config_saved_before_task_and_agent_classes_is_upgraded(overrides):
     old["algo"]["family"] = family
     assert upgrade_config(old) == today
     assert upgrade_config(json.loads(json.dumps(today))) == today  # today's config is left as it is
+
+
+def test_every_upgraded_key_gets_the_schema_default():
+    """A checkpoint saved before a key existed ran with today's default of that key: ADDED_KEYS must say so."""
+    from omegaconf import OmegaConf  # lazy: test-local
+
+    from tracking_rl.core import schema as S
+    from tracking_rl.experiment.checkpoint import ADDED_KEYS
+
+    groups = {"": S.Config, "task": S.IBVSTask, "optim": S.OptimConfig, "logger": S.LoggerConfig,
+              "eval": S.EvalConfig}
+    for section, key, value, *only in ADDED_KEYS:
+        node = OmegaConf.to_container(OmegaConf.structured(groups[section]))
+        assert node[key] == value, (section, key)

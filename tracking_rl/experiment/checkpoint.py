@@ -68,7 +68,9 @@ def upgrade_config(config: dict) -> dict:
     if isinstance(algo, dict) and "_target_" not in algo and algo.get("family") in LEGACY_AGENT_CLASSES:
         rest = {k: v for k, v in algo.items() if k not in ("name", "family")}
         config["algo"] = {"name": algo.get("name"), "_target_": LEGACY_AGENT_CLASSES[algo["family"]], **rest}
-    for section, key, value in ADDED_KEYS:  # keys added since: an older run ran with their defaults
+    for section, key, value, *only in ADDED_KEYS:  # keys added since: an older run ran with their defaults
+        if only and (config.get("task") or {}).get("name") not in only[0]:
+            continue
         node = config.setdefault(section, {}) if section else config
         if isinstance(node, dict) and key not in node:
             node[key] = copy.deepcopy(value)
@@ -76,13 +78,13 @@ def upgrade_config(config: dict) -> dict:
 
 
 #: keys added to the schema since checkpoints were first written, with the default that reproduces an older run:
-#: (section, key, value); section "" is the root
+#: (section, key, value[, the task names it belongs to]); section "" is the root
 ADDED_KEYS = (
     ("optim", "compile", False),
     ("", "sensing", {"latency": 0, "dropout": {"p_enter": 0.0, "p_exit": 0.5, "miss_bad": 1.0},
                      "attitude_noise_deg": 0.0, "attitude_bias_deg": 0.0}),
     ("", "preset", "ideal"),
-    ("task", "state_attitude", False),
+    ("task", "state_attitude", False, ("ibvs", "occlusion")),
     ("eval", "video", 0),
     ("", "video", {"codec": "vp8", "fps": None, "inset": True}),
     ("logger", "video_every_frames", 0),
