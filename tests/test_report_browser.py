@@ -1,6 +1,6 @@
 """``report.html`` in a real browser: headless Chromium (Debian's ``chromium`` and ``chromium-driver``) driven by
 Selenium opens the report of a real run and of a real sweep, and checks that every image loads and every video
-(a real VP8 WebM) decodes and plays; the same checker reports a broken image and a missing video."""
+(a real evaluation's VP8 WebM, ``eval.video=1``) decodes and plays; the same checker reports a broken image and a missing video."""
 from __future__ import annotations
 
 import json
@@ -9,7 +9,6 @@ import time
 from pathlib import Path
 from urllib.parse import unquote
 
-import av
 import cv2
 import numpy as np
 import pytest
@@ -80,27 +79,12 @@ def video_plays(driver, index: int, timeout: float = 10.0) -> float:
     return driver.execute_script(now) - start
 
 
-def write_webm(path: Path, width: int, height: int, frames: int = 64, fps: int = 10) -> Path:
-    """A real VP8 WebM: coloured rectangles moving across a grey background."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with av.open(str(path), "w", format="webm") as out:
-        stream = out.add_stream("libvpx", rate=fps)
-        stream.width, stream.height, stream.pix_fmt = width, height, "yuv420p"
-        for i in range(frames):
-            img = np.full((height, width, 3), 60, np.uint8)
-            x = i * (width - 40) // (frames - 1)
-            cv2.rectangle(img, (x, height // 4), (x + 40, height // 4 + 30), (0, 0, 255), -1)
-            cv2.rectangle(img, (width - 30 - x // 2, height // 2), (width - x // 2, height // 2 + 40), (0, 200, 0), -1)
-            for packet in stream.encode(av.VideoFrame.from_ndarray(img, format="bgr24")):
-                out.mux(packet)
-        for packet in stream.encode():
-            out.mux(packet)
-    return path
-
-
 def evaluate_with_video(run: Path, policy: str, width: int, height: int) -> Path:
-    run_app("tracking_rl.evaluate", f"policy={policy}", *EVAL, f"hydra.run.dir={run}")
-    return write_webm(run / "videos" / "episode_000.webm", width, height)
+    """A real evaluation with its first episode as a video (``eval.video=1``: VP8 WebM, ``tracking_rl.viz``), at
+    ``width x height`` (``env.camera.*``)."""
+    run_app("tracking_rl.evaluate", f"policy={policy}", *EVAL, "eval.video=1", f"env.camera.width={width}",
+            f"env.camera.height={height}", f"hydra.run.dir={run}")
+    return run / "videos" / "episode_000.webm"
 
 
 def report(directory: Path, log: Path, *overrides: str) -> Path:

@@ -150,7 +150,9 @@ CSS = ("body{font-family:sans-serif;margin:1.5em;max-width:80em}table{border-col
 
 
 def _videos(run: Path) -> list[Path]:
-    return sorted(p for p in (run / "videos").glob("*") if p.suffix in VIDEO_TYPES)
+    # videos/episode_<k> (evaluate, train), videos/<tracker>/ (mot_evaluate), videos/train/ (periodic, last)
+    found = [p for p in (run / "videos").rglob("*") if p.suffix in VIDEO_TYPES]
+    return sorted(found, key=lambda p: (p.parent.name == "train", str(p)))
 
 
 def to_html(root: Path, rows: list[dict], group_by: list[str], metrics: list[str], runs: list[list[Path]]) -> str:

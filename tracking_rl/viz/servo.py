@@ -46,7 +46,7 @@ class ServoView:
     desired_area: float           # A_d in pixels^2
     horizon_s: float = 5.0        # t_occ / t_exit urgency horizon
     inset: bool = True
-    inset_px: int = 150
+    inset_px: int = 150           # the inset's side (from_env: 150 at 640x480, smaller on small images)
 
     @classmethod
     def from_env(cls, env, desired_area_frac: float, horizon_s: float = 5.0, inset: bool = True) -> "ServoView":
@@ -54,7 +54,7 @@ class ServoView:
         cam = base.camera
         return cls(cam.width, cam.height, base.intrinsics.float().cpu(), base.mount_rotation.float().cpu(),
                    cam.mount, float(base.cfg.dt), float(desired_area_frac) * cam.width * cam.height,
-                   float(horizon_s), bool(inset))
+                   float(horizon_s), bool(inset), inset_px=max(24, min(150, min(cam.width, cam.height) * 5 // 16)))
 
     def rotation(self, step: TensorDictBase) -> torch.Tensor:
         att = step.get(("uav", "attitude"), None)
