@@ -10,6 +10,8 @@ Prints one JSON object to stdout (``--out FILE`` also writes it):
   ``ratio`` = wrapped / raw steps/s;
 * ``render``: frames/s of ``tracking_rl.transforms.render.bench_render`` at 128x128 and 640x480 with 10
   targets, without and with 3 occluder discs (``null`` with a ``note`` when the renderer is missing or fails);
+* ``video``: episode videos at 640x480 (``bench_video``): frames/s of the scene renderer, the annotator, the VP8
+  encoder and annotate + encode together;
 * ``update``: per algorithm (``td3``, ``dddqn``), updates/s of ``agent.update(buffer.sample())`` against a
   plain-torch update of the same networks on the same transitions (``PlainTD3``, ``PlainDDQN``: the yardstick,
   not library code), alternated, and their ``ratio``; and the same with ``optim.compile=true``
@@ -55,18 +57,22 @@ from tensordict import TensorDict
 from torchrl.data import Categorical
 
 import tracking_rl.experiment.training as train_mod
-from tracking_rl.agents import agent_class, make_agent
+from tracking_rl.agents import agent_class, classical, make_agent
 from tracking_rl.agents.buffers import make_buffer
 from tracking_rl.agents.networks import QCritic, actor_trunk, q_net
 from tracking_rl.core import atomic
 from tracking_rl.mot.policy import OBS_DIM, QPolicy, encode
 from tracking_rl.perception.dataset import render_dataset
 from tracking_rl.perception.nano_predictor import NanoPredictor
-from tracking_rl.tasks import make_env
+from tracking_rl.experiment.policies import classical_policy
+from tracking_rl.tasks import make_env, make_task
 from tracking_rl.tasks.gymnasium import compose_config
 from tracking_rl.tracking import ByteTrackPolicy, ByteTrackTracker, Tracker, run_tracker
 from tracking_rl.tracking.policy import DECISION_KINDS
 from tracking_rl.transforms.render import bench_render
+from tracking_rl.viz.episodes import episode_length, episode_pixels, video_renderer
+from tracking_rl.viz.servo import ServoView, annotate_servo
+from tracking_rl.viz.video import VideoWriter
 
 DEFAULT_SIZES = (1, 64, 1024)
 RENDER_ROWS = (((128, 128), 0), ((128, 128), 3), ((640, 480), 0), ((640, 480), 3))  # (size, occluder discs)
@@ -324,6 +330,35 @@ def bench_render_sizes(min_time: float, quick: bool) -> dict:
     return out
 
 
+# ---------------------------------------------------------------------------------------------- videos
+def bench_video(quick: bool) -> dict:
+    """Episode videos at 640x480 (``tracking_rl.viz``): one held-out episode of the occlusion task under the
+    ``ibvs`` law, frames/s of the scene renderer (the oracle has no pixels of its own), of the annotator, of the
+    VP8 encoder, and of annotate + encode together (the cost ``eval.video`` adds per frame besides the render)."""
+    cfg = compose(["task=occlusion", "scene=occluders", "policy=ibvs", "eval.episodes=1"]
+                  + (["env.max_steps=20"] if quick else []))
+    task = make_task(cfg, action_adapter=classical.action_adapter)
+    _, traces = task.evaluate(classical_policy(cfg, task))
+    env, ep = traces["env"], traces["rollout"][0]
+    view = ServoView.from_env(env, cfg.task.desired_area_frac, horizon_s=cfg.task.horizon_s)
+    n = episode_length(ep)
+    t0 = time.perf_counter()
+    pixels = episode_pixels(ep, n, video_renderer(env, 0))
+    t1 = time.perf_counter()
+    steps = [ep[t] for t in range(n)]
+    t2 = time.perf_counter()
+    frames = [annotate_servo(pixels[t], steps[t], view, index=t, ret=0.0) for t in range(n)]
+    t3 = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp, VideoWriter(Path(tmp) / "bench.webm", view.width, view.height,
+                                                           1.0 / view.dt) as writer:
+        for f in frames:
+            writer.write(f)
+    t4 = time.perf_counter()
+    return {"size": f"{view.width}x{view.height}", "frames": n, "codec": "vp8",
+            "render_frames_per_s": n / (t1 - t0), "annotate_frames_per_s": n / (t3 - t2),
+            "encode_frames_per_s": n / (t4 - t3), "annotate_encode_frames_per_s": n / (t4 - t2)}
+
+
 # ---------------------------------------------------------------------------------------------- training
 def train_overrides(algo: str, quick: bool, threads: int) -> list[str]:
     common = [f"algo={algo}", "progress=false", "logger=none", f"threads={threads}",
@@ -574,7 +609,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
                    help="env batch sizes, e.g. --sizes 1 64 1024 or --sizes 1,64 (default 1 64 1024)")
     p.add_argument("--min-time", type=float, default=None, help="seconds per timing (default 1.0; --quick 0.05)")
     p.add_argument("--threads", type=int, default=1, help="torch intra-op threads (default 1, as the configs)")
-    p.add_argument("--skip", nargs="*", default=[], choices=["env", "occlusion", "tracking", "perception", "render", "update", "compile", "train"],
+    p.add_argument("--skip", nargs="*", default=[], choices=["env", "occlusion", "tracking", "perception", "render", "video", "update", "compile",
+                                                           "train"],
                    help="sections to skip (compile: the update section's optim.compile=true agent, whose steps take "
                         "a minute or more to compile on a small CPU)")
     p.add_argument("--out", type=Path, default=None, help="also write the JSON here")
@@ -612,6 +648,8 @@ def run(args: argparse.Namespace) -> dict:
         report["perception"] = bench_perception(args.min_time, args.quick, args.threads)
     if "render" not in args.skip:
         report["render"] = bench_render_sizes(args.min_time, args.quick)
+    if "video" not in args.skip:
+        report["video"] = bench_video(args.quick)
     if "update" not in args.skip:
         compile = "compile" not in args.skip
         report["update"] = {algo: bench_update(algo, args.min_time, args.quick, compile) for algo in TRAIN_ALGOS}

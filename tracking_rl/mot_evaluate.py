@@ -46,7 +46,8 @@ from tracking_rl.experiment.policies import (
     load_agent,
     merged_config,
 )
-from tracking_rl.experiment.validate import validate, video_dir
+from tracking_rl.experiment.validate import validate
+from tracking_rl.experiment.videos import video_dir
 from tracking_rl.mot.evaluation import TRACKERS, run_tracker_on, score
 from tracking_rl.mot.metrics import motmetrics_overall
 from tracking_rl.mot.sources import data_config, eval_sequences
@@ -119,7 +120,7 @@ def evaluate(cfg: DictConfig, out: Path, overrides: list[str] | None = None) -> 
         log.info("%s: %s", name, {k: results[name].get(k) for k in HEADLINE})
         if videos:
             paths = write_mot_videos(rl_cfg if name == "rl" else cfg, name, sequences[:videos],
-                                     video_dir(out) / name, actor=actor, preds=preds, video=cfg.video)
+                                     video_dir(out / "videos" / name), actor=actor, preds=preds, video=cfg.video)
             log.info("%s videos: %s", name, ", ".join(str(p) for p in paths))
     flat = results[names[0]] if len(names) == 1 else {f"{n}/{k}": v for n, r in results.items() for k, v in r.items()}
     atomic.write_json(out / "eval.json", flat)
