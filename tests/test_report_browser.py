@@ -16,6 +16,7 @@ from selenium import webdriver
 from selenium.webdriver.chrome.service import Service
 
 from tests.test_train import run_app
+from tracking_rl.viz.video import video_info
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMEDRIVER = Path("/usr/bin/chromedriver")
@@ -150,3 +151,22 @@ def test_the_checker_reports_a_broken_image_and_a_missing_video(browser, tmp_pat
     media = page_media(browser, page)
     assert media["images"] == [["ok.png", True], ["missing.png", False]]
     assert media["videos"] == [["missing.webm", 0]]
+
+
+@pytest.mark.parametrize("app, args, width", [
+    ("tracking_rl.evaluate", ["policy=ibvs", "task=occlusion", "scene=occluders", "eval.episodes=2",
+                              "env.max_steps=30"], 640),
+    ("tracking_rl.mot_evaluate", ["tracker=bytetrack", "scene.mot.frames=12", "eval.episodes=2"], None),
+])
+def test_the_occlusion_and_mot_videos_play(browser, tmp_path, app, args, width):
+    """The other tasks' videos (the occlusion task's overlays; MOT's in videos/<tracker>/) play in the report."""
+    run = tmp_path / "run"
+    run_app(app, *args, "eval.video=2", f"hydra.run.dir={run}")
+    videos = sorted(str(p.relative_to(run)) for p in (run / "videos").rglob("*.webm"))
+    assert len(videos) == 2
+    page = report(run, tmp_path / "report_log")
+    media = page_media(browser, page)
+    assert [v[0] for v in media["videos"]] == videos
+    assert [v[1] for v in media["videos"]] == [width or video_info(run / v)["width"] for v in videos]
+    assert [video_plays(browser, i) >= 0.3 for i in range(2)] == [True, True]
+    assert_local(media, run)
