@@ -109,7 +109,7 @@ def test_a_run_report_shows_its_plots_and_plays_its_video(browser, tmp_path):
     page = report(run, tmp_path / "report_log")
 
     media = page_media(browser, page)
-    assert sorted(media["images"]) == [["errors.png", True], ["report.png", True]]
+    assert sorted(media["images"]) == [["errors.png", True], ["report.png", True], ["report_errors.png", True]]
     assert media["videos"] == [["videos/episode_000.webm", 160]]
     assert video_plays(browser, 0) >= 0.3
     assert_local(media, run)
@@ -137,7 +137,8 @@ def test_a_sweep_report_has_a_row_plots_and_a_playing_video_per_group(browser, t
     assert [r[:2] for r in rows] == [["ibvs", "1"], ["pid", "1"]]
     markdown = (root / "report.md").read_text().splitlines()[2:]  # the same rows as report.md, cell for cell
     assert rows == [[c.strip() for c in line.strip("|").split("|")] for line in markdown]
-    assert sorted(media["images"]) == [["0_pid/errors.png", True], ["1_ibvs/errors.png", True], ["report.png", True]]
+    assert sorted(media["images"]) == [["0_pid/errors.png", True], ["1_ibvs/errors.png", True], ["report.png", True],
+                                       ["report_errors.png", True]]
     assert sorted(media["videos"]) == [["0_pid/videos/episode_000.webm", 160], ["1_ibvs/videos/episode_000.webm", 128]]
     assert [video_plays(browser, i) >= 0.3 for i in range(2)] == [True, True]
     assert_local(media, root)

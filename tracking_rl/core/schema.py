@@ -163,6 +163,7 @@ class ReportConfig:
     """tracking_rl.report: tabulate a sweep."""
 
     dir: Optional[str] = None
+    # config keys (dotted); "a|b": the first of a, b that is set (policy|algo.name: a classical law, else the algorithm)
     group_by: List[str] = _list("task.name", "algo.name", "algo.gamma", "buffer.kind")
     # the eval.json keys to tabulate; null: the runs' tasks' defaults (Task.report_metrics)
     metrics: Optional[List[str]] = None
@@ -645,6 +646,7 @@ class Config:
     overwrite: bool = False
     progress: bool = True               # tqdm bar
     objective: str = "mean_return"      # the eval.json key a sweeper optimises
+    tuned: Optional[str] = None         # where the algorithm's settings were tuned (set by conf/tuned/<algo>_<preset>.yaml)
     checkpoint: Optional[str] = None    # tracking_rl.evaluate: the checkpoint to evaluate
     policy: Optional[str] = None        # tracking_rl.evaluate: or a scripted reference instead, follow | dodge, or a
     #                                     classical controller, pid | ibvs (its gains: controller)

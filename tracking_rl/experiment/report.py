@@ -3,7 +3,8 @@
 Also a Hydra callback (``ReportCallback``) that writes the same files when a multirun ends.
 Collects every ``eval.json`` under ``report.dir`` with its job's resolved config, groups the runs by the
 ``report.group_by`` config keys (seeds pooled), and writes ``report.csv``, ``report.md`` (mean, std and
-count per metric), ``report.png`` (a bar per group and metric) and ``report.html`` into ``report.dir``; the table
+count per metric), ``report.png`` (a bar per group and metric), ``report_errors.png`` (the image error against
+time per group, from the runs' ``errors.csv``; IBVS tasks) and ``report.html`` into ``report.dir``; the table
 also goes to the log. ``report.html`` is self-contained in ``report.dir`` (relative links, inline CSS, no script):
 for a run directory its resolved config, metrics, plots and videos (``videos/*.webm|mp4``); for a sweep the table
 and ``report.png``, then each group's plots (its first run's) and one video (the first of its runs that has one).
@@ -34,6 +35,10 @@ log = logging.getLogger("tracking_rl.report")
 
 
 def _select(cfg: dict, key: str):
+    """The value at the dotted ``key``; ``a|b``: the first of ``a``, ``b`` that is set (``policy|algo.name``: a
+    classical law's name, else the trained algorithm's)."""
+    if "|" in key:
+        return next((v for v in (_select(cfg, k) for k in key.split("|")) if v is not None), None)
     node = cfg
     for part in key.split("."):
         if not isinstance(node, dict) or part not in node:
@@ -137,9 +142,74 @@ def write_report(root: Path, group_by: list[str], metrics: list[str] | None) -> 
         groups: dict[tuple, list[Path]] = {}
         for cfg, _, run in runs:
             groups.setdefault(group_key(cfg, group_by), []).append(run)
+        ordered = [groups[tuple(r[k] for k in group_by)] for r in rows]
+        plot_error_curves(rows, group_by, ordered, root / "report_errors.png")
         atomic.write_text(root / "report.html", to_html(root, rows, group_by, metrics,
                                                         [groups[tuple(r[k] for k in group_by)] for r in rows]))
     return rows, metrics
+
+
+def pooled_errors(runs: list[Path]) -> dict | None:
+    """The ``errors.csv`` of ``runs`` (each a run's per-step statistics over its held-out episodes) pooled over the
+    runs: per step the episodes still running and their mean and standard deviation of ``e_x``, ``e_y`` and the
+    norm, as if all the runs' episodes were one set; ``None`` when no run has the file."""
+    tables = []
+    for run in runs:
+        path = run / "errors.csv"
+        if path.is_file():
+            with path.open(newline="") as f:
+                tables.append(list(csv.DictReader(f)))
+    if not tables:
+        return None
+    steps = max(len(t) for t in tables)
+    out: dict = {"time_s": [], "alive": []}
+    for step in range(steps):
+        rows = [t[step] for t in tables if step < len(t)]
+        n = [int(r["alive"]) for r in rows]
+        total = sum(n)
+        out["time_s"].append(float(rows[0]["time_s"]))
+        out["alive"].append(total)
+        for c in ("e_x", "e_y", "norm"):
+            m = [float(r[f"{c}_mean"]) for r in rows]
+            s = [float(r[f"{c}_std"]) for r in rows]
+            mean = sum(ni * mi for ni, mi in zip(n, m)) / total
+            ss = sum((ni - 1) * si ** 2 + ni * (mi - mean) ** 2 for ni, mi, si in zip(n, m, s))
+            out.setdefault(f"{c}_mean", []).append(mean)
+            out.setdefault(f"{c}_std", []).append(math.sqrt(ss / (total - 1)) if total > 1 else 0.0)
+    return out
+
+
+def plot_error_curves(rows: list[dict], group_by: list[str], groups: list[list[Path]], path: Path) -> Path | None:
+    """``report_errors.png``: the normalised image error against time, one line per group (each controller) with
+    its +-1 std band over the held-out episodes still running (all seeds pooled), panels ``e_x``, ``e_y`` and
+    ``||e||`` (the layout of the IBVS seed's Figs. 3-5), and the fraction of episodes still running."""
+    curves = [(r, pooled_errors(g)) for r, g in zip(rows, groups)]
+    curves = [(r, c) for r, c in curves if c is not None]
+    if not curves:
+        return None
+    varying = [k for k in group_by if len({str(r.get(k)) for r, _ in curves}) > 1] or group_by
+    fig, axes = plt.subplots(4, 1, figsize=(7.5, 9), sharex=True)
+    for i, (r, c) in enumerate(curves):
+        label = " ".join(str(r.get(k)) for k in varying)
+        t = c["time_s"]
+        for ax, name in zip(axes[:3], ("e_x", "e_y", "norm")):
+            mean, std = c[f"{name}_mean"], c[f"{name}_std"]
+            ax.plot(t, mean, color=f"C{i}", lw=1.4, label=label)
+            ax.fill_between(t, [m - s for m, s in zip(mean, std)], [m + s for m, s in zip(mean, std)],
+                            color=f"C{i}", alpha=0.12, lw=0)
+        axes[3].plot(t, [a / c["alive"][0] for a in c["alive"]], color=f"C{i}", lw=1.4, label=label)
+    for ax, name in zip(axes, ("normalised e_x", "normalised e_y", "||e||", "episodes running")):
+        ax.set_ylabel(name, fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[0].axhline(0.0, color="k", lw=0.5)
+    axes[1].axhline(0.0, color="k", lw=0.5)
+    axes[3].set_xlabel("time (s)")
+    axes[0].legend(fontsize=7, ncol=2)
+    axes[0].set_title("image error of the target, mean +- std over the held-out episodes still running", fontsize=9)
+    fig.tight_layout()
+    atomic.save_figure(fig, path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 VIDEO_TYPES = {".webm": "video/webm", ".mp4": "video/mp4"}
@@ -186,7 +256,7 @@ def to_html(root: Path, rows: list[dict], group_by: list[str], metrics: list[str
         parts += ["<h2>Config</h2>", f"<pre>{esc(config)}</pre>"]
     else:
         parts += [table(group_by + ["runs"] + metrics, [cells(r, group_by, metrics) for r in rows])]
-        parts += media([root / "report.png"] if (root / "report.png").is_file() else [], [])
+        parts += media([p for p in (root / "report.png", root / "report_errors.png") if p.is_file()], [])
         for r, group in zip(rows, runs):
             video = next((v for run in group for v in _videos(run)), None)
             label = ", ".join(f"{k}={r[k]}" for k in group_by) or "all runs"

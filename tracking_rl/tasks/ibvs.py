@@ -26,7 +26,7 @@ from tracking_rl.tasks.metrics import (
     visible_fraction,
 )
 from tracking_rl.tasks.perception import perception_transforms
-from tracking_rl.tasks.plots import plot_errors
+from tracking_rl.tasks.plots import plot_errors, write_error_table
 from tracking_rl.transforms.ibvs_reward import IBVSRewardTransform
 from tracking_rl.transforms.ibvs_state import IBVSStateTransform
 from tracking_rl.transforms.sensing import sensing_transforms
@@ -140,6 +140,7 @@ class IBVSTask(Task):
                                   video_renderer(env, traces["seed"]))
 
     def plots(self, traces: dict, out: Path, title: str) -> list[Path]:
+        write_error_table(traces, out / "errors.csv")  # per-step error statistics, for the sweep report's curves
         return [plot_errors(traces, out / "errors.png", title=f"{title}: normalised image error (held-out episodes)")]
 
 

@@ -34,6 +34,43 @@ def plot_errors(traces: dict, path: Path, max_episodes: int = 5, title: str = ""
     return path
 
 
+ERROR_COLUMNS = ("time_s", "alive", "e_x_mean", "e_x_std", "e_y_mean", "e_y_std", "norm_mean", "norm_std")
+
+
+def error_table(traces: dict) -> list[dict]:
+    """Per step of the held-out episodes: how many are still running (``alive``: not yet lost or ended) and the
+    mean and standard deviation over those of the true image errors ``e_x``, ``e_y`` and their norm: what
+    ``python -m tracking_rl.report`` pools into each controller's error-versus-time curve."""
+    err, alive = traces["error"].double(), traces["alive"].double()
+    t = traces["time"].double()
+    n = alive.sum(0)
+    rows = []
+    comps = {"e_x": err[..., 0], "e_y": err[..., 1], "norm": err.norm(dim=-1)}
+    stats = {}
+    for name, x in comps.items():
+        mean = (x * alive).sum(0) / n.clamp(min=1)
+        var = (((x - mean) ** 2) * alive).sum(0) / (n - 1).clamp(min=1)
+        stats[name] = (mean, var.sqrt())
+    for i in range(err.shape[1]):
+        if n[i] == 0:
+            break
+        row = {"time_s": float(t[i]), "alive": int(n[i])}
+        for name, (mean, std) in stats.items():
+            row[f"{name}_mean"], row[f"{name}_std"] = float(mean[i]), float(std[i])
+        rows.append(row)
+    return rows
+
+
+def write_error_table(traces: dict, path: Path) -> Path | None:
+    """``errors.csv`` of :func:`error_table`."""
+    if "error" not in traces:
+        return None
+    lines = [",".join(ERROR_COLUMNS)]
+    lines += [",".join(repr(r[c]) if isinstance(r[c], float) else str(r[c]) for c in ERROR_COLUMNS)
+              for r in error_table(traces)]
+    return atomic.write_text(path, "\n".join(lines) + "\n")
+
+
 def plot_returns(frames: list[float], returns: list[float], path: Path, title: str = "") -> Path:
     fig, ax = plt.subplots(figsize=(7, 3.5))
     if returns:

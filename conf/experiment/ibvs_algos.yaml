@@ -1,0 +1,23 @@
+# @package _global_
+# Issue 14's controller comparison, the learning side: DDPG, TD3, PER-DDPG and DDDQN, each with its settings tuned
+# on this preset (conf/tuned/<algo>_<preset>.yaml, from experiment=tune_<algo>; the report's `tuned` column says
+# which), seeds 0, 1, 2, scored on 50 held-out episodes. The classical laws run on the same episodes with
+# experiment=ibvs_laws into the same folder, and one report covers both:
+# python -m tracking_rl.train -m experiment=ibvs_algos preset=realistic
+# python -m tracking_rl.evaluate -m experiment=ibvs_laws preset=realistic
+# python -m tracking_rl.report report.dir=outputs/sweeps/ibvs_algos_realistic 'report.group_by=[preset,policy|algo.name,tuned]'
+defaults:
+  - override /hydra/launcher: parallel   # 2 jobs at a time (2 cores)
+eval:
+  episodes: 50
+collector:
+  total_frames: 200_000
+hydra:
+  sweep:
+    dir: outputs/sweeps/ibvs_algos_${preset}/agents_${now:%Y-%m-%d_%H-%M-%S}
+  sweeper:
+    params:
+      algo: ddpg,td3,per_ddpg,dddqn
+      seed: 0,1,2
+report:
+  group_by: [preset, policy|algo.name, tuned]

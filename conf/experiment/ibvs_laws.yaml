@@ -1,0 +1,15 @@
+# @package _global_
+# Issue 14's controller comparison, the classical side: the pid and ibvs laws with this preset's tuned gains
+# (controller.* in conf/preset/), on the same 50 held-out episodes as experiment=ibvs_algos and into the same folder.
+# python -m tracking_rl.evaluate -m experiment=ibvs_laws preset=realistic
+eval:
+  episodes: 50
+hydra:
+  sweep:
+    dir: outputs/sweeps/ibvs_algos_${preset}/laws_${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}_${policy}
+  sweeper:
+    params:
+      policy: pid,ibvs
+report:
+  group_by: [preset, policy|algo.name, tuned]
