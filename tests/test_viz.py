@@ -18,8 +18,8 @@ from tracking_rl.experiment.validate import validate
 from tracking_rl.experiment.videos import video_dir
 from tracking_rl.tasks import make_task
 from tracking_rl.viz import draw
-from tracking_rl.viz.episodes import annotated_frames, episode_length, video_renderer
-from tracking_rl.viz.servo import ServoView
+from tracking_rl.viz.episodes import annotated_frames, episode_length, episode_pixels, video_renderer
+from tracking_rl.viz.servo import ServoView, annotate_servo
 from tracking_rl.viz.video import CODECS, VideoWriter, available_codecs, check_codec, read_video, video_info
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -151,6 +151,13 @@ def test_annotated_frames_show_the_target_box_and_the_hud(occlusion_rollout):
         s = view.inset_px
         inset = frames[t][480 - s - 4:480 - 4, 640 - s - 4:640 - 4]
         assert (inset[s // 2, s // 2 - 5:s // 2 + 6] == 255).all()            # the UAV's cross at the inset's centre
+    # one TensorDict step, annotated on its own, is the frame of the whole-episode path
+    t = 7
+    px = episode_pixels(td[0], t + 1, video_renderer(env, 0))[t].copy()
+    ret = float(td[0, :t + 1].get(("next", "reward")).sum())
+    trail = td[0, :t + 1].get(("targets", "position")).float().numpy()
+    alone = annotate_servo(px, td[0, t], view, index=t, ret=ret, trail=trail)
+    assert np.array_equal(alone, frames[t])
 
 
 def test_the_video_renderer_does_not_touch_the_evaluation(occlusion_rollout):

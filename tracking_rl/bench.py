@@ -71,7 +71,7 @@ from tracking_rl.tracking import ByteTrackPolicy, ByteTrackTracker, Tracker, run
 from tracking_rl.tracking.policy import DECISION_KINDS
 from tracking_rl.transforms.render import bench_render
 from tracking_rl.viz.episodes import episode_length, episode_pixels, video_renderer
-from tracking_rl.viz.servo import ServoView, annotate_servo
+from tracking_rl.viz.servo import ServoView, annotate_servo, step_views
 from tracking_rl.viz.video import VideoWriter
 
 DEFAULT_SIZES = (1, 64, 1024)
@@ -345,7 +345,7 @@ def bench_video(quick: bool) -> dict:
     t0 = time.perf_counter()
     pixels = episode_pixels(ep, n, video_renderer(env, 0))
     t1 = time.perf_counter()
-    steps = [ep[t] for t in range(n)]
+    steps = step_views(ep, n, view)
     t2 = time.perf_counter()
     frames = [annotate_servo(pixels[t], steps[t], view, index=t, ret=0.0) for t in range(n)]
     t3 = time.perf_counter()

@@ -12,6 +12,7 @@ Conventions every annotator here follows:
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import cv2
@@ -160,7 +161,26 @@ def bar(img: np.ndarray, org, width: int, height: int, fraction: float, colour, 
 
 
 def legend(img: np.ndarray, entries: list[tuple[str, tuple]], org) -> None:
-    """A column of colour swatches with their names, on a dark panel, top-left at ``org``."""
+    """A column of colour swatches with their names, on a dark panel, top-left at ``org`` (drawn once per list of
+    entries and pasted: a video draws the same legend on every frame)."""
+    patch = _legend_patch(tuple((name, tuple(colour)) for name, colour in entries))
+    x, y = _pt(*org)
+    h, w = img.shape[:2]
+    ph, pw = min(patch.shape[0], h - y), min(patch.shape[1], w - x)
+    if x >= 0 and y >= 0 and ph > 0 and pw > 0:
+        img[y:y + ph, x:x + pw] = patch[:ph, :pw]
+
+
+@functools.lru_cache(maxsize=16)
+def _legend_patch(entries: tuple) -> np.ndarray:
+    widths = [cv2.getTextSize(name, FONT, 0.35, 1)[0][0] for name, _ in entries]
+    patch = np.zeros((14 * len(entries) + 5, 20 + (max(widths) if widths else 0) + 7, 3), np.uint8)
+    _draw_legend(patch, list(entries), (0, 0))
+    patch.setflags(write=False)
+    return patch
+
+
+def _draw_legend(img: np.ndarray, entries: list[tuple[str, tuple]], org) -> None:
     x, y = _pt(*org)
     widths = [cv2.getTextSize(name, FONT, 0.35, 1)[0][0] for name, _ in entries]
     panel_w = 20 + (max(widths) if widths else 0) + 6

@@ -15,7 +15,7 @@ import torch
 from tensordict import TensorDictBase
 
 from tracking_rl.transforms.render import RenderTransform
-from tracking_rl.viz.servo import ServoView, annotate_servo
+from tracking_rl.viz.servo import ServoView, annotate_servo, step_views
 from tracking_rl.viz.video import VideoWriter, check_codec
 
 RENDER_CHUNK = 50  # frames rendered at once (the renderer is batched over frames)
@@ -51,8 +51,9 @@ def annotated_frames(td_ep: TensorDictBase, view: ServoView, renderer: RenderTra
     returns = torch.cumsum(rewards, 0).tolist()
     trail = td_ep.get(("targets", "position"))[:length].float().cpu().numpy() if ("targets", "position") in \
         td_ep.keys(True) else None
+    steps = step_views(td_ep, length, view)
     for t in range(length):
-        yield annotate_servo(pixels[t], td_ep[t], view, index=t, ret=returns[t],
+        yield annotate_servo(pixels[t], steps[t], view, index=t, ret=returns[t],
                              trail=None if trail is None else trail[:t + 1])
 
 

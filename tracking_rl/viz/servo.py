@@ -56,10 +56,100 @@ class ServoView:
                    cam.mount, float(base.cfg.dt), float(desired_area_frac) * cam.width * cam.height,
                    float(horizon_s), bool(inset), inset_px=max(24, min(150, min(cam.width, cam.height) * 5 // 16)))
 
-    def rotation(self, step: TensorDictBase) -> torch.Tensor:
-        att = step.get(("uav", "attitude"), None)
-        att = torch.zeros(3) if att is None else att.float().cpu()
-        return camera_rotation(self.mount, self.mount_rotation, att)
+
+#: every key the annotator reads (absent ones are skipped): what :func:`step_views` takes out of a rollout
+KEYS = (("uav", "position"), ("uav", "attitude"),
+        *(("detections", k) for k in ("fused_boxes", "boxes", "valid", "confidence", "obj_prob", "cls_prob",
+                                      "mask_prob", "masks")),
+        ("occluders", "centre"), ("occluders", "radius"), ("occluders", "height"),
+        ("ibvs", "found"), ("ibvs", "box"), ("ibvs", "error"), ("next", "ibvs", "lost"),
+        ("estimate", "position"), ("estimate", "ready"), ("estimate", "cov"),
+        ("occlusion", "t_occ"), ("occlusion", "t_exit"), ("occlusion", "hidden"),
+        ("targets", "position"), ("targets", "size"), ("targets", "heading"), ("targets", "id"))
+
+
+def step_views(td_ep: TensorDictBase, length: int, view: "ServoView") -> list[dict]:
+    """The steps ``0 .. length - 1`` of an episode ``[S]`` as plain dicts: the tensors of :data:`KEYS` (on the CPU)
+    and, under ``"geometry"``, the step's projections computed for the whole episode at once
+    (:func:`episode_geometry`): what :func:`annotate_servo` reads, with no TensorDict indexing and no small torch
+    call per frame."""
+    present = set(td_ep.keys(include_nested=True, leaves_only=True))
+    arrays = {k: td_ep.get(k)[:length].detach().cpu() for k in KEYS if k in present}
+    geometry = episode_geometry(arrays, view)
+    return [{**{k: a[t] for k, a in arrays.items()}, "geometry": {k: g[t] for k, g in geometry.items()}}
+            for t in range(length)]
+
+
+def episode_geometry(arrays: dict, view: "ServoView") -> dict:
+    """Pixel geometry ``[S, ...]`` (numpy, NaN behind the camera) of an episode's steps, batched: ``rims`` ``[S, K,
+    RIM, 2]`` (the occluder discs' rims), ``estimate`` ``[S, 2]`` and ``ellipse`` ``[S, RIM, 2]`` (the Kalman
+    position and its 2-sigma contour on the ground), ``footprint`` ``[S, 4, 2]`` (the ground seen at the image
+    corners, world metres) and ``feet`` ``[S, T, 4, 2]`` (the targets' footprints, world metres)."""
+    cam = arrays.get(("uav", "position"))
+    if cam is None:
+        return {}
+    cam = cam.float()
+    s = cam.shape[0]
+    att = arrays.get(("uav", "attitude"))
+    att = torch.zeros(s, 3) if att is None else att.float()
+    rot = camera_rotation(view.mount, view.mount_rotation, att).expand(s, 3, 3)
+    out = {}
+    centres = arrays.get(("occluders", "centre"))
+    if centres is not None and centres.shape[1]:
+        k = centres.shape[1]
+        rims = _rim(centres.float(), arrays[("occluders", "radius")].float(), arrays[("occluders", "height")].float())
+        out["rims"] = _project(view, rims.reshape(s, k * RIM, 3), cam, rot).reshape(s, k, RIM, 2)
+    est = arrays.get(("estimate", "position"))
+    if est is not None:
+        est = est.float()
+        out["estimate"] = _project(view, torch.cat([est, torch.zeros(s, 1)], -1).unsqueeze(1), cam, rot)[:, 0]
+        cov = arrays.get(("estimate", "cov"))
+        if cov is not None:
+            out["ellipse"] = _project(view, _ellipse_ground(est, cov.float()[:, :2, :2]), cam, rot)
+    corners = torch.tensor([[0.0, 0.0], [view.width, 0.0], [view.width, view.height], [0.0, view.height]])
+    out["footprint"] = backproject_to_ground(corners.expand(s, 4, 2), cam.unsqueeze(1).expand(s, 4, 3),
+                                             rot.unsqueeze(1), view.intrinsics)[..., :2].numpy()
+    pos = arrays.get(("targets", "position"))
+    if pos is not None:
+        out["feet"] = footprint_corners(pos.float(), arrays[("targets", "size")].float(),
+                                        arrays[("targets", "heading")].float())[..., :2].numpy()
+    out.update(_inset_geometry(arrays, out, cam.double().numpy(), view.inset_px))
+    return out
+
+
+def _inset_geometry(arrays: dict, geo: dict, cam: np.ndarray, s: int) -> dict:
+    """The inset's pixels ``[S, ...]``: a north-up window of half-width ``half`` metres (1.4 x the farthest corner
+    of the camera footprint) centred on the UAV; ``to_px`` of each step maps world metres to inset pixels."""
+    foot = geo["footprint"].astype(np.float64)
+    rel = np.abs(foot - cam[:, None, :2])
+    rel[~np.isfinite(rel)] = -np.inf
+    half = np.maximum(np.where(np.isfinite(rel.max((1, 2))), rel.max((1, 2)) * 1.4, 2.0 * cam[:, 2]), 1.0)
+    scale = s / (2 * half)  # [S]
+
+    def to_px(xy: np.ndarray) -> np.ndarray:  # xy [S, ..., 2] world metres
+        extra = (slice(None),) + (None,) * (xy.ndim - 2)
+        u = s / 2 + (xy[..., 0] - cam[extra + (0,)]) * scale[extra]
+        v = s / 2 - (xy[..., 1] - cam[extra + (1,)]) * scale[extra]
+        return np.stack([u, v], -1)
+
+    out = {"inset_half": half, "inset_scale": scale, "inset_foot": to_px(foot)}
+    if "feet" in geo:
+        out["inset_feet"] = np.round(to_px(geo["feet"].astype(np.float64))).astype(np.int32)
+    est = arrays.get(("estimate", "position"))
+    if est is not None:
+        out["inset_est"] = to_px(est.double().numpy())
+    centres = arrays.get(("occluders", "centre"))
+    if centres is not None and centres.shape[1]:
+        c = centres.double().numpy()
+        r, h = arrays[("occluders", "radius")].double().numpy(), arrays[("occluders", "height")].double().numpy()
+        f = np.where(cam[:, None, 2] > h, cam[:, None, 2] / np.maximum(cam[:, None, 2] - h, 1e-9), np.nan)
+        shadow = cam[:, None, :2] + (c - cam[:, None, :2]) * f[..., None]  # scaled by cz / (cz - h) about C
+        out["inset_discs"] = np.round(to_px(c)).astype(np.int64)
+        out["inset_disc_r"] = np.maximum(1, np.round(r * scale[:, None])).astype(np.int64)
+        out["inset_shadows"] = np.round(np.nan_to_num(to_px(shadow), nan=-1e6)).astype(np.int64)
+        out["inset_shadow_r"] = np.maximum(1, np.round(np.nan_to_num(r * f, nan=0.0) * scale[:, None])).astype(np.int64)
+        out["inset_shadow_on"] = np.isfinite(f)
+    return out
 
 
 LEGEND = [("detection", draw.YELLOW), ("mask", draw.CYAN), ("target", draw.GREEN), ("error", draw.RED),
@@ -72,7 +162,8 @@ def _get(step: TensorDictBase, key):
 
 
 def _project(view: ServoView, points_w: torch.Tensor, cam: torch.Tensor, rot: torch.Tensor) -> np.ndarray:
-    """Pixels ``[N, 2]`` of world points ``[N, 3]``; points behind the camera are NaN."""
+    """Pixels ``[..., N, 2]`` of world points ``[..., N, 3]`` (camera ``[..., 3]``, ``R_WC`` ``[..., 3, 3]``); points
+    behind the camera are NaN."""
     uv, z = project(points_w.float(), cam.float(), rot, view.intrinsics)
     uv = uv.numpy().astype(np.float64)
     uv[(z <= 1e-6).numpy()] = np.nan
@@ -87,25 +178,29 @@ def _rim(centre: torch.Tensor, radius: torch.Tensor, height: torch.Tensor) -> to
 
 
 def _ellipse_ground(mean: torch.Tensor, cov: torch.Tensor, sigmas: float = 2.0) -> torch.Tensor:
-    """``[RIM, 3]`` ground points of the ``sigmas`` contour of ``N(mean, cov)`` (``mean`` ``[2]``, ``cov`` ``[2, 2]``)."""
-    vals, vecs = torch.linalg.eigh(0.5 * (cov + cov.T))
-    axes = vecs * torch.sqrt(vals.clamp(min=0.0)) * sigmas
+    """``[..., RIM, 3]`` ground points of the ``sigmas`` contour of ``N(mean, cov)`` (``mean`` ``[..., 2]``, ``cov``
+    ``[..., 2, 2]``)."""
+    vals, vecs = torch.linalg.eigh(0.5 * (cov + cov.mT))
+    axes = vecs * torch.sqrt(vals.clamp(min=0.0)).unsqueeze(-2) * sigmas
     a = torch.linspace(0, 2 * math.pi, RIM + 1)[:-1]
     circle = torch.stack([torch.cos(a), torch.sin(a)], -1)
-    xy = mean + circle @ axes.T
-    return torch.cat([xy, torch.zeros(RIM, 1)], -1)
+    xy = mean.unsqueeze(-2) + circle @ axes.mT
+    return torch.cat([xy, torch.zeros(*xy.shape[:-1], 1)], -1)
 
 
-def annotate_servo(img: np.ndarray, step: TensorDictBase, view: ServoView, *, index: int, ret: float,
+def annotate_servo(img: np.ndarray, step: TensorDictBase | dict, view: ServoView, *, index: int, ret: float,
                    trail: np.ndarray | None = None) -> np.ndarray:
     """Draw the overlays of the module docstring on ``img`` (RGB ``[H, W, 3]``, in place) and return it.
 
+    ``step``: one step of a rollout, a TensorDict (``rollout[episode, t]``) or a dict of its keys
+    (:func:`step_views`, faster over a whole episode).
     ``index``: the step number; ``ret``: the return up to and including this step's reward; ``trail``: the
     targets' ground positions so far ``[t + 1, T, 2]`` for the inset.
     """
+    if "geometry" not in step:  # one TensorDict step: the episode path with an episode of one
+        step = step_views(step.unsqueeze(0), 1, view)[0]
     w, h = view.width, view.height
-    cam = _get(step, ("uav", "position"))
-    rot = view.rotation(step)
+    geo = step["geometry"]
     cx, cy = w / 2.0, h / 2.0
 
     # detections and their masks
@@ -136,11 +231,8 @@ def annotate_servo(img: np.ndarray, step: TensorDictBase, view: ServoView, *, in
     draw.cross(img, (cx, cy), draw.WHITE, 8)
 
     # occluder discs (their rims at their heights, as the camera sees them)
-    centres = _get(step, ("occluders", "centre"))
-    if centres is not None and centres.numel() and cam is not None:
-        rims = _rim(centres, _get(step, ("occluders", "radius")), _get(step, ("occluders", "height")))
-        for k in range(rims.shape[0]):
-            draw.polyline(img, _project(view, rims[k], cam, rot), draw.ORANGE, True, 1)
+    for rim in geo.get("rims", ()):
+        draw.polyline(img, rim, draw.ORANGE, True, 1)
 
     # the tracked target and the state's error vector
     found = step.get(("ibvs", "found"), None)
@@ -155,15 +247,12 @@ def annotate_servo(img: np.ndarray, step: TensorDictBase, view: ServoView, *, in
             draw.arrow(img, (cx, cy), end, draw.RED, 2)
 
     # the Kalman estimate; its covariance while the target is not detected
-    est = _get(step, ("estimate", "position"))
     ready = step.get(("estimate", "ready"), None)
-    if est is not None and cam is not None and (ready is None or bool(ready.reshape(-1)[0])):
-        p = _project(view, torch.cat([est, torch.zeros(1)]).view(1, 3), cam, rot)[0]
-        if np.isfinite(p).all():
-            draw.cross(img, p, draw.MAGENTA, 6, 2)
-        cov = _get(step, ("estimate", "cov"))
-        if not found and cov is not None:
-            draw.polyline(img, _project(view, _ellipse_ground(est, cov[:2, :2]), cam, rot), draw.MAGENTA, True, 1)
+    if "estimate" in geo and (ready is None or bool(ready.reshape(-1)[0])):
+        if np.isfinite(geo["estimate"]).all():
+            draw.cross(img, geo["estimate"], draw.MAGENTA, 6, 2)
+        if not found and "ellipse" in geo:
+            draw.polyline(img, geo["ellipse"], draw.MAGENTA, True, 1)
 
     # head-up lines
     lost = step.get(("next", "ibvs", "lost"), None)
@@ -182,62 +271,47 @@ def annotate_servo(img: np.ndarray, step: TensorDictBase, view: ServoView, *, in
         draw.text(img, "target hidden", (4, y + 4), draw.MAGENTA, 0.4)
 
     draw.legend(img, LEGEND, (4, h - 14 * len(LEGEND) - 8))
-    if view.inset and cam is not None:
-        inset(img, step, view, cam, rot, trail)
+    if view.inset and "footprint" in geo:
+        inset(img, step, view, trail)
     return img
 
 
-def inset(img: np.ndarray, step: TensorDictBase, view: ServoView, cam: torch.Tensor, rot: torch.Tensor,
-          trail: np.ndarray | None) -> None:
+def inset(img: np.ndarray, step: dict, view: ServoView, trail: np.ndarray | None) -> None:
     """The top-down inset (bottom-right, north up, centred on the UAV): camera footprint (white), UAV (white
     cross), targets (their footprints, coloured by id) and trail, discs (filled) and their ground shadows (orange
-    outline: the ground the disc hides from the camera), the Kalman estimate (magenta)."""
+    outline: the ground the disc hides from the camera), the Kalman estimate (magenta). ``step``: a
+    :func:`step_views` dict (its ``geometry`` holds the inset's pixels)."""
     s = view.inset_px
     h, w = img.shape[:2]
     x0, y0 = w - s - 4, h - s - 4
+    geo = step["geometry"]
     panel = np.full((s, s, 3), 30, np.uint8)
-    corners = torch.tensor([[0.0, 0.0], [view.width, 0.0], [view.width, view.height], [0.0, view.height]])
-    foot = backproject_to_ground(corners, cam.expand(4, 3), rot, view.intrinsics)[:, :2].numpy()
-    ok = np.isfinite(foot).all(-1)
-    half = float(np.abs(foot[ok] - cam[:2].numpy()).max()) * 1.4 if ok.any() else 2.0 * float(cam[2])
-    half = max(half, 1.0)
-    centre = cam[:2].numpy().astype(np.float64)
-
-    def px(xy: np.ndarray) -> np.ndarray:
-        xy = np.asarray(xy, np.float64)
-        return np.stack([s / 2 + (xy[..., 0] - centre[0]) * s / (2 * half),
-                         s / 2 - (xy[..., 1] - centre[1]) * s / (2 * half)], -1)
-
-    centres = _get(step, ("occluders", "centre"))
-    if centres is not None and centres.numel():
-        radius, height = _get(step, ("occluders", "radius")), _get(step, ("occluders", "height"))
-        for k in range(centres.shape[0]):
-            c, r, hk = centres[k].numpy(), float(radius[k]), float(height[k])
-            cv2.circle(panel, tuple(np.round(px(c)).astype(int)), max(1, int(round(r * s / (2 * half)))),
-                       (96, 78, 66), -1, draw.LINE)
-            cz = float(cam[2])
-            if cz > hk:  # the disc's shadow from the camera on the ground: scaled by cz / (cz - h) about C
-                f = cz / (cz - hk)
-                sc = centre + (c - centre) * f
-                cv2.circle(panel, tuple(np.round(px(sc)).astype(int)), max(1, int(round(r * f * s / (2 * half)))),
-                           draw.ORANGE, 1, draw.LINE)
-    if ok.all():
-        draw.polyline(panel, px(foot), draw.WHITE, True, 1)
-    pos, size, heading = (_get(step, ("targets", k)) for k in ("position", "size", "heading"))
-    ids = step.get(("targets", "id"), None)
+    if "inset_discs" in geo:
+        for (cx, cy), r, (sx, sy), sr, on in zip(geo["inset_discs"].tolist(), geo["inset_disc_r"].tolist(),
+                                                 geo["inset_shadows"].tolist(), geo["inset_shadow_r"].tolist(),
+                                                 geo["inset_shadow_on"].tolist()):
+            cv2.circle(panel, (cx, cy), r, (96, 78, 66), -1, draw.LINE)
+            if on:
+                cv2.circle(panel, (sx, sy), sr, draw.ORANGE, 1, draw.LINE)
+    foot = geo["inset_foot"]
+    if np.isfinite(foot).all():
+        draw.polyline(panel, foot, draw.WHITE, True, 1)
+    ids = step.get(("targets", "id"))
+    feet = geo.get("inset_feet", ())
+    ids = list(range(len(feet))) if ids is None else ids.tolist()
     if trail is not None and len(trail) > 1:
+        cam = step[("uav", "position")].double().numpy()
+        scale = float(geo["inset_scale"])
+        u = s / 2 + (trail[..., 0] - cam[0]) * scale
+        v = s / 2 - (trail[..., 1] - cam[1]) * scale
         for j in range(trail.shape[1]):
-            draw.polyline(panel, px(trail[:, j]), draw.id_colour(int(ids[j]) if ids is not None else j), False, 1)
-    if pos is not None:
-        feet = footprint_corners(pos, size, heading)[..., :2].numpy()
-        for j in range(pos.shape[0]):
-            cv2.fillConvexPoly(panel, np.round(px(feet[j])).astype(np.int32),
-                               draw.id_colour(int(ids[j]) if ids is not None else j), draw.LINE)
-    est = _get(step, ("estimate", "position"))
-    ready = step.get(("estimate", "ready"), None)
-    if est is not None and (ready is None or bool(ready.reshape(-1)[0])):
-        draw.cross(panel, px(est.numpy()), draw.MAGENTA, 4, 1)
+            draw.polyline(panel, np.stack([u[:, j], v[:, j]], -1), draw.id_colour(ids[j]), False, 1)
+    for j, poly in enumerate(feet):
+        cv2.fillConvexPoly(panel, poly, draw.id_colour(ids[j]), draw.LINE)
+    ready = step.get(("estimate", "ready"))
+    if "inset_est" in geo and (ready is None or bool(ready.reshape(-1)[0])):
+        draw.cross(panel, geo["inset_est"], draw.MAGENTA, 4, 1)
     draw.cross(panel, (s / 2, s / 2), draw.WHITE, 5, 1)
-    cv2.putText(panel, f"{2 * half:.0f} m", (4, 12), draw.FONT, 0.35, draw.WHITE, 1, draw.LINE)
+    cv2.putText(panel, f"{2 * float(geo['inset_half']):.0f} m", (4, 12), draw.FONT, 0.35, draw.WHITE, 1, draw.LINE)
     cv2.rectangle(panel, (0, 0), (s - 1, s - 1), draw.GREY, 1)
     img[y0:y0 + s, x0:x0 + s] = panel
