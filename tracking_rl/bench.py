@@ -344,9 +344,8 @@ def bench_video(quick: bool) -> dict:
     n = episode_length(ep)
     t0 = time.perf_counter()
     pixels = episode_pixels(ep, n, video_renderer(env, 0))
-    t1 = time.perf_counter()
-    steps = step_views(ep, n, view)
-    t2 = time.perf_counter()
+    t1 = t2 = time.perf_counter()
+    steps = step_views(ep, n, view)  # the episode's overlay geometry, batched: part of annotating
     frames = [annotate_servo(pixels[t], steps[t], view, index=t, ret=0.0) for t in range(n)]
     t3 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp, VideoWriter(Path(tmp) / "bench.webm", view.width, view.height,
