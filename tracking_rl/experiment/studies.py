@@ -10,7 +10,7 @@ made (``on_multirun_start``), with an RDB storage (``hydra.sweeper.storage``, fo
 * holds ``<db>.lock`` (``flock``, until the sweep ends or its process dies), so two sweeps never write one study;
 * refuses to continue a study with other overrides than those it was started with (kept in the study's user
   attribute ``overrides``; an error naming ``hydra.sweeper.study_name``): trials of another frame budget or preset
-  are not comparable;
+  are not comparable (``progress`` and ``logger``, which change no number, are left out of the comparison);
 * marks the trials left ``RUNNING`` by a killed sweep as ``FAIL``: they never reported, and they run again;
 * makes ``n_trials`` the study's total: the sweep runs only the trials the study still lacks (complete, pruned
   and failed trials count as spent budget). Rerunning the same command continues a killed sweep; rerunning a
@@ -37,6 +37,8 @@ log = logging.getLogger(__name__)
 
 SQLITE = "sqlite:///"
 OVERRIDES = "overrides"  # the study's user attribute: the task overrides it was started with
+#: overrides that change how a run looks, not what it computes: a study continues whatever they are
+COSMETIC = ("progress", "logger", "logger.backend")
 
 
 def sqlite_path(storage: str) -> Path | None:
@@ -64,11 +66,14 @@ def spent_trials(study) -> int:
 
 def check_overrides(study, overrides: list[str], storage: str) -> None:
     """A study continues only with the task overrides it was started with (module docstring)."""
-    given = sorted(str(a) for a in overrides)
+    def relevant(items) -> list[str]:
+        return sorted(str(a) for a in items if str(a).lstrip("+~").split("=", 1)[0] not in COSMETIC)
+
+    given = relevant(overrides)
     kept = study.user_attrs.get(OVERRIDES)
     if kept is None:
         study.set_user_attr(OVERRIDES, given)
-    elif list(kept) != given:
+    elif relevant(kept) != given:
         raise ConfigError(f"hydra.sweeper.study_name: study {study.study_name!r} in {storage} was started with the "
                           f"overrides {list(kept)}, this sweep has {given}; rerun it with those to continue it, or "
                           "name a new study (hydra.sweeper.study_name=...)")
@@ -119,6 +124,8 @@ class ResumeStudy(Callback):
         log.info("study %s: %d of %d trials done, %d to run", name, min(spent, total), total, left)
         with open_dict(sweeper):
             sweeper.n_trials = left
+        # the sweeper writes optimization_results.yaml there even when it launches nothing
+        Path(config.hydra.sweep.dir).mkdir(parents=True, exist_ok=True)
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         if self.lock is not None:

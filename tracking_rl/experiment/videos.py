@@ -14,6 +14,7 @@ from pathlib import Path
 
 import torch
 
+from tracking_rl.core import atomic
 from tracking_rl.core.config import ConfigError
 from tracking_rl.viz.video import read_video
 
@@ -25,9 +26,7 @@ def video_dir(out: Path, key: str = "eval.video") -> Path:
     path = Path(out)
     try:
         path.mkdir(parents=True, exist_ok=True)
-        probe = path / f".probe.{os.getpid()}"
-        probe.write_bytes(b"")
-        probe.unlink()
+        atomic.write_bytes(path / f".probe.{os.getpid()}", b"").unlink()
     except OSError as err:
         raise ConfigError(f"{key}: cannot write the videos into {path} ({err.strerror or err}); choose a writable "
                           f"run directory (hydra.run.dir=...) or set {key}=0") from None

@@ -1,0 +1,68 @@
+"""The tune_* studies continue across sweeps (tracking_rl.experiment.studies.ResumeStudy): n_trials counts the
+whole study, a trial a killed sweep left running runs again, a finished study runs nothing, another budget is
+refused, and two sweeps never write one study."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import optuna
+from optuna.trial import TrialState
+
+from tracking_rl.core.rundir import RunLock
+
+TINY = ["collector.total_frames=800", "collector.frames_per_batch=400", "collector.learning_starts=400",
+        "collector.init_random_frames=400", "eval.episodes=2", "eval.train_episodes=2", "eval.every_frames=800",
+        "env.max_steps=20"]
+STUDY = "tune_td3_ideal"
+
+
+def _sweep(cwd: Path, trials: int, *extra: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "tracking_rl.train", "-m", "experiment=tune_td3", *TINY, *extra,
+                           f"hydra.sweeper.n_trials={trials}", "progress=false"],
+                          cwd=cwd, capture_output=True, text=True, timeout=900)
+
+
+def _study(cwd: Path) -> optuna.Study:
+    return optuna.load_study(study_name=STUDY, storage=f"sqlite:///{cwd}/outputs/studies/{STUDY}.db")
+
+
+def _states(cwd: Path) -> list[str]:
+    return [t.state.name for t in _study(cwd).get_trials(deepcopy=False)]
+
+
+def test_a_study_continues_where_a_killed_sweep_stopped(tmp_path):
+    proc = _sweep(tmp_path, 2)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert _states(tmp_path) == ["COMPLETE", "COMPLETE"]
+    _study(tmp_path).ask()  # what a sweep killed mid-trial leaves: a trial RUNNING for ever
+    proc = _sweep(tmp_path, 3)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "2 of 3 trials done, 1 to run" in proc.stdout + proc.stderr
+    assert _states(tmp_path) == ["COMPLETE", "COMPLETE", "FAIL", "COMPLETE"]  # the killed one marked, one run
+    sweeps = sorted((tmp_path / "outputs" / "sweeps").iterdir())
+    assert len(sweeps) == 2 and [p.name for p in sweeps[1].iterdir() if p.is_dir()] == ["0_ibvs_td3_seed0"]
+
+    proc = _sweep(tmp_path, 3)  # finished: nothing runs, the results are written again
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "3 of 3 trials done, 0 to run" in proc.stdout + proc.stderr
+    assert len(_states(tmp_path)) == 4
+    last = sorted((tmp_path / "outputs" / "sweeps").iterdir())[-1]
+    best = _study(tmp_path).best_trial
+    assert f"best_value: {best.value}" in (last / "optimization_results.yaml").read_text()
+
+    proc = _sweep(tmp_path, 4, "collector.frames_per_batch=800")  # another budget: not the same study
+    assert proc.returncode == 2
+    assert "error: hydra.sweeper.study_name: study 'tune_td3_ideal'" in proc.stderr
+    assert len(_states(tmp_path)) == 4
+
+
+def test_two_sweeps_never_write_one_study(tmp_path):
+    studies = tmp_path / "outputs" / "studies"
+    with RunLock(studies, name=f"{STUDY}.db.lock"):
+        proc = _sweep(tmp_path, 1)
+    assert proc.returncode == 2
+    assert "error: hydra.sweeper.storage: study 'tune_td3_ideal'" in proc.stderr
+    assert "is being run by another sweep" in proc.stderr
+    assert not (studies / f"{STUDY}.db").exists() or not _states(tmp_path)
