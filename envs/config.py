@@ -105,6 +105,10 @@ class SimConfig:
         need(t.motion in MOTION_MODELS + ("mixed",), "targets.motion", f"one of {MOTION_MODELS + ('mixed',)}", t.motion)
         need(0 <= t.speed[0] <= t.speed[1] <= t.speed_max, "targets.speed", f"a range 0 <= lo <= hi <= speed_max={t.speed_max}", t.speed)
         need(0 <= t.turn_prob <= 1, "targets.turn_prob", "a probability in [0, 1]", t.turn_prob)
+        need(0 <= t.stop_prob <= 1, "targets.stop_prob", "a probability in [0, 1]", t.stop_prob)
+        need(t.stop_mean_s >= self.dt, "targets.stop_mean_s",
+             f"a mean stop duration >= dt={self.dt} s (the restart probability dt / stop_mean_s is at most 1)",
+             t.stop_mean_s)
         need(0 < t.length[0] <= t.length[1], "targets.length", "a positive range (m)", t.length)
         need(0 < t.width[0] <= t.width[1], "targets.width", "a positive range (m)", t.width)
         need(t.num_classes >= 1, "targets.num_classes", "an integer >= 1", t.num_classes)

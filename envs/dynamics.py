@@ -220,7 +220,9 @@ def target_step(
     static: no motion. constant_velocity: ``p += v dt``. constant_acceleration:
     ``p += v dt + a dt^2 / 2``, ``v += a dt``, the acceleration dropping to zero once the speed reaches
     ``speed_max`` (a vehicle's top speed). random_turns: the velocity turns at ``yaw_rate`` (rad/s), a
-    rate the caller redraws at random times. Targets bounce off the square arena ``|x|, |y| <= arena_half``.
+    rate the caller redraws at random times; the caller also stops and restarts these targets
+    (``targets.stop_prob``, ``stop_mean_s``: ``envs.world``'s docstring), passing a stopped one with zero velocity
+    and acceleration, so it stays where it is. Targets bounce off the square arena ``|x|, |y| <= arena_half``.
     Returns the new ``(pos, vel, acc)``.
     """
     is_static = (model == 0).unsqueeze(-1)

@@ -8,6 +8,22 @@ The UAV is ``env.uav.model``'s (``envs.dynamics``: a point mass or a quadrotor w
 pushed by the wind (``env.wind``: mean plus an Ornstein-Uhlenbeck gust ``wind_gust`` per environment, drawn only
 when ``gust_std > 0``, so a still-air world keeps its random stream), and its velocity commands reach it
 ``env.uav.action_latency`` steps late (the FIFO ``cmd_fifo``, zero commands after a reset).
+
+A ``random_turns`` target turns and, with ``targets.stop_prob > 0``, stops (``envs.dynamics.target_step``). Each
+step, before the targets move, and in this order:
+
+* turns (``turn_prob > 0``): with probability ``turn_prob`` the yaw rate is redrawn, uniform in
+  ``[-turn_rate_max, turn_rate_max]`` rad/s (a stopped target's too: it applies once it moves again);
+* stops (``stop_prob > 0``; one uniform ``u`` per target): a moving target stops when ``u < p_stop =
+  stop_prob``, saving its velocity as ``tgt_cruise``; a stopped one starts again when ``u < p_go = dt /
+  stop_mean_s``, its velocity set back to ``tgt_cruise``. A stopped target (``tgt_stopped``) has exactly zero
+  velocity and acceleration for the whole step and keeps its position and heading. So a stop lasts ``n >= 1``
+  steps with ``P(n) = (1 - p_go)^(n - 1) p_go`` (mean ``stop_mean_s`` seconds), and in the long run a fraction
+  ``p_stop / (p_stop + p_go)`` of the steps end stopped. A restarting target moves in its restart step: its
+  velocity after that step is ``tgt_cruise`` turned by ``yaw_rate dt`` (as every moving random_turns target's).
+
+These draws happen only when their probability is positive, so a world without turns or stops keeps its random
+stream. After a reset every target moves.
 """
 from __future__ import annotations
 
@@ -58,6 +74,8 @@ class World:
         self.wind_mean = torch.tensor([float(x) for x in cfg.wind.mean], device=self.device)
         self.tgt_pos, self.tgt_vel, self.tgt_acc = z(b, t, 2), z(b, t, 2), z(b, t, 2)
         self.tgt_heading, self.tgt_yaw_rate = z(b, t), z(b, t)
+        self.tgt_stopped = torch.zeros(b, t, dtype=torch.bool, device=self.device)  # random_turns: stopped now
+        self.tgt_cruise = z(b, t, 2)  # the velocity a stopped target resumes (meaningful while tgt_stopped)
         self.tgt_size = z(b, t, 2)
         self.tgt_model = torch.zeros(b, t, dtype=torch.long, device=self.device)
         self.tgt_class = torch.zeros(b, t, dtype=torch.long, device=self.device)
@@ -105,6 +123,8 @@ class World:
         self.tgt_heading[m] = heading
         self.tgt_yaw_rate[m] = self._u(k, t, lo=-tc.turn_rate_max, hi=tc.turn_rate_max) * (model == 3)
         self.tgt_model[m] = model
+        self.tgt_stopped[m] = False
+        self.tgt_cruise[m] = 0.0
         self.tgt_size[m] = torch.stack(
             [self._u(k, t, lo=tc.length[0], hi=tc.length[1]), self._u(k, t, lo=tc.width[0], hi=tc.width[1])], -1
         )
@@ -222,6 +242,16 @@ class World:
             redraw = (self._u(*self.tgt_yaw_rate.shape) < tc.turn_prob) & (self.tgt_model == 3)
             rate = self._u(*self.tgt_yaw_rate.shape, lo=-tc.turn_rate_max, hi=tc.turn_rate_max)
             self.tgt_yaw_rate = torch.where(redraw, rate, self.tgt_yaw_rate)
+        if tc.stop_prob > 0:  # after the turns' draws, and only with stops: the random stream is kept otherwise
+            u = self._u(*self.tgt_stopped.shape)
+            stop = ~self.tgt_stopped & (self.tgt_model == 3) & (u < tc.stop_prob)
+            go = self.tgt_stopped & (u < cfg.dt / tc.stop_mean_s)
+            self.tgt_cruise = torch.where(stop.unsqueeze(-1), self.tgt_vel, self.tgt_cruise)
+            self.tgt_stopped = (self.tgt_stopped & ~go) | stop
+            halt = self.tgt_stopped.unsqueeze(-1)
+            self.tgt_vel = torch.where(go.unsqueeze(-1), self.tgt_cruise, self.tgt_vel)
+            self.tgt_vel = torch.where(halt, torch.zeros_like(self.tgt_vel), self.tgt_vel)
+            self.tgt_acc = torch.where(halt, torch.zeros_like(self.tgt_acc), self.tgt_acc)
         self.tgt_pos, self.tgt_vel, self.tgt_acc = target_step(
             self.tgt_pos, self.tgt_vel, self.tgt_acc, self.tgt_yaw_rate, self.tgt_model, cfg.dt, tc.speed_max, tc.arena_half
         )
@@ -289,11 +319,13 @@ class World:
     _STATE = (
         "uav_pos", "uav_vel", "tgt_pos", "tgt_vel", "tgt_acc", "tgt_heading", "tgt_yaw_rate", "tgt_size",
         "tgt_model", "tgt_class", "tgt_id", "appearance", "scene_seed", "step_count", "occ_centre", "occ_height",
-        "occ_radius", "uav_att", "cmd_fifo", "wind_gust",
+        "occ_radius", "uav_att", "cmd_fifo", "wind_gust", "tgt_stopped", "tgt_cruise",
     )
-    #: keys a checkpoint from before occluders (occ_*) or before the quadrotor, wind and latency may lack; they
-    #: load as zeros (an empty scene's discs, a level attitude, still air, an empty FIFO)
-    _OPTIONAL = ("occ_centre", "occ_height", "occ_radius", "uav_att", "cmd_fifo", "wind_gust")
+    #: keys a checkpoint from before occluders (occ_*), before the quadrotor, wind and latency, or before target
+    #: stops may lack; they load as zeros (an empty scene's discs, a level attitude, still air, an empty FIFO,
+    #: every target moving)
+    _OPTIONAL = ("occ_centre", "occ_height", "occ_radius", "uav_att", "cmd_fifo", "wind_gust", "tgt_stopped",
+                 "tgt_cruise")
 
     def state_dict(self) -> dict:
         state = {k: getattr(self, k).clone() for k in self._STATE}
@@ -305,7 +337,7 @@ class World:
         for k in self._STATE:
             if k in state or k not in self._OPTIONAL:
                 getattr(self, k).copy_(state[k])
-            else:  # an older checkpoint: no discs, a level airframe, still air, nothing in the FIFO
+            else:  # an older checkpoint: no discs, a level airframe, still air, nothing in the FIFO, no stops
                 getattr(self, k).zero_()
         self.generator.set_state(state["generator"])
         self._next_id = int(state["next_id"])

@@ -307,7 +307,7 @@ def test_every_upgraded_key_gets_the_schema_default():
     from tracking_rl.experiment.checkpoint import ADDED_KEYS
 
     groups = {"": S.Config, "task": S.IBVSTask, "optim": S.OptimConfig, "logger": S.LoggerConfig,
-              "eval": S.EvalConfig}
+              "eval": S.EvalConfig, "scene.targets": S.TargetsConfig}
     for section, key, value, *only in ADDED_KEYS:
         node = OmegaConf.to_container(OmegaConf.structured(groups[section]))
         assert node[key] == value, (section, key)

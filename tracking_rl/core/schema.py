@@ -340,6 +340,8 @@ class TargetsConfig:
     acc_max: float = 0.3
     turn_rate_max: float = 0.5
     turn_prob: float = 0.05
+    stop_prob: float = 0.0              # random_turns: per step, the probability that a moving target stops (0: never)
+    stop_mean_s: float = 2.0            # mean stop duration (s): a stopped target starts again w.p. dt / stop_mean_s
     length: List[float] = _list(3.5, 4.5)
     width: List[float] = _list(1.6, 2.0)
     num_classes: int = 1

@@ -71,14 +71,20 @@ def upgrade_config(config: dict) -> dict:
     for section, key, value, *only in ADDED_KEYS:  # keys added since: an older run ran with their defaults
         if only and (config.get("task") or {}).get("name") not in only[0]:
             continue
-        node = config.setdefault(section, {}) if section else config
+        if "." in section:  # a nested section, where the config has it (a scene without targets gains none)
+            node = config
+            for part in section.split("."):
+                node = node.get(part) if isinstance(node, dict) else None
+        else:
+            node = config.setdefault(section, {}) if section else config
         if isinstance(node, dict) and key not in node:
             node[key] = copy.deepcopy(value)
     return config
 
 
 #: keys added to the schema since checkpoints were first written, with the default that reproduces an older run:
-#: (section, key, value[, the task names it belongs to]); section "" is the root
+#: (section, key, value[, the task names it belongs to]); section "" is the root, a dotted one ("scene.targets") is
+#: filled in only where the config has it
 ADDED_KEYS = (
     ("optim", "compile", False),
     ("", "sensing", {"latency": 0, "dropout": {"p_enter": 0.0, "p_exit": 0.5, "miss_bad": 1.0},
@@ -88,4 +94,6 @@ ADDED_KEYS = (
     ("eval", "video", 0),
     ("", "video", {"codec": "vp8", "fps": None, "inset": True}),
     ("logger", "video_every_frames", 0),
+    ("scene.targets", "stop_prob", 0.0),  # an older run's targets never stopped
+    ("scene.targets", "stop_mean_s", 2.0),
 )
