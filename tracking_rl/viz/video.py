@@ -84,8 +84,8 @@ class VideoWriter:
 
     def __enter__(self) -> "VideoWriter":
         self._atomic = atomic.writing(self.path)
-        tmp = self._atomic.__enter__()
-        self._container = av.open(str(tmp), "w", format=self.codec.container,
+        tmp = str(self._atomic.__enter__())
+        self._container = av.open(tmp, "w", format=self.codec.container,
                                   container_options={"fflags": "+bitexact"})
         rate = _rational(self.fps)
         stream = self._container.add_stream(self.codec.encoder, rate=rate, options=dict(self.codec.options))
