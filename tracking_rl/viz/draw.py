@@ -47,16 +47,24 @@ def _pt(x: float, y: float) -> tuple[int, int]:
     return int(round(float(x))), int(round(float(y)))
 
 
-def box(img: np.ndarray, xyxy, colour, thickness: int = 1) -> None:
-    """The outline of ``xyxy`` (module docstring); a box with no area inside the image draws nothing."""
+def _corners(img: np.ndarray, xyxy) -> tuple[int, int, int, int] | None:
+    """The rounded pixel corners ``(a, b, c, d)`` of ``xyxy`` (left, top, right, bottom), or ``None`` when a
+    coordinate is not finite or the box lies wholly off the image."""
     h, w = img.shape[:2]
     x1, y1, x2, y2 = (float(v) for v in xyxy)
     if not all(math.isfinite(v) for v in (x1, y1, x2, y2)):
-        return
+        return None
     a, b = _pt(min(x1, x2), min(y1, y2))
     c, d = _pt(max(x1, x2), max(y1, y2))
-    if c < 0 or d < 0 or a >= w or b >= h:
+    return None if c < 0 or d < 0 or a >= w or b >= h else (a, b, c, d)
+
+
+def box(img: np.ndarray, xyxy, colour, thickness: int = 1) -> None:
+    """The outline of ``xyxy`` (module docstring); a box with no area inside the image draws nothing."""
+    corners = _corners(img, xyxy)
+    if corners is None:
         return
+    a, b, c, d = corners
     # cv2.rectangle with thickness t paints +-t//2 around the edge line: draw inwards instead, so the outermost
     # pixels are the box's own coordinates
     t = max(1, int(thickness))
@@ -68,14 +76,10 @@ def box(img: np.ndarray, xyxy, colour, thickness: int = 1) -> None:
 
 def dashed_box(img: np.ndarray, xyxy, colour, dash: int = 6, gap: int = 4) -> None:
     """A one-pixel dashed outline of ``xyxy`` on the same edge pixels as :func:`box` (the corners always drawn)."""
-    h, w = img.shape[:2]
-    x1, y1, x2, y2 = (float(v) for v in xyxy)
-    if not all(math.isfinite(v) for v in (x1, y1, x2, y2)):
+    corners = _corners(img, xyxy)
+    if corners is None:
         return
-    a, b = _pt(min(x1, x2), min(y1, y2))
-    c, d = _pt(max(x1, x2), max(y1, y2))
-    if c < 0 or d < 0 or a >= w or b >= h:
-        return
+    a, b, c, d = corners
     period = max(1, int(dash)) + max(0, int(gap))
     for (p0, p1) in (((a, b), (c, b)), ((a, d), (c, d)), ((a, b), (a, d)), ((c, b), (c, d))):
         length = max(p1[0] - p0[0], p1[1] - p0[1])
