@@ -16,6 +16,8 @@ eval:
 collector:
   total_frames: 60_000
 hydra:
+  sweep:  # the study in the name: two studies started in the same second never share a sweep directory
+    dir: outputs/sweeps/${now:%Y-%m-%d_%H-%M-%S}_${hydra.sweeper.study_name}
   callbacks:
     study:
       _target_: tracking_rl.experiment.studies.ResumeStudy
