@@ -40,7 +40,8 @@ def test_submitit_local_launcher(tmp_path):
 
 
 def test_optuna_sweeper_records_the_best_trial(tmp_path):
-    run_app("tracking_rl.train", "-m", "experiment=tune_td3", "hydra.sweeper.n_trials=2", *TINY, f"hydra.sweep.dir={tmp_path}")
+    run_app("tracking_rl.train", "-m", "experiment=tune_td3", "hydra.sweeper.n_trials=2", *TINY, f"hydra.sweep.dir={tmp_path}",
+            f"hydra.sweeper.storage=sqlite:///{tmp_path}/study.db")  # not the repository's outputs/studies
     evals = _evals(tmp_path)
     assert len(evals) == 2
     best = yaml.safe_load((tmp_path / "optimization_results.yaml").read_text())
