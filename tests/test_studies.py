@@ -43,19 +43,27 @@ def test_a_study_continues_where_a_killed_sweep_stopped(tmp_path):
     assert _states(tmp_path) == ["COMPLETE", "COMPLETE", "FAIL", "COMPLETE"]  # the killed one marked, one run
     sweeps = sorted((tmp_path / "outputs" / "sweeps").iterdir())
     assert len(sweeps) == 2 and [p.name for p in sweeps[1].iterdir() if p.is_dir()] == ["0_ibvs_td3_seed0"]
+    # the continued sampler does not start its random suggestions over: no setting is tried twice
+    done = [t for t in _study(tmp_path).get_trials() if t.state == TrialState.COMPLETE]
+    assert len({tuple(sorted(t.params.items())) for t in done}) == len(done) == 3
 
-    proc = _sweep(tmp_path, 3)  # finished: nothing runs, the results are written again
+    proc = _sweep(tmp_path, 4)  # the killed trial is not spent budget on a later launch either
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert "3 of 3 trials done, 0 to run" in proc.stdout + proc.stderr
-    assert len(_states(tmp_path)) == 4
+    assert "3 of 4 trials done, 1 to run" in proc.stdout + proc.stderr
+    proc = _sweep(tmp_path, 4)  # finished: nothing runs, the results are written again
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "4 of 4 trials done, 0 to run" in proc.stdout + proc.stderr
+    assert len(_states(tmp_path)) == 5
+    done = [t for t in _study(tmp_path).get_trials() if t.state == TrialState.COMPLETE]
+    assert len({tuple(sorted(t.params.items())) for t in done}) == len(done) == 4
     last = sorted((tmp_path / "outputs" / "sweeps").iterdir())[-1]
     best = _study(tmp_path).best_trial
     assert f"best_value: {best.value}" in (last / "optimization_results.yaml").read_text()
 
-    proc = _sweep(tmp_path, 4, "collector.frames_per_batch=800")  # another budget: not the same study
+    proc = _sweep(tmp_path, 5, "collector.frames_per_batch=800")  # another budget: not the same study
     assert proc.returncode == 2
     assert "error: hydra.sweeper.study_name: study 'tune_td3_ideal'" in proc.stderr
-    assert len(_states(tmp_path)) == 4
+    assert len(_states(tmp_path)) == 5
 
 
 def test_two_sweeps_never_write_one_study(tmp_path):

@@ -11,14 +11,18 @@ made (``on_multirun_start``), with an RDB storage (``hydra.sweeper.storage``, fo
 * refuses to continue a study with other overrides than those it was started with (kept in the study's user
   attribute ``overrides``; an error naming ``hydra.sweeper.study_name``): trials of another frame budget or preset
   are not comparable (``progress`` and ``logger``, which change no number, are left out of the comparison);
-* marks the trials left ``RUNNING`` by a killed sweep as ``FAIL``: they never reported, and they run again;
+* marks the trials left ``RUNNING`` by a killed sweep as ``FAIL`` (with the system attribute ``KILLED``): they
+  never reported, and they run again;
 * makes ``n_trials`` the study's total: the sweep runs only the trials the study still lacks (complete, pruned
-  and failed trials count as spent budget). Rerunning the same command continues a killed sweep; rerunning a
-  finished one runs no trial and writes its ``optimization_results.yaml`` again.
+  and failed trials count as spent budget, killed ones do not). Rerunning the same command continues a killed
+  sweep; rerunning a finished one runs no trial and writes its ``optimization_results.yaml`` again;
+* seeds the continued study's sampler with ``hydra.sweeper.sampler.seed`` plus the number of trials the study
+  already holds. Re-seeded with the seed alone, the sampler would draw its random start-up suggestions again from
+  the beginning and repeat the trials already run (deterministic training then scores them identically: budget
+  spent twice on one setting). The suggestions are reproducible per launch (the seed and the study's history fix
+  them), not those an uninterrupted sweep would have made.
 
-A continued study's sampler is seeded again (``hydra.sweeper.sampler.seed``), so its remaining suggestions are not
-those an uninterrupted sweep would have made: reproducible per launch, not across an interruption. Each launch
-writes its own sweep directory (``hydra.sweep.dir``), whose job directories start again at 0.
+Each launch writes its own sweep directory (``hydra.sweep.dir``), whose job directories start again at 0.
 """
 from __future__ import annotations
 
@@ -37,6 +41,7 @@ log = logging.getLogger(__name__)
 
 SQLITE = "sqlite:///"
 OVERRIDES = "overrides"  # the study's user attribute: the task overrides it was started with
+KILLED = "tracking_rl:killed"  # a trial's system attribute: left running by a killed sweep, so not spent budget
 #: overrides that change how a run looks, not what it computes: a study continues whatever they are
 COSMETIC = ("progress", "logger", "logger.backend")
 
@@ -49,17 +54,19 @@ def sqlite_path(storage: str) -> Path | None:
 
 
 def spent_trials(study) -> int:
-    """The trials of ``study`` that finished (complete, pruned or failed), after marking those left running by a
-    killed sweep as failed."""
+    """The trials of ``study`` that finished (complete, pruned or failed, but not killed), after marking those
+    left running by a killed sweep as failed and killed."""
     from optuna.trial import TrialState  # lazy: optuna is the optional `sweep` extra
 
     spent = 0
     for trial in study.get_trials(deepcopy=False):
         if trial.state == TrialState.RUNNING:
+            study._storage.set_trial_system_attr(trial._trial_id, KILLED, True)  # before: a finished trial is frozen
             study._storage.set_trial_state(trial._trial_id, TrialState.FAIL)  # never reported: runs again
             log.warning("study %s: trial %d was left running by a killed sweep; marked failed", study.study_name,
                         trial.number)
-        elif trial.state in (TrialState.COMPLETE, TrialState.PRUNED, TrialState.FAIL):
+        elif trial.state in (TrialState.COMPLETE, TrialState.PRUNED, TrialState.FAIL) and \
+                not trial.system_attrs.get(KILLED):
             spent += 1
     return spent
 
@@ -122,8 +129,11 @@ class ResumeStudy(Callback):
         spent = spent_trials(study)
         left = max(0, total - spent)
         log.info("study %s: %d of %d trials done, %d to run", name, min(spent, total), total, left)
+        held = len(study.get_trials(deepcopy=False))
         with open_dict(sweeper):
             sweeper.n_trials = left
+            if held and sweeper.get("sampler") is not None and sweeper.sampler.get("seed") is not None:
+                sweeper.sampler.seed = int(sweeper.sampler.seed) + held  # no repeat of the start-up trials
         # the sweeper writes optimization_results.yaml there even when it launches nothing
         Path(config.hydra.sweep.dir).mkdir(parents=True, exist_ok=True)
 
