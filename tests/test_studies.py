@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import optuna
+import pytest
 from optuna.trial import TrialState
 
 from tracking_rl.core.rundir import RunLock
@@ -74,3 +75,47 @@ def test_two_sweeps_never_write_one_study(tmp_path):
     assert "error: hydra.sweeper.storage: study 'tune_td3_ideal'" in proc.stderr
     assert "is being run by another sweep" in proc.stderr
     assert not (studies / f"{STUDY}.db").exists() or not _states(tmp_path)
+
+
+@pytest.mark.filterwarnings("ignore::optuna.exceptions.ExperimentalWarning")  # create_trial / add_trial
+def test_export_writes_the_best_trial_as_a_tuned_config(tmp_path, capsys):
+    from omegaconf import OmegaConf
+    from optuna.distributions import CategoricalDistribution, UniformDistribution
+
+    from tracking_rl.experiment.studies import main
+
+    storage = f"sqlite:///{tmp_path}/s.db"
+    study = optuna.create_study(study_name="tune_x_ideal", storage=storage, direction="maximize")
+    study.set_user_attr("overrides", ["experiment=tune_x"])
+    dists = {"algo.gamma": CategoricalDistribution([0.9, 0.99]), "buffer.alpha": UniformDistribution(0.3, 0.9)}
+    for value, gamma, alpha in [(1.0, 0.9, 0.4), (3.5, 0.99, 0.7), (2.0, 0.9, 0.5)]:
+        study.add_trial(optuna.trial.create_trial(params={"algo.gamma": gamma, "buffer.alpha": alpha},
+                                                  distributions=dists, value=value))
+    out = tmp_path / "x_ideal.yaml"
+    assert main([storage, "--out", str(out)]) == 0
+    cfg = OmegaConf.load(out)
+    assert cfg.tuned == "tune_x_ideal/trial_1" and cfg.algo.gamma == 0.99 and cfg.buffer.alpha == 0.7
+    assert out.read_text().startswith("# @package _global_\n") and "experiment=tune_x" in out.read_text()
+
+    before = out.read_text()
+    assert main([storage, "--out", str(out)]) == 2  # never replaced
+    assert "--out:" in capsys.readouterr().err and out.read_text() == before
+    assert main([storage, "--study", "nope"]) == 2
+    assert "--study: expected one of the studies" in capsys.readouterr().err
+    assert main([f"sqlite:///{tmp_path}/missing.db"]) == 2
+    assert "expected an existing study database" in capsys.readouterr().err
+
+
+def test_shipped_tuned_configs_are_their_studies_best_trials(capsys, monkeypatch):
+    """Each conf/tuned/<algo>_<preset>.yaml is, byte for byte, what exporting its committed study prints today."""
+    from tracking_rl.experiment.studies import main
+
+    root = Path(__file__).resolve().parents[1]
+    monkeypatch.chdir(root)  # the files name their storage relative to the repository, as the tune_* configs do
+    shipped = sorted(Path("conf/tuned").glob("*.yaml"))
+    assert shipped, "no tuned config shipped"
+    for path in shipped:
+        db = Path("outputs/studies") / f"tune_{path.stem}.db"
+        assert db.is_file(), f"{path.name}: its study {db} is not committed"
+        assert main([f"sqlite:///{db}"]) == 0
+        assert capsys.readouterr().out == path.read_text(), path.name

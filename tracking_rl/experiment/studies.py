@@ -141,3 +141,63 @@ class ResumeStudy(Callback):
         if self.lock is not None:
             self.lock.release()
             self.lock = None
+
+
+def tuned_yaml(study, storage: str) -> str:
+    """``conf/tuned/<algo>_<preset>.yaml`` from ``study``'s best trial: its parameters as a ``# @package _global_``
+    config, and ``tuned:`` naming the study and the trial (the reports' ``tuned`` column)."""
+    from optuna.trial import TrialState
+    from omegaconf import OmegaConf
+
+    done = [t for t in study.get_trials(deepcopy=False) if t.state == TrialState.COMPLETE]
+    if not done:
+        raise ConfigError(f"{storage}: study {study.study_name!r} has no complete trial to export")
+    best = study.best_trial
+    tree = OmegaConf.create({"tuned": f"{study.study_name}/trial_{best.number}"})
+    for key, value in sorted(best.params.items()):
+        OmegaConf.update(tree, key, value, force_add=True)
+    head = (f"# @package _global_\n"
+            f"# The best of the {len(done)} complete trials of study {study.study_name} ({storage}): trial "
+            f"{best.number}, {study.direction.name.lower()}d objective {best.value:.6g} on the validation episodes.\n"
+            f"# The study's overrides: {' '.join(study.user_attrs.get(OVERRIDES, [])) or '(not recorded)'}\n"
+            f"# Written by: python -m tracking_rl.experiment.studies {storage} --out <this file>\n")
+    return head + OmegaConf.to_yaml(tree)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m tracking_rl.experiment.studies STORAGE [--study NAME] [--out FILE]``: the study's best trial as
+    a ``conf/tuned/`` file, printed or written to a new FILE (an existing one is never replaced)."""
+    import argparse
+
+    import optuna
+
+    from tracking_rl.core import atomic
+
+    parser = argparse.ArgumentParser(prog="python -m tracking_rl.experiment.studies", description=main.__doc__)
+    parser.add_argument("storage", help="the study's RDB URL, e.g. sqlite:///outputs/studies/tune_td3_realistic.db")
+    parser.add_argument("--study", help="the study's name (default: the database's only study)")
+    parser.add_argument("--out", type=Path, help="write the config here (a new file) instead of printing it")
+    args = parser.parse_args(argv)
+    try:
+        db = sqlite_path(args.storage)
+        if db is not None and not db.is_file():
+            raise ConfigError(f"{args.storage}: expected an existing study database, got no file {db}")
+        names = [s.study_name for s in optuna.get_all_study_summaries(args.storage)]
+        name = args.study or (names[0] if len(names) == 1 else None)
+        if name not in names:
+            raise ConfigError(f"--study: expected one of the studies in {args.storage}, {names}, got {args.study!r}")
+        text = tuned_yaml(optuna.load_study(study_name=name, storage=args.storage), args.storage)
+        if args.out is None:
+            print(text, end="")
+        elif args.out.exists():
+            raise ConfigError(f"--out: {args.out} exists; it is never replaced (delete it first, or name another)")
+        else:
+            atomic.write_text(args.out, text)
+    except ConfigError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
