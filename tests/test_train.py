@@ -1,6 +1,7 @@
 """End-to-end runs of the training and evaluation apps on tiny configs."""
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -142,3 +143,29 @@ def test_missing_checkpoint_names_the_path(tmp_path):
     bad.write_text("not a checkpoint")
     proc = run_app("tracking_rl.evaluate", f"checkpoint={bad}", f"hydra.run.dir={tmp_path}", check=False)
     assert proc.returncode != 0 and f"checkpoint: {bad} is not a readable torch checkpoint" in proc.stderr
+
+
+def test_a_sweep_continued_with_resume_runs_only_what_it_lacks(tmp_path):
+    """`-m ... hydra.sweep.dir=D resume=true`: a finished job is left as it is, a job killed after its last
+    checkpoint is finished, a job that never started starts; each ends as an uninterrupted sweep's would."""
+    sweep = ["-m", *TINY, "algo=dqn", "seed=0,1,2", f"hydra.sweep.dir={tmp_path}"]
+    run_app("tracking_rl.train", *sweep)
+    jobs = sorted(p for p in tmp_path.iterdir() if p.is_dir())
+    assert [p.name for p in jobs] == ["0_ibvs_dqn_seed0", "1_ibvs_dqn_seed1", "2_ibvs_dqn_seed2"]
+    before = [(p / "eval.json").read_text() for p in jobs]
+    assert len(set(before)) == 3
+    finished_at = (jobs[0] / "eval.json").stat().st_mtime_ns
+    (jobs[1] / "eval.json").unlink()          # killed after its last checkpoint, before the evaluation
+    shutil.rmtree(jobs[2])                    # never started
+
+    proc = run_app("tracking_rl.train", *sweep, "resume=true")
+    logs = proc.stdout + proc.stderr
+    assert f"{jobs[0]} finished its 400 frames and holds eval.json; nothing to do" in logs
+    assert f"{jobs[2]} holds no run yet (a job of the sweep that never started); starting it" in logs
+    assert [(p / "eval.json").read_text() for p in jobs] == before
+    assert (jobs[0] / "eval.json").stat().st_mtime_ns == finished_at  # not rewritten
+
+    # a single run stays strict: resume=true where there is nothing to resume is an error
+    single = run_app("tracking_rl.train", *TINY, "algo=dqn", f"hydra.run.dir={tmp_path / 'none'}", "resume=true",
+                     check=False)
+    assert single.returncode != 0 and "has no checkpoint to resume" in single.stderr

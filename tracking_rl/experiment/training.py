@@ -49,8 +49,21 @@ def train(cfg: DictConfig, out: Path) -> dict:
     (``tracking_rl.core.rundir.open_run``: a lock, and no overwriting of a run without ``resume`` or ``overwrite``)."""
     validate(cfg)
     out = Path(out)
-    with open_run(out, cfg, resume=bool(cfg.resume), overwrite=bool(cfg.get("overwrite", False)), write_config=False):
-        return _train(cfg, out)
+    resume = bool(cfg.resume)
+    with open_run(out, cfg, resume=resume, overwrite=bool(cfg.get("overwrite", False)), write_config=False):
+        if resume and in_sweep() and not existing_outputs(out, TRAIN_OUTPUTS):
+            # a sweep continued with resume=true: its jobs that never started start (a single run stays an error)
+            log.info("resume=true: %s holds no run yet (a job of the sweep that never started); starting it", out)
+            resume = False
+        return _train(cfg, out, resume=resume)
+
+
+def in_sweep() -> bool:
+    """Whether this process runs a job of a Hydra multirun (``-m``)."""
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    return HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN
 
 
 def resume_conflicts(saved: dict, current: dict, prefix: str = "") -> list[str]:
@@ -94,9 +107,15 @@ def load_for_resume(last: Path, cfg: DictConfig, out: Path) -> dict:
     return resumed
 
 
-def _train(cfg: DictConfig, out: Path) -> dict:
+def _train(cfg: DictConfig, out: Path, resume: bool) -> dict:
     last = out / "checkpoints" / "last.pt"
-    resumed = load_for_resume(last, cfg, out) if cfg.resume else None
+    resumed = load_for_resume(last, cfg, out) if resume else None
+    if resumed is not None and resumed["train"]["frames"] >= int(cfg.collector.total_frames) \
+            and (out / "eval.json").is_file():
+        # finished: the held-out evaluation would give the same eval.json (eval.* cannot change on a resume)
+        log.info("resume=true: %s finished its %d frames and holds eval.json; nothing to do", out,
+                 resumed["train"]["frames"])
+        return json.loads((out / "eval.json").read_text())
     write_hydra_files(out, cfg)
     torch.set_num_threads(int(cfg.threads))
     ckpt.seed_everything(int(cfg.seed))
@@ -193,11 +212,11 @@ def _train(cfg: DictConfig, out: Path) -> dict:
     results, traces = task.evaluate(agent.actor)
     results["train_frames"] = state["frames"]
     results["selected_frames"] = selected
-    atomic.write_json(out / "eval.json", results)
     task.plots(traces, out, title=cfg.algo.name)
     write_videos(task, traces, out)
     plot_returns(state["episode_frames"], state["episode_returns"], out / "returns.png",
                  title=f"{cfg.task.name} / {cfg.algo.name}: return per training episode")
+    atomic.write_json(out / "eval.json", results)  # last: a run with eval.json is complete (resume=true skips it)
     log.info("eval: %s", json.dumps(results))
     return results
 
