@@ -95,12 +95,20 @@ def validate(cfg: DictConfig) -> None:
     C.need(bool(cfg.objective), "objective", "an eval.json key for sweepers to optimise", cfg.objective)
     if cfg.policy is not None:
         C.choice(cfg, "policy", S.SCRIPTED_POLICIES + S.CLASSICAL_POLICIES)
+    built = []
+
+    def task():
+        """The task, built once, when a check first needs it (after the checks that name simpler keys)."""
+        if not built:
+            built.append(make_task(cfg))
+        return built[0]
+
     _controller(cfg)
     _collector(cfg)
-    _eval(cfg)
+    _eval(cfg, task)
     _optim(cfg)
-    _sensing(cfg)
-    make_task(cfg).check()  # the task's own keys (tracking_rl/tasks/<task>.py)
+    _sensing(cfg, task)
+    task().check()  # the task's own keys (tracking_rl/tasks/<task>.py)
     agent_class(cfg.algo).check(cfg)  # the family's (tracking_rl/agents/value.py | actor_critic.py)
     _buffer(cfg)
     _perception(cfg)
@@ -122,7 +130,7 @@ def _collector(cfg) -> None:
               "learned)" if key == "learning_starts" else f"at most collector.total_frames={total}", c[key])
 
 
-def _sensing(cfg) -> None:
+def _sensing(cfg, task) -> None:
     C.need(isinstance(cfg.sensing.latency, int) and cfg.sensing.latency >= 0, "sensing.latency",
            "an integer >= 0 (frames)", cfg.sensing.latency)
     C.in_unit(cfg, "sensing.dropout.p_enter", "sensing.dropout.p_exit", "sensing.dropout.miss_bad",
@@ -131,7 +139,7 @@ def _sensing(cfg) -> None:
     d = cfg.sensing.dropout
     C.need(d.p_enter == 0 or d.p_exit > 0, "sensing.dropout.p_exit",
            "a probability in (0, 1] when p_enter > 0 (else the channel never leaves the bad state)", d.p_exit)
-    if not make_task(cfg).uses_sensing:
+    if not task().uses_sensing:
         given = OmegaConf.to_container(cfg.sensing, resolve=True)
         default = OmegaConf.to_container(OmegaConf.structured(S.SensingConfig))
         for key in (k for k in default if given[k] != default[k]):
@@ -152,15 +160,15 @@ def _optim(cfg) -> None:
                           f"found none ({str(err).splitlines()[0][:200]}); install one or set optim.compile=false") from err
 
 
-def _eval(cfg) -> None:
+def _eval(cfg, task) -> None:
     C.choice(cfg, "eval.select", S.SELECT)
     C.greater_zero(cfg, "eval.converge_threshold")
     C.at_least_zero(cfg, "eval.converge_hold_s")
     C.in_unit(cfg, "eval.visible_threshold")
-    _video(cfg)
+    _video(cfg, task)
 
 
-def _video(cfg) -> None:
+def _video(cfg, task) -> None:
     """``eval.video`` (the first N held-out episodes) and the ``video.*`` keys."""
     n = cfg.eval.get("video", 0)
     if OmegaConf.select(cfg, "data", default=None) is None:
@@ -177,7 +185,7 @@ def _video(cfg) -> None:
     fps = cfg.video.fps
     C.need(fps is None or (isinstance(fps, (int, float)) and fps > 0), "video.fps", "null (real time) or > 0", fps)
     if n or every:
-        C.need(make_task(cfg).writes_videos, "eval.video" if n else "logger.video_every_frames",
+        C.need(task().writes_videos, "eval.video" if n else "logger.video_every_frames",
                f"0: task={cfg.task.name} writes no videos (ibvs, occlusion and mot do)", n or every)
         from tracking_rl.viz.video import check_codec  # lazy: PyAV loads only when videos are asked for
 
