@@ -95,6 +95,9 @@ def validate(cfg: DictConfig) -> None:
     C.need(bool(cfg.objective), "objective", "an eval.json key for sweepers to optimise", cfg.objective)
     if cfg.policy is not None:
         C.choice(cfg, "policy", S.SCRIPTED_POLICIES + S.CLASSICAL_POLICIES)
+    if cfg.get("ablation") is not None:  # ablate=NAME switches off a disturbance only a difficulty preset has
+        C.need(cfg.preset != "ideal", "ablate", "a preset with disturbances to switch off (preset=realistic or "
+               f"hard); preset=ideal has none, so ablate={cfg.ablation} would change nothing", cfg.preset)
     built = []
 
     def task():
