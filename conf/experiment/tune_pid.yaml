@@ -18,7 +18,7 @@ hydra:
     direction: maximize
     study_name: tune_pid
     storage: null
-    n_trials: 12               # issue 14's budget for each method: 12 trials (tune_td3 still ships 20)
+    n_trials: 12               # issue 14's budget for each method, the agents' tune_* studies included
     n_jobs: 1
     sampler:
       seed: 0

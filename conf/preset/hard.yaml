@@ -18,10 +18,10 @@ sensing:
     p_exit: 0.2
 controller:  # tuned on this preset's validation episodes (12 Optuna trials each)
   ibvs:
-    # python -m tracking_rl.evaluate -m experiment=tune_ibvs preset=hard  -> validation mean_return -4.97
+    # python -m tracking_rl.evaluate -m experiment=tune_ibvs preset=hard  -> validation mean_return 23.86 (retuned after the target stops: the same trial wins)
     gain: 0.329
   pid:
-    # python -m tracking_rl.evaluate -m experiment=tune_pid preset=hard  -> validation mean_return -84.74
+    # python -m tracking_rl.evaluate -m experiment=tune_pid preset=hard  -> validation mean_return -58.49 (retuned after the target stops: the same trial wins)
     x: {kp: 0.0104, ki: 0.119, kd: 0.149}
     'y': {kp: 0.0104, ki: 0.119, kd: 0.149}
     z: {kp: 0.813, ki: 0.0, kd: 0.0}
