@@ -83,6 +83,8 @@ EXTRA_BUDGETS: dict[str, list[str]] = {
     "experiment=tune_td3": ["hydra.sweeper.n_trials=2"],
     "experiment=tune_pid": ["hydra.sweeper.n_trials=2"],
     "experiment=tune_ibvs": ["hydra.sweeper.n_trials=2"],
+    # the artefact run is finished, and resuming a finished run does nothing: extend it, so the resume trains on
+    "resume=true": ["collector.total_frames=480"],
 }
 #: the task an app runs when the command names none (its config's default)
 DEFAULT_TASK = {"tracking_rl.mot_evaluate": "mot"}
