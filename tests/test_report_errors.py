@@ -56,3 +56,14 @@ def test_a_sweep_of_the_classical_laws_reports_one_row_per_law_and_their_error_c
     assert metrics[:3] == ["convergence_time_median_s", "converged_rate", "lost_rate"] and "control_effort" in metrics
     assert (sweep / "report_errors.png").stat().st_size > 10_000
     assert "report_errors.png" in (sweep / "report.html").read_text()
+
+    # report.reference: a text column keyed by a group label (what a source reports), never averaged
+    reference = {"key": "policy|algo.name", "title": "seed reports", "values": {"pid": "about 9 s"}}
+    rows, _ = write_report(sweep, ["preset", "policy|algo.name", "tuned"], None, reference)
+    md = (sweep / "report.md").read_text().splitlines()
+    assert md[0].endswith("| seed reports |") and md[2].endswith("| - |") and md[3].endswith("| about 9 s |")
+    with (sweep / "report.csv").open(newline="") as f:
+        assert [r["seed reports"] for r in csv.DictReader(f)] == ["-", "about 9 s"]
+    assert "<th>seed reports</th>" in (sweep / "report.html").read_text()
+    with pytest.raises(ValueError, match=r"report.reference.key: expected one of report.group_by"):
+        write_report(sweep, ["preset"], None, reference)

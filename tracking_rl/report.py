@@ -12,7 +12,7 @@ import logging
 from pathlib import Path
 
 import hydra
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 import tracking_rl.core.schema  # noqa: F401  (registers the config schema)
 from tracking_rl.core.errors import user_errors
@@ -28,7 +28,8 @@ def main(cfg: DictConfig) -> None:
         if not rep.dir:
             raise ValueError("report.dir: expected a run or sweep directory (report.dir=outputs/sweeps/<sweep>)")
         group_by = list(rep.group_by)
-        rows, metrics = write_report(Path(hydra.utils.to_absolute_path(rep.dir)), group_by, rep.metrics)
+        rows, metrics = write_report(Path(hydra.utils.to_absolute_path(rep.dir)), group_by, rep.metrics,
+                                     OmegaConf.to_container(rep.reference))
     log.info("\n%s", to_markdown(rows, group_by, metrics))
 
 

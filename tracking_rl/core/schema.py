@@ -159,6 +159,15 @@ class LogConfig:
 
 
 @dataclass
+class ReferenceConfig:
+    """report.reference: a column of what a source reports, by a group key's label (text, never computed with)."""
+
+    key: Optional[str] = None            # the report.group_by key whose labels the values are keyed by; null: no column
+    title: str = "reported"              # the column's heading
+    values: Dict[str, str] = field(default_factory=dict)   # label -> text; a label not listed shows "-"
+
+
+@dataclass
 class ReportConfig:
     """tracking_rl.report: tabulate a sweep."""
 
@@ -167,6 +176,7 @@ class ReportConfig:
     group_by: List[str] = _list("task.name", "algo.name", "algo.gamma", "buffer.kind")
     # the eval.json keys to tabulate; null: the runs' tasks' defaults (Task.report_metrics)
     metrics: Optional[List[str]] = None
+    reference: ReferenceConfig = field(default_factory=ReferenceConfig)
 
 
 # ---------------------------------------------------------------------------------------------------- task=

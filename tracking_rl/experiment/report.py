@@ -22,7 +22,7 @@ from urllib.parse import quote
 
 import yaml
 from hydra.experimental.callback import Callback
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 import tracking_rl.core.schema  # noqa: F401  (registers the config schema)
 from tracking_rl.core import atomic
@@ -92,18 +92,43 @@ def summarise(runs, group_by: list[str], metrics: list[str]) -> list[dict]:
     return rows
 
 
-def cells(row: dict, group_by: list[str], metrics: list[str]) -> list[str]:
-    """A row of the table as text: its group labels, run count, and ``mean ± std`` per metric (``-`` if none)."""
-    out = [str(row.get(k)) for k in group_by] + [str(row["runs"])]
-    for m in metrics:
-        out.append(f"{row[m + '_mean']:.3f} ± {row[m + '_std']:.3f}" if f"{m}_mean" in row else "-")
+NOTES = "notes"  # a row's text columns after the metrics ({title: text}: report.reference), never averaged
+
+
+def note_titles(rows: list[dict]) -> list[str]:
+    """The text columns of the table: every row's ``NOTES`` titles, in order of appearance."""
+    out: list[str] = []
+    for r in rows:
+        out += [t for t in r.get(NOTES, {}) if t not in out]
     return out
 
 
+def cells(row: dict, group_by: list[str], metrics: list[str], notes: list[str] = ()) -> list[str]:
+    """A row of the table as text: its group labels, run count, ``mean ± std`` per metric (``-`` if none), and
+    its ``notes`` columns."""
+    out = [str(row.get(k)) for k in group_by] + [str(row["runs"])]
+    for m in metrics:
+        out.append(f"{row[m + '_mean']:.3f} ± {row[m + '_std']:.3f}" if f"{m}_mean" in row else "-")
+    return out + [str(row.get(NOTES, {}).get(t, "-")) for t in notes]
+
+
+def add_reference(rows: list[dict], group_by: list[str], reference) -> None:
+    """``report.reference``: the column ``title`` holding ``values[label]`` of each row's ``key`` label."""
+    if not reference or reference.get("key") is None:
+        return
+    key = reference["key"]
+    if key not in group_by:
+        raise ValueError(f"report.reference.key: expected one of report.group_by {group_by}, got {key!r}")
+    values = dict(reference.get("values") or {})
+    for r in rows:
+        r.setdefault(NOTES, {})[str(reference.get("title") or "reported")] = values.get(str(r[key]), "-")
+
+
 def to_markdown(rows: list[dict], group_by: list[str], metrics: list[str]) -> str:
-    head = group_by + ["runs"] + metrics
+    notes = note_titles(rows)
+    head = group_by + ["runs"] + metrics + notes
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    lines += ["| " + " | ".join(cells(r, group_by, metrics)) + " |" for r in rows]
+    lines += ["| " + " | ".join(cells(r, group_by, metrics, notes)) + " |" for r in rows]
     return "\n".join(lines) + "\n"
 
 
@@ -117,10 +142,11 @@ def default_metrics(runs) -> list[str]:
     return out
 
 
-def write_report(root: Path, group_by: list[str], metrics: list[str] | None) -> tuple[list[dict], list[str]]:
+def write_report(root: Path, group_by: list[str], metrics: list[str] | None,
+                 reference=None) -> tuple[list[dict], list[str]]:
     """Write ``report.csv``, ``report.md``, ``report.png`` and ``report.html`` of the runs under ``root`` (a sweep,
     or one run directory: a group of one); returns the rows and the metrics tabulated (``metrics``, or
-    :func:`default_metrics` when it is ``None``)."""
+    :func:`default_metrics` when it is ``None``). ``reference`` (``report.reference``) adds a text column."""
     if not root.is_dir():
         raise FileNotFoundError(f"report.dir: no directory at {root}")
     runs = collect(root)
@@ -128,15 +154,17 @@ def write_report(root: Path, group_by: list[str], metrics: list[str] | None) -> 
         raise FileNotFoundError(f"report.dir: no eval.json under {root}")
     metrics = default_metrics(runs) if metrics is None else list(metrics)
     rows = summarise(runs, group_by, metrics)
+    add_reference(rows, group_by, reference)
 
     with RunLock(root, REPORT_LOCK):  # one report writer at a time (a sweep's callback, a user's report)
         with atomic.writing(root / "report.csv") as tmp, tmp.open("w", newline="") as f:
+            flat = [{**{k: v for k, v in r.items() if k != NOTES}, **r.get(NOTES, {})} for r in rows]
             cols: list[str] = []
-            for r in rows:
+            for r in flat:
                 cols += [k for k in r if k not in cols]
             w = csv.DictWriter(f, fieldnames=cols)
             w.writeheader()
-            w.writerows(rows)
+            w.writerows(flat)
         atomic.write_text(root / "report.md", to_markdown(rows, group_by, metrics))
         plot_report(rows, group_by, metrics, root / "report.png")
         groups: dict[tuple, list[Path]] = {}
@@ -255,7 +283,8 @@ def to_html(root: Path, rows: list[dict], group_by: list[str], metrics: list[str
         config = conf.read_text() if conf.is_file() else "(no .hydra/config.yaml)"
         parts += ["<h2>Config</h2>", f"<pre>{esc(config)}</pre>"]
     else:
-        parts += [table(group_by + ["runs"] + metrics, [cells(r, group_by, metrics) for r in rows])]
+        notes = note_titles(rows)
+        parts += [table(group_by + ["runs"] + metrics + notes, [cells(r, group_by, metrics, notes) for r in rows])]
         parts += media([p for p in (root / "report.png", root / "report_errors.png") if p.is_file()], [])
         for r, group in zip(rows, runs):
             video = next((v for run in group for v in _videos(run)), None)
@@ -298,5 +327,6 @@ class ReportCallback(Callback):
     def on_multirun_end(self, config: DictConfig, **kwargs) -> None:
         root = Path(config.hydra.sweep.dir)
         group_by = list(config.report.group_by)
-        rows, metrics = write_report(root, group_by, config.report.metrics)
+        rows, metrics = write_report(root, group_by, config.report.metrics,
+                                     OmegaConf.to_container(config.report.reference))
         log.info("report of %s:\n%s", root, to_markdown(rows, group_by, metrics))
