@@ -26,14 +26,16 @@ Each launch writes its own sweep directory (``hydra.sweep.dir``), whose job dire
 """
 from __future__ import annotations
 
+import argparse
 import logging
 import sys
 from pathlib import Path
 from typing import Any
 
 from hydra.experimental.callback import Callback
-from omegaconf import DictConfig, open_dict
+from omegaconf import DictConfig, OmegaConf, open_dict
 
+from tracking_rl.core import atomic
 from tracking_rl.core.config import ConfigError
 from tracking_rl.core.rundir import RunDirInUse, RunLock
 
@@ -146,8 +148,7 @@ class ResumeStudy(Callback):
 def tuned_yaml(study, storage: str) -> str:
     """``conf/tuned/<algo>_<preset>.yaml`` from ``study``'s best trial: its parameters as a ``# @package _global_``
     config, and ``tuned:`` naming the study and the trial (the reports' ``tuned`` column)."""
-    from optuna.trial import TrialState
-    from omegaconf import OmegaConf
+    from optuna.trial import TrialState  # lazy: optuna is the optional `sweep` extra
 
     done = [t for t in study.get_trials(deepcopy=False) if t.state == TrialState.COMPLETE]
     if not done:
@@ -167,11 +168,7 @@ def tuned_yaml(study, storage: str) -> str:
 def main(argv: list[str] | None = None) -> int:
     """``python -m tracking_rl.experiment.studies STORAGE [--study NAME] [--out FILE]``: the study's best trial as
     a ``conf/tuned/`` file, printed or written to a new FILE (an existing one is never replaced)."""
-    import argparse
-
-    import optuna
-
-    from tracking_rl.core import atomic
+    import optuna  # lazy: optuna is the optional `sweep` extra
 
     parser = argparse.ArgumentParser(prog="python -m tracking_rl.experiment.studies", description=main.__doc__)
     parser.add_argument("storage", help="the study's RDB URL, e.g. sqlite:///outputs/studies/tune_td3_realistic.db")

@@ -16,6 +16,8 @@ import math
 from pathlib import Path
 
 import torch
+from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 from torchrl.collectors import Collector
 from tqdm import tqdm
@@ -60,9 +62,6 @@ def train(cfg: DictConfig, out: Path) -> dict:
 
 def in_sweep() -> bool:
     """Whether this process runs a job of a Hydra multirun (``-m``)."""
-    from hydra.core.hydra_config import HydraConfig
-    from hydra.types import RunMode
-
     return HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN
 
 
