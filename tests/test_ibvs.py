@@ -93,3 +93,39 @@ def test_losing_the_target_gives_minus_100_and_terminates():
         td = nxt
     assert nxt["terminated"].item() and nxt["reward"].item() == -100.0
     assert not target_lost(nxt["truth", "centre"][:, 0], 640, 480).logical_not().item()
+
+
+
+@pytest.mark.parametrize("preset,latency", [("ideal", 0), ("ideal", 2), ("realistic", 1)])
+def test_state_command_appends_the_applied_command_over_the_action_bounds(compose, preset, latency):
+    """task.state_command: the observation ends with the command the step applied (the one issued k steps earlier
+    under env.uav.action_latency = k), in the agent's [-1, 1] units; zero after a reset and before the first
+    applied command."""
+    from tracking_rl.tasks import make_env
+
+    cfg = compose("task=ibvs", f"preset={preset}", "task.state_command=true", f"env.uav.action_latency={latency}")
+    env = make_env(cfg, num_envs=2, seed=0)
+    first = 8 if preset == "realistic" else 6  # eq. 8, then roll and pitch on realistic (task.state_attitude)
+    td = env.reset()
+    assert td["observation"].shape == (2, first + 3)
+    assert torch.equal(td["observation"][:, first:], torch.zeros(2, 3))
+    issued = [torch.tensor([[0.5, -0.25, 0.1], [-1.0, 1.0, -0.5]]) * (k + 1) / 4 for k in range(4)]
+    for k, action in enumerate(issued):
+        td = env.step(td.set("action", action))["next"]
+        head = [td["ibvs", "error"], td["ibvs", "rate"]] + ([td["sensing", "attitude"][:, :2]] if first == 8 else [])
+        assert torch.equal(td["observation"][:, :first], torch.cat(head, -1))
+        expected = issued[k - latency] if k >= latency else torch.zeros(2, 3)
+        torch.testing.assert_close(td["observation"][:, first:], expected, rtol=0, atol=1e-6)
+
+
+def test_state_command_lengthens_the_occlusion_state_by_three(compose):
+    from tracking_rl.tasks import make_env
+
+    obs = {}
+    for on in (False, True):
+        env = make_env(compose("task=occlusion", "scene=occluders", f"task.state_command={on}"), num_envs=1, seed=0)
+        obs[on] = env.reset()["observation"]
+        assert env.observation_spec["observation"].shape == obs[on].shape
+    assert obs[True].shape[-1] == obs[False].shape[-1] + 3 and obs[False].shape[-1] > 6
+    assert torch.equal(obs[True][:, :6], obs[False][:, :6]) and torch.equal(obs[True][:, 6:9], torch.zeros(1, 3))
+    torch.testing.assert_close(obs[True][:, 9:], obs[False][:, 6:])

@@ -203,6 +203,9 @@ class IBVSTask:
     # the observation also holds the attitude estimate's roll and pitch ([8] instead of eq. 8's [6]): on a body
     # camera the agent's counterpart of the ibvs law's de-rotation (on in preset=realistic|hard)
     state_attitude: bool = False
+    # and then the velocity command the last step applied, over the action bounds (3 more entries): what the
+    # autopilot is still executing under an attitude lag and latency, which the errors alone do not say
+    state_command: bool = False
     reward: IBVSReward = field(default_factory=IBVSReward)
 
 

@@ -91,6 +91,7 @@ ADDED_KEYS = (
                      "attitude_noise_deg": 0.0, "attitude_bias_deg": 0.0}),
     ("", "preset", "ideal"),
     ("task", "state_attitude", False, ("ibvs", "occlusion")),
+    ("task", "state_command", False, ("ibvs", "occlusion")),
     ("eval", "video", 0),
     ("", "video", {"codec": "vp8", "fps": None, "inset": True}),
     ("logger", "video_every_frames", 0),

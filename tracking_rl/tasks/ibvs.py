@@ -76,13 +76,20 @@ class IBVSTask(Task):
         stages = perception_transforms(cfg.perception, base)
         stages += sensing_transforms(cfg.sensing)  # burst dropouts, then latency (tracking_rl/transforms/sensing.py)
         stages.append(IBVSStateTransform(cam.width, cam.height, base.cfg.dt, desired_area_frac=task.desired_area_frac,
-                                          attitude=bool(task.state_attitude)))
+                                          attitude=bool(task.state_attitude), command_scale=self.command_scale(base)))
         stages.append(IBVSRewardTransform(cam.width, cam.height, base.cfg.uav.v_max_xy, lost_reward=task.lost_reward,
                                           **task.reward))
         stages += self.extra_stages(base)
         stages.append(self.action_adapter(task.action_levels))
         stages += [RewardSum(), InitTracker()]  # InitTracker: the OU exploration noise resets on is_init
         return TransformedEnv(base, Compose(*stages))
+
+    def command_scale(self, base: UAVTrackingEnv) -> tuple[float, float, float] | None:
+        """The action bounds that normalise the applied command in the observation (``task.state_command``)."""
+        if not self.cfg.task.state_command:
+            return None
+        uav = base.cfg.uav
+        return (uav.v_max_xy, uav.v_max_xy, uav.v_max_z)
 
     def extra_stages(self, base: UAVTrackingEnv) -> list:
         """Stages after the IBVS state and reward, before the action adapter (none here)."""

@@ -16,6 +16,12 @@ from tracking_rl.transforms.base import ChainTransform
 from tracking_rl.transforms.detections import ensure_group
 
 ATTITUDE = ("sensing", "attitude")  # roll, pitch, yaw estimate (tracking_rl.transforms.sensing)
+COMMAND = ("uav", "command")  # the velocity command the step applied, m/s (envs.uav_env)
+
+
+def state_dim(attitude: bool = False, command: bool = False) -> int:
+    """Length of the IBVS observation: eq. 8's 6, then roll and pitch (2), then the applied command (3)."""
+    return 6 + 2 * bool(attitude) + 3 * bool(command)
 
 
 def select_target(confidence: torch.Tensor, labels: torch.Tensor, valid: torch.Tensor, target_class: int):
@@ -57,22 +63,38 @@ class IBVSStateTransform(ChainTransform):
     of the attitude estimate ``("sensing", "attitude")`` in radians, of the frame the detections come from. On a
     body-fixed camera the image moves with the airframe's tilt; with it an agent can tell its own motion from the
     target's, the information the ``ibvs`` law's de-rotation uses (``controller.ibvs.derotate``).
+
+    With ``command_scale=(v_xy, v_xy, v_z)`` (``task.state_command``) three more entries follow: the velocity
+    command the last step applied, ``("uav", "command")``, divided by the action bounds (so in ``[-1, 1]``; zero
+    after a reset). Under an attitude lag, latency and wind the errors alone are not a Markov state; the command the
+    autopilot is still executing is what the controller itself knows (it issued it), and a PID carries the like in
+    its integral.
     """
 
     def __init__(self, width: int, height: int, dt: float, desired_area_frac: float = 0.02, target_class: int = 0,
-                 attitude: bool = False):
+                 attitude: bool = False, command_scale: tuple[float, float, float] | None = None):
         in_keys = [("detections", "fused_boxes")] + ([ATTITUDE] if attitude else [])
+        in_keys += [COMMAND] if command_scale is not None else []
         super().__init__(in_keys=in_keys, out_keys=["observation"])
         self.attitude = bool(attitude)
+        if command_scale is not None:
+            command_scale = tuple(float(v) for v in command_scale)
+            if len(command_scale) != 3 or min(command_scale) <= 0:
+                raise ValueError(f"command_scale: expected three action bounds > 0 (v_xy, v_xy, v_z), got {command_scale}")
+        self.command_scale = command_scale
         if not 0 < desired_area_frac < 1:
             raise ValueError(f"task.desired_area_frac: expected a fraction of the image in (0, 1), got {desired_area_frac}")
         self.width, self.height, self.dt = width, height, dt
         self.desired_area = desired_area_frac * width * height
         self.target_class = target_class
 
+    @property
+    def obs_dim(self) -> int:
+        return state_dim(self.attitude, self.command_scale is not None)
+
     def transform_observation_spec(self, observation_spec):
         b, dev = observation_spec.shape, observation_spec.device
-        observation_spec["observation"] = Unbounded(shape=(*b, 8 if self.attitude else 6), device=dev)
+        observation_spec["observation"] = Unbounded(shape=(*b, self.obs_dim), device=dev)
         group = ensure_group(observation_spec, "ibvs")
         group["error"] = Unbounded(shape=(*b, 3), device=dev)
         group["rate"] = Unbounded(shape=(*b, 3), device=dev)
@@ -99,5 +121,7 @@ class IBVSStateTransform(ChainTransform):
         td.set(("ibvs", "found"), f)
         td.set(("ibvs", "box"), box)
         parts = [error, rate] + ([td.get(ATTITUDE)[..., :2].to(error)] if self.attitude else [])
+        if self.command_scale is not None:
+            parts.append(td.get(COMMAND).to(error) / error.new_tensor(self.command_scale))
         td.set("observation", torch.cat(parts, dim=-1))
         return td

@@ -1,6 +1,6 @@
 """``OcclusionStateTransform``: the IBVS state plus occlusion-aware features, each switchable for ablation.
 
-``observation = [s_ibvs (6, seed drl_ibvs eq. 8; 8 with task.state_attitude), features...]`` with ``features`` any of (in this order):
+``observation = [s_ibvs (6, seed drl_ibvs eq. 8; +2 with task.state_attitude, +3 with task.state_command), features...]`` with ``features`` any of (in this order):
 
 * ``"estimate"`` (3): the Kalman estimate's image error ``(e_x, e_y)`` (the estimated ground position
   projected into the image, normalised as eq. 8) and ``1`` while the target is not detected (0 otherwise): what
@@ -70,7 +70,7 @@ class OcclusionStateTransform(ChainTransform):
         if formula not in FORMULAS:
             raise ValueError(f"task.t_occ_formula: expected one of {FORMULAS}, got {formula!r}")
         self.formula, self.accel_case = formula, bool(accel_case)
-        self.base_dim = int(base_dim)  # the IBVS state's length: 6, or 8 with task.state_attitude
+        self.base_dim = int(base_dim)  # the IBVS state's length (tracking_rl.transforms.ibvs_state.state_dim)
         if horizon_s <= 0 or target_extent_m <= 0 or depth_ref <= 0:
             raise ValueError("task.horizon_s, task.target_extent_m and task.depth_ref must be positive, got "
                              f"{horizon_s}, {target_extent_m}, {depth_ref}")
