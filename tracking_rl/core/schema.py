@@ -206,6 +206,10 @@ class IBVSTask:
     # and then the velocity command the last step applied, over the action bounds (3 more entries): what the
     # autopilot is still executing under an attitude lag and latency, which the errors alone do not say
     state_command: bool = False
+    # residual RL: the agent's action (after its adapter, in m/s) times residual_scale is added to this classical
+    # law's command (controller.*), the sum saturated at the action bounds; null: the agent alone
+    residual: Optional[str] = None      # null | ibvs
+    residual_scale: float = 0.5         # in (0, 1]
     reward: IBVSReward = field(default_factory=IBVSReward)
 
 

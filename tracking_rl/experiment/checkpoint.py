@@ -92,6 +92,8 @@ ADDED_KEYS = (
     ("", "preset", "ideal"),
     ("task", "state_attitude", False, ("ibvs", "occlusion")),
     ("task", "state_command", False, ("ibvs", "occlusion")),
+    ("task", "residual", None, ("ibvs", "occlusion")),
+    ("task", "residual_scale", 0.5, ("ibvs", "occlusion")),
     ("eval", "video", 0),
     ("", "video", {"codec": "vp8", "fps": None, "inset": True}),
     ("logger", "video_every_frames", 0),

@@ -16,6 +16,7 @@ from torchrl.envs import Compose, InitTracker, RewardSum, TransformedEnv
 
 from envs.config import sim_config
 from envs.uav_env import UAVTrackingEnv
+from tracking_rl.agents.classical import classical_policy
 from tracking_rl.core import config as C
 from tracking_rl.core.config import ConfigError
 from tracking_rl.tasks.base import Task, episode_metrics
@@ -29,9 +30,14 @@ from tracking_rl.tasks.perception import perception_transforms
 from tracking_rl.tasks.plots import plot_errors, write_error_table
 from tracking_rl.transforms.ibvs_reward import IBVSRewardTransform
 from tracking_rl.transforms.ibvs_state import IBVSStateTransform
+from tracking_rl.transforms.residual_action import ResidualActionTransform
 from tracking_rl.transforms.sensing import sensing_transforms
 from tracking_rl.viz.episodes import video_renderer, write_servo_videos
 from tracking_rl.viz.servo import ServoView
+
+
+#: task.residual: the classical laws an agent may correct (the PID's integrator would need its own state)
+RESIDUAL_LAWS = (None, "ibvs")
 
 
 class IBVSTask(Task):
@@ -47,6 +53,13 @@ class IBVSTask(Task):
         C.greater_zero(cfg, "task.desired_area_frac")
         C.need(len(t.action_levels) == 3 and all(v >= 2 for v in t.action_levels), "task.action_levels",
                "three levels >= 2 (vx, vy, vz)", C.get(cfg, "task.action_levels"))
+        C.need(t.get("residual") in RESIDUAL_LAWS, "task.residual", "null or one of " + ", ".join(RESIDUAL_LAWS[1:]),
+               t.get("residual"))
+        if t.get("residual") is not None:
+            C.need(0 < float(t.residual_scale) <= 1, "task.residual_scale", "a factor in (0, 1]", t.residual_scale)
+            C.need(cfg.get("policy") is None, "task.residual", f"null with policy={cfg.get('policy')} (a residual "
+                   "corrects a law with an agent's action; evaluate the law alone with task.residual=null)",
+                   t.residual)
         C.need("targets" in cfg.scene, "scene", f"a scene with ground targets for task={self.name} (scene=moving | "
                "static | random_turns | crowd | occluders)", scene_name(cfg))
         try:  # the simulator's own checks (envs.config.SimConfig.validate) before the env is built
@@ -80,9 +93,18 @@ class IBVSTask(Task):
         stages.append(IBVSRewardTransform(cam.width, cam.height, base.cfg.uav.v_max_xy, lost_reward=task.lost_reward,
                                           **task.reward))
         stages += self.extra_stages(base)
+        if task.residual is not None:  # before the adapter in the list: its inverse runs after it (on m/s)
+            stages.append(self.residual_action(base))
         stages.append(self.action_adapter(task.action_levels))
         stages += [RewardSum(), InitTracker()]  # InitTracker: the OU exploration noise resets on is_init
         return TransformedEnv(base, Compose(*stages))
+
+    def residual_action(self, base: UAVTrackingEnv) -> ResidualActionTransform:
+        """``task.residual``: the agent's action corrects the classical law's command (residual RL)."""
+        cfg, uav = self.cfg, base.cfg.uav
+        law = classical_policy(cfg.task.residual, cfg, base.camera.width, base.camera.height, base.intrinsics,
+                               base.mount_rotation, base.cfg.dt)
+        return ResidualActionTransform(law, (uav.v_max_xy, uav.v_max_xy, uav.v_max_z), float(cfg.task.residual_scale))
 
     def command_scale(self, base: UAVTrackingEnv) -> tuple[float, float, float] | None:
         """The action bounds that normalise the applied command in the observation (``task.state_command``)."""
