@@ -3,6 +3,7 @@ A zero residual is the law itself, to the last bit of eval.json; a constant one 
 bounds; the keys reject bad values."""
 import pytest
 import torch
+from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
 from torch import nn
 
@@ -92,3 +93,32 @@ def test_a_dqn_residual_adds_the_grid_velocity(compose):
     state = env.reset()
     out = env.step(state.set("action", torch.full((2,), middle)))
     torch.testing.assert_close(out["next", "uav", "command"], td["next", "uav", "command"][:, 0])
+
+
+def test_a_zero_initialised_actor_starts_as_the_law_it_corrects(compose):
+    """algo.zero_init: the actor's output layer is zero, so TD3's untrained actor on task.residual=ibvs scores
+    exactly what policy=ibvs scores; without it the untrained actor's output is not zero."""
+    from tracking_rl.agents import make_agent
+
+    law_cfg = compose("policy=ibvs", "preset=realistic", "eval.episodes=4", "env.max_steps=30")
+    law_task = make_task(law_cfg, action_adapter=classical.action_adapter)
+    law_metrics, _ = law_task.evaluate(classical_policy(law_cfg, law_task))
+    for zero in (True, False):
+        cfg = compose("algo=td3", "preset=realistic", "task.residual=ibvs", f"algo.zero_init={zero}",
+                      "eval.episodes=4", "env.max_steps=30")
+        validate(cfg)
+        task = make_task(cfg)
+        torch.manual_seed(0)
+        agent = make_agent(cfg.algo, task.make_env(num_envs=1))
+        obs = TensorDict({"observation": torch.randn(5, 8)}, batch_size=[5])  # realistic: eq. 8 and the attitude
+        out = agent.actor(obs)["action"]
+        metrics, _ = task.evaluate(agent.actor)
+        assert (metrics == law_metrics) == zero and (out.abs().max().item() == 0.0) == zero
+
+
+def test_an_old_checkpoint_config_gains_zero_init_only_for_the_actor_critic_family():
+    from tracking_rl.experiment.checkpoint import upgrade_config
+
+    ddpg = upgrade_config({"task": {"name": "ibvs"}, "algo": {"name": "td3", "family": "ddpg"}})
+    dqn = upgrade_config({"task": {"name": "ibvs"}, "algo": {"name": "dddqn", "family": "dqn"}})
+    assert ddpg["algo"]["zero_init"] is False and "zero_init" not in dqn["algo"]

@@ -9,6 +9,7 @@ critics, target policy smoothing (``policy_noise``, ``noise_clip``) and delayed 
 from __future__ import annotations
 
 import torch
+from torch import nn
 from omegaconf import DictConfig
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule, TensorDictSequential
@@ -45,8 +46,13 @@ class ActorCriticAgent(Agent):
         if not isinstance(action_spec, Bounded):
             raise ValueError(f"algo={cfg.name} needs a bounded continuous action; the task gives {type(action_spec).__name__}")
         obs_dim, act_dim, hidden = observation_dim(env), int(action_spec.shape[-1]), list(cfg.hidden)
+        trunk = actor_trunk(obs_dim, act_dim, hidden)
+        if cfg.zero_init:  # tanh(0) = 0, the middle of the [-1, 1] action (NormalizedActionTransform: 0 m/s)
+            last = [m for m in trunk.modules() if isinstance(m, nn.Linear)][-1]
+            nn.init.zeros_(last.weight)
+            nn.init.zeros_(last.bias)
         actor = TensorDictSequential(
-            TensorDictModule(actor_trunk(obs_dim, act_dim, hidden), in_keys=["observation"], out_keys=["param"]),
+            TensorDictModule(trunk, in_keys=["observation"], out_keys=["param"]),
             TanhModule(in_keys=["param"], out_keys=["action"], spec=action_spec),
         )
         critic = TensorDictModule(QCritic(obs_dim, act_dim, hidden), in_keys=["observation", "action"],

@@ -540,6 +540,9 @@ class DDPGAlgo:
     policy_noise: float = 0.2           # TD3 target-policy smoothing std
     noise_clip: float = 0.5
     policy_delay: int = 2
+    # the actor's output layer starts at zero, so its first action is 0 (mid-range): with task.residual the agent
+    # starts as the law it corrects (residual policy learning's initialisation); false: torchrl's default init
+    zero_init: bool = False
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     target: TargetNetConfig = field(default_factory=TargetNetConfig)
 

@@ -69,7 +69,10 @@ def upgrade_config(config: dict) -> dict:
         rest = {k: v for k, v in algo.items() if k not in ("name", "family")}
         config["algo"] = {"name": algo.get("name"), "_target_": LEGACY_AGENT_CLASSES[algo["family"]], **rest}
     for section, key, value, *only in ADDED_KEYS:  # keys added since: an older run ran with their defaults
-        if only and (config.get("task") or {}).get("name") not in only[0]:
+        tasks, agents = (list(only) + [None, None])[:2]
+        if tasks and (config.get("task") or {}).get("name") not in tasks:
+            continue
+        if agents and (config.get("algo") or {}).get("_target_") not in agents:
             continue
         if "." in section:  # a nested section, where the config has it (a scene without targets gains none)
             node = config
@@ -83,8 +86,8 @@ def upgrade_config(config: dict) -> dict:
 
 
 #: keys added to the schema since checkpoints were first written, with the default that reproduces an older run:
-#: (section, key, value[, the task names it belongs to]); section "" is the root, a dotted one ("scene.targets") is
-#: filled in only where the config has it
+#: (section, key, value[, the task names it belongs to[, the agent classes (algo._target_) it belongs to]]); section
+#: "" is the root, a dotted one ("scene.targets") is filled in only where the config has it
 ADDED_KEYS = (
     ("optim", "compile", False),
     ("", "sensing", {"latency": 0, "dropout": {"p_enter": 0.0, "p_exit": 0.5, "miss_bad": 1.0},
@@ -94,6 +97,7 @@ ADDED_KEYS = (
     ("task", "state_command", False, ("ibvs", "occlusion")),
     ("task", "residual", None, ("ibvs", "occlusion")),
     ("task", "residual_scale", 0.5, ("ibvs", "occlusion")),
+    ("algo", "zero_init", False, None, ("tracking_rl.agents.actor_critic.ActorCriticAgent",)),
     ("eval", "video", 0),
     ("", "video", {"codec": "vp8", "fps": None, "inset": True}),
     ("logger", "video_every_frames", 0),
