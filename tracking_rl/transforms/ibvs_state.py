@@ -80,7 +80,8 @@ class IBVSStateTransform(ChainTransform):
         if command_scale is not None:
             command_scale = tuple(float(v) for v in command_scale)
             if len(command_scale) != 3 or min(command_scale) <= 0:
-                raise ValueError(f"command_scale: expected three action bounds > 0 (v_xy, v_xy, v_z), got {command_scale}")
+                raise ValueError("command_scale: expected three action bounds > 0 (v_xy, v_xy, v_z), "
+                                 f"got {command_scale}")
         self.command_scale = command_scale
         if not 0 < desired_area_frac < 1:
             raise ValueError(f"task.desired_area_frac: expected a fraction of the image in (0, 1), got {desired_area_frac}")

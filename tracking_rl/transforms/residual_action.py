@@ -9,8 +9,8 @@ as the law's own output limits are. The action spec is unchanged (the env's boun
 agent's bounds are those of a plain agent, scaled by ``k`` in what they do to the command.
 
 The law reads the state the step starts from (the keys of the tensordict given to ``step``: the chain's
-``("ibvs", ...)`` state and the altitude), so the transform sits in the inverse (action) path, after the agent's adapter;
-the applied command is the env's ``("uav", "command")``, which the metrics (``control_effort``) read.
+``("ibvs", ...)`` state and the altitude), so the transform sits in the inverse (action) path, after the agent's
+adapter; the applied command is the env's ``("uav", "command")``, which the metrics (``control_effort``) read.
 """
 from __future__ import annotations
 
