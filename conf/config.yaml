@@ -10,7 +10,7 @@ defaults:
   - algo: td3
   - task: ibvs
   - preset: ideal       # the UAV's dynamics, camera mount, wind and sensing: ideal | realistic | hard (conf/preset/)
-  - optional tuned: ${algo}_${preset}   # an algorithm's tuned settings on a preset, where shipped (conf/tuned/)
+  - optional tuned: ${algo}_${buffer}_${preset}   # settings tuned for this algorithm, buffer and preset (conf/tuned/)
   - ablate: null        # ablate=wind | latency | ...: one disturbance of the preset switched off (conf/ablate/)
   - logger: csv
   - data: null          # task=mot: a data set on disk instead of the simulator (data=mot17|visdrone|uavdt data.root=PATH)

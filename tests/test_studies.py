@@ -3,6 +3,7 @@ whole study, a trial a killed sweep left running runs again, a finished study ru
 refused, and two sweeps never write one study."""
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -107,7 +108,8 @@ def test_export_writes_the_best_trial_as_a_tuned_config(tmp_path, capsys):
 
 
 def test_shipped_tuned_configs_are_their_studies_best_trials(capsys, monkeypatch):
-    """Each conf/tuned/<algo>_<preset>.yaml is, byte for byte, what exporting its committed study prints today."""
+    """Each conf/tuned/<algo>_<buffer>_<preset>.yaml is, byte for byte, what exporting its committed study
+    (outputs/studies/tune_<algo>_<preset>.db) prints today."""
     from tracking_rl.experiment.studies import main
 
     root = Path(__file__).resolve().parents[1]
@@ -115,7 +117,9 @@ def test_shipped_tuned_configs_are_their_studies_best_trials(capsys, monkeypatch
     shipped = sorted(Path("conf/tuned").glob("*.yaml"))
     assert shipped, "no tuned config shipped"
     for path in shipped:
-        db = Path("outputs/studies") / f"tune_{path.stem}.db"
+        name = re.fullmatch(r"(\w+)_(uniform|prioritized)_(\w+)", path.stem)
+        assert name, f"{path.name}: expected <algo>_<buffer>_<preset>.yaml"
+        db = Path("outputs/studies") / f"tune_{name[1]}_{name[3]}.db"
         assert db.is_file(), f"{path.name}: its study {db} is not committed"
         assert main([f"sqlite:///{db}"]) == 0
         assert capsys.readouterr().out == path.read_text(), path.name

@@ -668,7 +668,7 @@ class Config:
     overwrite: bool = False
     progress: bool = True               # tqdm bar
     objective: str = "mean_return"      # the eval.json key a sweeper optimises
-    tuned: Optional[str] = None         # where the algorithm's settings were tuned (set by conf/tuned/<algo>_<preset>.yaml)
+    tuned: Optional[str] = None         # the study that tuned the settings (conf/tuned/<algo>_<buffer>_<preset>.yaml)
     ablation: Optional[str] = None      # the preset's disturbance switched off (set by ablate=NAME: conf/ablate/)
     checkpoint: Optional[str] = None    # tracking_rl.evaluate: the checkpoint to evaluate
     policy: Optional[str] = None        # tracking_rl.evaluate: or a scripted reference instead, follow | dodge, or a

@@ -146,8 +146,8 @@ class ResumeStudy(Callback):
 
 
 def tuned_yaml(study, storage: str) -> str:
-    """``conf/tuned/<algo>_<preset>.yaml`` from ``study``'s best trial: its parameters as a ``# @package _global_``
-    config, and ``tuned:`` naming the study and the trial (the reports' ``tuned`` column)."""
+    """``conf/tuned/<algo>_<buffer>_<preset>.yaml`` from ``study``'s best trial: its parameters as a
+    ``# @package _global_`` config, and ``tuned:`` naming the study and the trial (the reports' ``tuned`` column)."""
     from optuna.trial import TrialState  # lazy: optuna is the optional `sweep` extra
 
     done = [t for t in study.get_trials(deepcopy=False) if t.state == TrialState.COMPLETE]
