@@ -88,6 +88,11 @@ class UAVTrackingEnv(EnvBase):
         self.world.load_state_dict(state)
 
     # ------------------------------------------------------------------ specs
+    @property
+    def action_bounds(self) -> tuple[float, float, float]:
+        """The velocity command's limits per axis in m/s, ``(v_max_xy, v_max_xy, v_max_z)``: the action spec's."""
+        return tuple(float(v) for v in self.action_spec.space.high.reshape(-1, 3)[0])
+
     def _make_specs(self) -> None:
         b, t, dev = self.batch_size, self.cfg.targets.num, self.device
         k = self.cfg.occluders.num

@@ -116,6 +116,32 @@ def test_td3_delays_the_actor_and_the_target_updates(compose):
     assert moved == [0, 3, 6] and len(moved) == math.ceil(7 / 3)
 
 
+@pytest.mark.parametrize("algo", ["td3", "ddpg"])
+def test_critic_warmup_holds_the_actor_still_while_the_critic_and_targets_learn(compose, algo):
+    """algo.critic_warmup=N: updates 0..N-1 step the critic alone (the targets still follow on the delayed ones);
+    from update N on, the schedule is the usual one (TD3: the actor on every policy_delay-th update)."""
+    torch.manual_seed(0)
+    cfg = compose(f"algo={algo}", "algo.critic_warmup=4")
+    env = make_env(cfg, num_envs=4)
+    agent = make_agent(cfg.algo, env)
+    batch = _batch(env)
+    delay = int(cfg.algo.policy_delay) if cfg.algo.td3 else 1
+    actor_moved, target_moved = [], []
+    for k in range(8):
+        sd = {n: v.clone() for n, v in agent.loss.state_dict().items()}
+        b = batch.clone()
+        logs = agent.update(b)
+        assert b["td_error"].shape == b.shape and (b["td_error"] >= 0).all(), k  # prioritized replay's |delta|
+        after = agent.loss.state_dict()
+        moved = lambda word: any(not torch.equal(sd[n], after[n]) for n in sd if n.startswith(word))  # noqa: E731
+        assert moved("qvalue_network_params" if cfg.algo.td3 else "value_network_params"), k
+        actor_moved += [k] * moved("actor_network_params")
+        target_moved += [k] * moved("target_value_network_params" if not cfg.algo.td3 else "target_qvalue")
+        assert ("loss_actor" in logs) is (k in actor_moved), k
+    assert actor_moved == [k for k in range(4, 8) if k % delay == 0]
+    assert target_moved == [k for k in range(8) if k % delay == 0]
+
+
 def test_td3_critic_only_update_writes_priorities_and_matches_the_full_loss(compose):
     """A critic-only TD3 update writes |delta| of the critic loss (max over the twin critics) for PER, the
     same value TD3Loss.forward gives, and the critic loss it logs is forward's loss_qvalue."""

@@ -193,6 +193,7 @@ def test_overwrite_is_a_boolean_defaulting_to_false(compose):
     (["perception.fuse.mode=max"], "perception.fuse.mode: expected one of box | weighted | product, got 'max'"),
     (["task=occlusion", "scene=occluders", "task.features=[estimate,t_occ2]"],
      "task.features: expected a subset of estimate, t_occ, t_exit, depth, got ['estimate', 't_occ2']"),
+    (["algo=td3", "algo.critic_warmup=-1"], "algo.critic_warmup: expected a value >= 0, got -1"),
     (["sensing.latency=-1"], "sensing.latency: expected an integer >= 0 (frames), got -1"),
     (["sensing.attitude_noise_deg=-0.1"], "sensing.attitude_noise_deg: expected a value >= 0, got -0.1"),
     (["sensing.dropout.p_enter=1.5"], "sensing.dropout.p_enter: expected a probability in [0, 1], got 1.5"),

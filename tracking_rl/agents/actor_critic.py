@@ -3,8 +3,10 @@
 A deterministic actor (``tanh`` onto the action bounds) and a Q critic with target copies. DDPG (Lillicrap et
 al., 2016) uses TorchRL's ``DDPGLoss``; TD3 (``algo.td3: true``, Fujimoto et al., 2018) its ``TD3Loss``: twin
 critics, target policy smoothing (``policy_noise``, ``noise_clip``) and delayed actor and target updates
-(``policy_delay``). Exploration adds Gaussian or Ornstein-Uhlenbeck noise (``algo.noise``). The agent acts in
-``[-1, 1]`` per axis; ``NormalizedActionTransform`` scales that to the task's physical bounds.
+(``policy_delay``). ``critic_warmup``: the first updates step the critic alone (a critic burn-in, for a
+residual agent that starts as the law it corrects, ``zero_init``). Exploration adds Gaussian or
+Ornstein-Uhlenbeck noise (``algo.noise``). The agent acts in ``[-1, 1]`` per axis; ``NormalizedActionTransform``
+scales that to the task's physical bounds.
 """
 from __future__ import annotations
 
@@ -33,12 +35,15 @@ class ActorCriticAgent(Agent):
     """Actor, critic(s), their targets and exploration noise; two optimizers, ``"actor"`` and ``"critic"``.
 
     ``policy_delay``: the actor and the target networks are updated on every ``policy_delay``-th call (the
-    first, then every ``policy_delay``); 1 for DDPG, ``algo.policy_delay`` for TD3.
+    first, then every ``policy_delay``); 1 for DDPG, ``algo.policy_delay`` for TD3. ``critic_warmup``: the number
+    of first calls that step the critic alone (the targets still follow on the delayed ones).
     """
 
-    def __init__(self, cfg, policy, actor, loss, optimizers, exploration, *, policy_delay: int, value_key: str):
+    def __init__(self, cfg, policy, actor, loss, optimizers, exploration, *, policy_delay: int, value_key: str,
+                 critic_warmup: int = 0):
         super().__init__(cfg, policy, actor, loss, optimizers, exploration)
         self.policy_delay, self.value_key = int(policy_delay), value_key
+        self.critic_warmup = int(critic_warmup)
 
     @classmethod
     def from_env(cls, cfg: DictConfig, env: EnvBase) -> "ActorCriticAgent":
@@ -72,7 +77,7 @@ class ActorCriticAgent(Agent):
             "critic": torch.optim.Adam(critic_params.flatten_keys().values(), lr=float(cfg.critic_lr)),
         }
         return cls(cfg, TensorDictSequential(actor, exploration), actor, loss, optimizers, exploration,
-                   policy_delay=delay, value_key=value_key)
+                   policy_delay=delay, value_key=value_key, critic_warmup=int(cfg.critic_warmup))
 
     @staticmethod
     def action_adapter(levels) -> NormalizedActionTransform:
@@ -85,6 +90,7 @@ class ActorCriticAgent(Agent):
         C.at_least_zero(cfg, "algo.policy_noise", "algo.noise_clip", "algo.noise.scale", "algo.noise.sigma_init",
                         "algo.noise.sigma_end", "algo.noise.anneal_frames", "algo.noise.theta")
         C.positive(cfg, "algo.policy_delay")
+        C.at_least_zero(cfg, "algo.critic_warmup")
         C.choice(cfg, "algo.noise.kind", S.NOISE_KINDS)
 
     def update(self, batch: TensorDictBase) -> dict[str, float]:
@@ -94,10 +100,11 @@ class ActorCriticAgent(Agent):
         (``value_loss``), so its log holds ``loss_value`` only. On the delayed calls the actor's loss reads the
         critic through detached parameters, so one backward serves both. With ``algo.target.kind=hard`` the copy
         interval counts the delayed calls. A prioritized buffer gets ``|delta|`` of the critic loss every call.
+        During the first ``critic_warmup`` calls every call is critic-only (the targets still follow).
         """
         self._fresh(batch)
         delayed = self.num_updates % self.policy_delay == 0
-        if delayed:
+        if delayed and self.num_updates >= self.critic_warmup:
             value, actor = self._both_step(batch)
             logs = {"loss_value": value.item(), "loss_actor": actor.item()}
         else:
@@ -117,8 +124,11 @@ class ActorCriticAgent(Agent):
         return value.detach(), actor.detach()
 
     def _critic_step(self, batch: TensorDictBase) -> torch.Tensor:
-        value, meta = self.loss.value_loss(batch)
-        batch.set(self.loss.tensor_keys.priority, meta["td_error"].detach().max(0)[0])  # as TD3Loss.forward
+        if isinstance(self.loss, TD3Loss):
+            value, meta = self.loss.value_loss(batch)
+            batch.set(self.loss.tensor_keys.priority, meta["td_error"].detach().max(0)[0])  # as TD3Loss.forward
+        else:  # DDPG: only during algo.critic_warmup; DDPGLoss.loss_value writes the priority itself, as forward
+            value, _ = self.loss.loss_value(batch)
         self._step(["critic"], value)
         return value.detach()
 

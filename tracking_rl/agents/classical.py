@@ -195,22 +195,20 @@ def action_adapter(levels=None) -> Compose:
     return Compose(NormalizedActionTransform(), primer)
 
 
-def classical_policy(name: str, cfg, width: int, height: int, intrinsics: torch.Tensor, rotation: torch.Tensor,
-                     dt: float) -> TensorDictModule:
-    """``pid`` or ``ibvs`` for ``cfg`` (``controller.*``, ``env.uav.v_max_xy`` / ``v_max_z``) and the camera of
-    the environment (``UAVTrackingEnv.intrinsics`` and ``.mount_rotation``, the rotation ``R_WC`` of a level
-    airframe's camera), on a task built with :func:`action_adapter`."""
+def classical_policy(name: str, cfg, base) -> TensorDictModule:
+    """``pid`` or ``ibvs`` for ``cfg`` (``controller.*``) and the simulator ``base`` (an ``envs.UAVTrackingEnv``):
+    its camera (``.intrinsics`` and ``.mount_rotation``, the rotation ``R_WC`` of a level airframe's camera), its
+    step ``cfg.dt`` and its action bounds (the output limits), on a task built with :func:`action_adapter`."""
     if name not in POLICIES:
         raise ValueError(f"policy: expected one of {POLICIES}, got {name!r}")
-    camera = Camera(width, height, intrinsics, rotation)
-    uav = cfg.env.uav
-    v_max = (float(uav.v_max_xy), float(uav.v_max_xy), float(uav.v_max_z))
+    camera = Camera(base.camera.width, base.camera.height, base.intrinsics, base.mount_rotation)
+    v_max, dt = base.action_bounds, base.cfg.dt
     if name == "pid":
         p = cfg.controller.pid
         gains = {k: [float(p[axis][k]) for axis in ("x", "y", "z")] for k in ("kp", "ki", "kd")}
         module = PIDPolicy(camera, v_max, dt, i_limit=float(p.i_limit), **gains)
         return TensorDictModule(module, in_keys=[*IN_KEYS, INTEGRAL], out_keys=["action", INTEGRAL])
     c = cfg.controller.ibvs
-    derotate = bool(c.derotate) and cfg.env.camera.mount == "body"  # a gimbal's camera does not turn with the airframe
+    derotate = bool(c.derotate) and base.cfg.camera.mount == "body"  # a gimbal's camera does not turn with the airframe
     module = IBVSPolicy(camera, v_max, gain=float(c.gain), derotate=derotate)
     return TensorDictModule(module, in_keys=IN_KEYS + ([ATTITUDE] if derotate else []), out_keys=["action"])

@@ -543,6 +543,10 @@ class DDPGAlgo:
     # the actor's output layer starts at zero, so its first action is 0 (mid-range): with task.residual the agent
     # starts as the law it corrects (residual policy learning's initialisation); false: torchrl's default init
     zero_init: bool = False
+    # critic burn-in: the first critic_warmup updates step the critic (and the targets) alone, the actor stays as
+    # initialised; with zero_init and task.residual the critic first learns the law's values, so the actor's first
+    # gradients are not those of a random critic (the residual's remedy for a policy that degrades the law). 0: off
+    critic_warmup: int = 0
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     target: TargetNetConfig = field(default_factory=TargetNetConfig)
 

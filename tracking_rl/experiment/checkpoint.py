@@ -98,6 +98,7 @@ ADDED_KEYS = (
     ("task", "residual", None, ("ibvs", "occlusion")),
     ("task", "residual_scale", 0.5, ("ibvs", "occlusion")),
     ("algo", "zero_init", False, None, ("tracking_rl.agents.actor_critic.ActorCriticAgent",)),
+    ("algo", "critic_warmup", 0, None, ("tracking_rl.agents.actor_critic.ActorCriticAgent",)),
     ("eval", "video", 0),
     ("", "video", {"codec": "vp8", "fps": None, "inset": True}),
     ("logger", "video_every_frames", 0),

@@ -52,8 +52,6 @@ def classical_policy(cfg: DictConfig, task):
     ``classical.action_adapter``), with the camera of its simulator (``UAVTrackingEnv.intrinsics``,
     ``.mount_rotation``, read from a one-env copy) and its step ``env.dt``."""
     env = task.make_env(num_envs=1)
-    base = env.base_env
-    policy = classical.classical_policy(cfg.policy, cfg, base.camera.width, base.camera.height, base.intrinsics,
-                                        base.mount_rotation, base.cfg.dt)
+    policy = classical.classical_policy(cfg.policy, cfg, env.base_env)
     env.close()
     return policy

@@ -101,17 +101,12 @@ class IBVSTask(Task):
 
     def residual_action(self, base: UAVTrackingEnv) -> ResidualActionTransform:
         """``task.residual``: the agent's action corrects the classical law's command (residual RL)."""
-        cfg, uav = self.cfg, base.cfg.uav
-        law = classical_policy(cfg.task.residual, cfg, base.camera.width, base.camera.height, base.intrinsics,
-                               base.mount_rotation, base.cfg.dt)
-        return ResidualActionTransform(law, (uav.v_max_xy, uav.v_max_xy, uav.v_max_z), float(cfg.task.residual_scale))
+        law = classical_policy(self.cfg.task.residual, self.cfg, base)
+        return ResidualActionTransform(law, base.action_bounds, float(self.cfg.task.residual_scale))
 
     def command_scale(self, base: UAVTrackingEnv) -> tuple[float, float, float] | None:
         """The action bounds that normalise the applied command in the observation (``task.state_command``)."""
-        if not self.cfg.task.state_command:
-            return None
-        uav = base.cfg.uav
-        return (uav.v_max_xy, uav.v_max_xy, uav.v_max_z)
+        return base.action_bounds if self.cfg.task.state_command else None
 
     def extra_stages(self, base: UAVTrackingEnv) -> list:
         """Stages after the IBVS state and reward, before the action adapter (none here)."""

@@ -19,6 +19,8 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs import Transform
 
+from tracking_rl.transforms.scale_action import from_unit
+
 
 class ResidualActionTransform(Transform):
     def __init__(self, law: TensorDictModuleBase, v_max: tuple[float, float, float], scale: float):
@@ -33,6 +35,6 @@ class ResidualActionTransform(Transform):
         v_max = self.v_max.to(agent)
         law_in = tensordict.select(*self.law.in_keys, strict=True).clone(False)
         a_law = self.law(law_in).get("action").to(agent)  # the law writes the normalised [-1, 1] action
-        law = -v_max + (a_law + 1.0) * 0.5 * (2 * v_max)  # to m/s as NormalizedActionTransform does, bit for bit
+        law = from_unit(a_law, -v_max, v_max)  # to m/s as NormalizedActionTransform does
         command = torch.maximum(torch.minimum(law + self.scale * agent, v_max), -v_max)
         return tensordict.set("action", command)

@@ -11,6 +11,11 @@ from torchrl.data import Bounded
 from torchrl.envs import Transform
 
 
+def from_unit(a: torch.Tensor, low: torch.Tensor, high: torch.Tensor) -> torch.Tensor:
+    """``[-1, 1] -> [low, high]``: ``low + (a + 1) / 2 (high - low)``, the one formula every adapter uses."""
+    return low + (a + 1.0) * 0.5 * (high - low)
+
+
 class NormalizedActionTransform(Transform):
     def __init__(self):
         super().__init__(in_keys_inv=["action"], out_keys_inv=["action"])
@@ -30,4 +35,4 @@ class NormalizedActionTransform(Transform):
             _ = self.container.full_action_spec  # reads the wrapped bounds
         a = tensordict.get("action")
         low, high = self.low.expand_as(a), self.high.expand_as(a)
-        return tensordict.set("action", low + (a + 1.0) * 0.5 * (high - low))
+        return tensordict.set("action", from_unit(a, low, high))
