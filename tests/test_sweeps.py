@@ -77,3 +77,60 @@ def test_slurm_launcher_config_composes_for_clusters():
     launcher = cfg.hydra.launcher
     assert launcher._target_.endswith("submitit_launcher.SlurmLauncher")
     assert launcher.partition == "gpu" and launcher.cpus_per_task == 2 and launcher.timeout_min == 120
+
+
+def _children(pid: int) -> dict[int, str]:
+    """The live child processes of ``pid``: their command lines, by pid (a zombie counts as gone)."""
+    out = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            state, ppid = stat.read_text().rsplit(")", 1)[1].split()[:2]
+            cmd = (stat.parent / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+        except (OSError, ValueError):
+            continue
+        if int(ppid) == pid and state != "Z":
+            out[int(stat.parent.name)] = cmd
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def test_parallel_workers_stop_when_their_sweep_is_killed(tmp_path):
+    """tracking_rl/core/orphan.py: joblib's loky workers outlive a killed parent; ours stop within the grace
+    period (a KeyboardInterrupt as the parent goes, os._exit at the latest), leaving a checkpoint to resume."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from tests.test_train import ROOT
+
+    long = [o for o in TINY if not o.startswith("collector.total_frames")] + ["collector.total_frames=400000"]
+    proc = subprocess.Popen([sys.executable, "-m", "tracking_rl.train", "-m", "hydra/launcher=parallel", "seed=0,1",
+                             *long, f"hydra.sweep.dir={tmp_path}"], cwd=ROOT, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 240
+        while len(list(tmp_path.glob("*/checkpoints/last.pt"))) < 2:  # both jobs are training
+            assert proc.poll() is None and time.monotonic() < deadline, "the sweep did not start two jobs"
+            time.sleep(1)
+        workers = [pid for pid, cmd in _children(proc.pid).items() if "loky" in cmd and "resource_tracker" not in cmd]
+        assert len(workers) >= 2, _children(proc.pid)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        deadline = time.monotonic() + 60
+        while any(_alive(pid) for pid in workers) and time.monotonic() < deadline:
+            time.sleep(0.5)
+        assert not any(_alive(pid) for pid in workers), "a worker went on after its sweep was killed"
+        assert len(list(tmp_path.glob("*/eval.json"))) == 0  # stopped mid-run, not run to the end
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass

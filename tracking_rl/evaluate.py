@@ -25,6 +25,7 @@ from tracking_rl.agents import classical, scripted
 from tracking_rl.core import atomic
 from tracking_rl.core.config import run_dir
 from tracking_rl.core.errors import user_errors
+from tracking_rl.core.orphan import end_with_parent
 from tracking_rl.core.rundir import open_run
 from tracking_rl.experiment import checkpoint as ckpt
 from tracking_rl.experiment.policies import (
@@ -75,6 +76,7 @@ def evaluate_checkpoint(cfg: DictConfig, overrides: list[str], out: Path) -> dic
 
 @hydra.main(config_path="../conf", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> float:
+    end_with_parent()  # a parallel sweep's worker stops with its sweep (tracking_rl/core/orphan.py)
     with user_errors():
         validate(cfg)  # the command line's config; the checkpoint's own was checked when it was trained
     with user_errors(), open_run(run_dir(), cfg, outputs=EVAL_OUTPUTS, overwrite=bool(cfg.get("overwrite", False))) as out:

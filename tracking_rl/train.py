@@ -20,11 +20,13 @@ from omegaconf import DictConfig
 
 import tracking_rl.core.schema  # noqa: F401  (registers the config schema)
 from tracking_rl.core.errors import user_errors
+from tracking_rl.core.orphan import end_with_parent
 from tracking_rl.core.rundir import RunLock
 
 
 @hydra.main(config_path="../conf", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> float:
+    end_with_parent()  # a parallel sweep's worker stops with its sweep (tracking_rl/core/orphan.py)
     out = Path(HydraConfig.get().runtime.output_dir)
     with user_errors(), RunLock(out):
         from tracking_rl.experiment.training import train  # lazy: start-up time (torch loads after the lock)

@@ -26,4 +26,4 @@ hydra:
     params:
       seed: 0,1,2
 report:
-  group_by: [preset, policy|algo.name, tuned, task.residual, task.residual_scale, algo.zero_init]
+  group_by: [preset, policy|algo.name, tuned, task.residual, task.residual_scale, algo.zero_init, algo.critic_warmup]

@@ -28,6 +28,7 @@ import tracking_rl.core.schema  # noqa: F401  (registers the config schema)
 from tracking_rl.core import atomic
 from tracking_rl.core.config import class_at
 from tracking_rl.core.rundir import REPORT_LOCK, RunLock
+from tracking_rl.experiment.checkpoint import upgrade_config
 from tracking_rl.tasks.base import Task
 from tracking_rl.tasks.plots import plt  # pyplot on the Agg backend (chosen there)
 
@@ -48,7 +49,8 @@ def _select(cfg: dict, key: str):
 
 
 def collect(root: Path) -> list[tuple[dict, dict, Path]]:
-    """``(config, eval, run directory)`` of every finished run under ``root`` (``root`` itself for a run directory)."""
+    """``(config, eval, run directory)`` of every finished run under ``root`` (``root`` itself for a run directory);
+    the config as today's schema reads it (``checkpoint.upgrade_config``)."""
     runs = []
     for ev in sorted(root.rglob("eval.json")):
         conf = ev.parent / ".hydra" / "config.yaml"
@@ -59,7 +61,8 @@ def collect(root: Path) -> list[tuple[dict, dict, Path]]:
         results = atomic.read_json(ev, who="report")
         if not isinstance(results, dict):
             raise ValueError(f"report: {ev}: expected a JSON object of metrics, got {type(results).__name__}")
-        runs.append((cfg if isinstance(cfg, dict) else {}, results, ev.parent))
+        # a key added to the schema since the run: the default it ran with (a group label, not None)
+        runs.append((upgrade_config(cfg) if isinstance(cfg, dict) else {}, results, ev.parent))
     return runs
 
 
