@@ -1,10 +1,15 @@
 """Hydra multirun: the basic launcher, joblib, submitit (local) and the Optuna sweeper, on tiny configs."""
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import yaml
 
-from tests.test_train import TINY, run_app
+from tests.test_train import ROOT, TINY, run_app
 
 
 def _evals(sweep: Path):
@@ -103,14 +108,6 @@ def _alive(pid: int) -> bool:
 def test_parallel_workers_stop_when_their_sweep_is_killed(tmp_path):
     """tracking_rl/core/orphan.py: joblib's loky workers outlive a killed parent; ours stop within the grace
     period (a KeyboardInterrupt as the parent goes, os._exit at the latest), leaving a checkpoint to resume."""
-    import os
-    import signal
-    import subprocess
-    import sys
-    import time
-
-    from tests.test_train import ROOT
-
     long = [o for o in TINY if not o.startswith("collector.total_frames")] + ["collector.total_frames=400000"]
     proc = subprocess.Popen([sys.executable, "-m", "tracking_rl.train", "-m", "hydra/launcher=parallel", "seed=0,1",
                              *long, f"hydra.sweep.dir={tmp_path}"], cwd=ROOT, start_new_session=True,

@@ -40,9 +40,9 @@ class ActorCriticAgent(Agent):
     """
 
     def __init__(self, cfg, policy, actor, loss, optimizers, exploration, *, policy_delay: int, value_key: str,
-                 critic_warmup: int = 0):
+                 critic_loss, critic_warmup: int = 0):
         super().__init__(cfg, policy, actor, loss, optimizers, exploration)
-        self.policy_delay, self.value_key = int(policy_delay), value_key
+        self.policy_delay, self.value_key, self.critic_loss = int(policy_delay), value_key, critic_loss
         self.critic_warmup = int(critic_warmup)
 
     @classmethod
@@ -67,9 +67,11 @@ class ActorCriticAgent(Agent):
             loss = TD3Loss(actor, critic, action_spec=action_spec, num_qvalue_nets=2, policy_noise=float(cfg.policy_noise),
                            noise_clip=float(cfg.noise_clip), loss_function=cfg.loss_function)
             critic_params, delay, value_key = loss.qvalue_network_params, int(cfg.policy_delay), "loss_qvalue"
+            critic_loss = td3_critic_loss
         else:
             loss = DDPGLoss(actor, critic, delay_actor=True, delay_value=True, loss_function=cfg.loss_function)
             critic_params, delay, value_key = loss.value_network_params, 1, "loss_value"
+            critic_loss = ddpg_critic_loss
         loss.make_value_estimator(gamma=float(cfg.gamma))
         exploration = exploration_noise(cfg.noise, action_spec)
         optimizers = {
@@ -77,7 +79,8 @@ class ActorCriticAgent(Agent):
             "critic": torch.optim.Adam(critic_params.flatten_keys().values(), lr=float(cfg.critic_lr)),
         }
         return cls(cfg, TensorDictSequential(actor, exploration), actor, loss, optimizers, exploration,
-                   policy_delay=delay, value_key=value_key, critic_warmup=int(cfg.critic_warmup))
+                   policy_delay=delay, value_key=value_key, critic_loss=critic_loss,
+                   critic_warmup=int(cfg.critic_warmup))
 
     @staticmethod
     def action_adapter(levels) -> NormalizedActionTransform:
@@ -124,13 +127,23 @@ class ActorCriticAgent(Agent):
         return value.detach(), actor.detach()
 
     def _critic_step(self, batch: TensorDictBase) -> torch.Tensor:
-        if isinstance(self.loss, TD3Loss):
-            value, meta = self.loss.value_loss(batch)
-            batch.set(self.loss.tensor_keys.priority, meta["td_error"].detach().max(0)[0])  # as TD3Loss.forward
-        else:  # DDPG: only during algo.critic_warmup; DDPGLoss.loss_value writes the priority itself, as forward
-            value, _ = self.loss.loss_value(batch)
+        value = self.critic_loss(self.loss, batch)
         self._step(["critic"], value)
         return value.detach()
+
+
+def td3_critic_loss(loss: TD3Loss, batch: TensorDictBase) -> torch.Tensor:
+    """TD3's critic loss alone (``TD3Loss.value_loss``), with the priority written as ``TD3Loss.forward`` does."""
+    value, meta = loss.value_loss(batch)
+    batch.set(loss.tensor_keys.priority, meta["td_error"].detach().max(0)[0])
+    return value
+
+
+def ddpg_critic_loss(loss: DDPGLoss, batch: TensorDictBase) -> torch.Tensor:
+    """DDPG's critic loss alone (``DDPGLoss.loss_value``, which writes the priority itself, as its forward does);
+    only called during ``algo.critic_warmup``."""
+    value, _ = loss.loss_value(batch)
+    return value
 
 
 def exploration_noise(noise: DictConfig, action_spec: Bounded):

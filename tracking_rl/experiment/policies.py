@@ -48,9 +48,8 @@ def load_agent(path: str | Path, cfg: DictConfig | None = None, payload: dict | 
 
 
 def classical_policy(cfg: DictConfig, task):
-    """``policy=pid | ibvs`` (``tracking_rl.agents.classical``) for ``task`` (built with
-    ``classical.action_adapter``), with the camera of its simulator (``UAVTrackingEnv.intrinsics``,
-    ``.mount_rotation``, read from a one-env copy) and its step ``env.dt``."""
+    """``policy=pid | ibvs`` for ``task`` (built with ``classical.action_adapter``): hands a one-env copy of its
+    simulator to ``tracking_rl.agents.classical.classical_policy``, which reads what the law needs from it."""
     env = task.make_env(num_envs=1)
     policy = classical.classical_policy(cfg.policy, cfg, env.base_env)
     env.close()

@@ -36,5 +36,5 @@ class ResidualActionTransform(Transform):
         law_in = tensordict.select(*self.law.in_keys, strict=True).clone(False)
         a_law = self.law(law_in).get("action").to(agent)  # the law writes the normalised [-1, 1] action
         law = from_unit(a_law, -v_max, v_max)  # to m/s as NormalizedActionTransform does
-        command = torch.maximum(torch.minimum(law + self.scale * agent, v_max), -v_max)
+        command = torch.clamp(law + self.scale * agent, -v_max, v_max)
         return tensordict.set("action", command)

@@ -12,7 +12,8 @@ from torchrl.envs import Transform
 
 
 def from_unit(a: torch.Tensor, low: torch.Tensor, high: torch.Tensor) -> torch.Tensor:
-    """``[-1, 1] -> [low, high]``: ``low + (a + 1) / 2 (high - low)``, the one formula every adapter uses."""
+    """``[-1, 1] -> [low, high]``: ``low + (a + 1) / 2 (high - low)``, the one formula of the
+    two ``[-1, 1]`` adapters (``NormalizedActionTransform`` and ``ResidualActionTransform``)."""
     return low + (a + 1.0) * 0.5 * (high - low)
 
 
