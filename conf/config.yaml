@@ -22,10 +22,11 @@ defaults:
 hydra:
   output_subdir: null         # the apps write .hydra/ themselves once they hold the run directory (tracking_rl/core/rundir.py)
   run:
-    dir: outputs/${hydra:job.name}/${now:%Y-%m-%d_%H-%M-%S}_${task.name}_${algo.name}
+    dir: outputs/${hydra:job.name}/${now:%Y-%m-%d_%H-%M-%S}_${task.name}_${runner:${policy},${algo.name}}
   sweep:
     dir: outputs/sweeps/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${hydra.job.num}_${task.name}_${algo.name}_seed${seed}   # the job's overrides: <subdir>/.hydra/overrides.yaml
+    # the job's overrides: <subdir>/.hydra/overrides.yaml; runner: policy=pid|ibvs|... when set, else algo.name
+    subdir: ${hydra.job.num}_${task.name}_${runner:${policy},${algo.name}}_seed${seed}
 
 # policy=pid | ibvs (tracking_rl/agents/classical.py): the shipped gains, tuned on the validation episodes
 # (eval.val_seed, 20 episodes, objective mean_return) with 12 Optuna TPE trials; the schema holds the derived ones.

@@ -22,6 +22,8 @@ CI cannot pass by skipping. A daemon that does not come up fails the fixture wit
 """
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import os
 import secrets
 import shutil
@@ -48,6 +50,9 @@ START_TIMEOUT_S = 90
 #: the variables of an enclosing SLURM job (pytest run inside one), which would steer our clients elsewhere
 FOREIGN = ("SLURM_", "SBATCH_", "SALLOC_", "SRUN_")
 SMALL_DB = ["--innodb-buffer-pool-size=64M", "--innodb-log-file-size=8M"]
+#: pytest-xdist: the tests that use the cluster carry ``pytest.mark.xdist_group(XDIST_GROUP)``, so that under
+#: ``--dist loadgroup`` (pyproject.toml) one worker runs them all and the cluster starts once
+XDIST_GROUP = "slurm"
 
 
 def which(name: str) -> str | None:
@@ -293,6 +298,19 @@ def _root(tmp_path_factory) -> Path:
     return root
 
 
+@contextlib.contextmanager
+def _one_at_a_time(tmp_path_factory):
+    """Under pytest-xdist, the cluster of one worker at a time: its workers share their basetemp's parent, and a
+    second worker that needs a cluster (the tests were not grouped, ``XDIST_GROUP``) waits for the first to stop its
+    own rather than start a second set of daemons beside it."""
+    if not os.environ.get("PYTEST_XDIST_WORKER"):
+        yield
+        return
+    with open(tmp_path_factory.getbasetemp().parent / "slurm_cluster.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+        yield
+
+
 @pytest.fixture(scope="session")
 def slurm_cluster(tmp_path_factory):
     """A running single-node SLURM (see the module's docstring), stopped at the end of the session."""
@@ -301,11 +319,12 @@ def slurm_cluster(tmp_path_factory):
         pytest.fail(f"{REQUIRE}=1, but this test {reason}")
     if reason:
         pytest.skip(reason)
-    cluster = SlurmCluster(_root(tmp_path_factory))
-    try:
-        t0 = time.monotonic()
-        cluster.start()
-        cluster.start_s = time.monotonic() - t0
-        yield cluster
-    finally:
-        cluster.stop()
+    with _one_at_a_time(tmp_path_factory):
+        cluster = SlurmCluster(_root(tmp_path_factory))
+        try:
+            t0 = time.monotonic()
+            cluster.start()
+            cluster.start_s = time.monotonic() - t0
+            yield cluster
+        finally:
+            cluster.stop()

@@ -11,16 +11,25 @@ around it, not a command). Each runs as one case, in a fresh directory, with thi
   copied into the case's directory under the same relative paths (``PLACEHOLDERS``);
 * then a tiny budget (``BUDGETS``, keyed by app and task; later overrides win in Hydra). The gymnasium lines
   keep the default ``env.num_envs``.
+* a sweep (``-m``): every job of its grid is composed in process first (Hydra's compose API, each job's overrides
+  as the sweeper makes them) and passes the apps' start-up check (``validate``); then the command runs
+  ``RUN_JOBS`` of its jobs (``sweep_plan``: Hydra's grid cut to the first two values of its first swept key and
+  the first of every other, Optuna's study to ``RUN_JOBS`` trials), with its own sweeper and launcher.
 
 A case passes when the command exits 0, leaves the file it is meant to produce (``eval.json`` for train /
-evaluate / mot.evaluate, one per job for ``-m``, ``report.md`` for report, ``nano.pt`` for perception.train ...)
-and, for train, prints no warning. A command that cannot run here is an explicit skip in ``SKIPS``, with why.
-The guard test keeps the parser and the tables honest: no README command left out, no table entry unused.
+evaluate / mot.evaluate, one per job run for ``-m``, ``report.md`` for report, ``nano.pt`` for perception.train
+...) and, for train, prints no warning. A command that an artefact already runs as written (with its budget, in a
+fresh directory: ``COMMAND_ARTEFACTS``) is checked on that artefact's run rather than trained a second time. A
+command that cannot run here is an explicit skip in ``SKIPS``, with why. The guard test keeps the parser and the
+tables honest: no README command left out, no table entry unused.
+
+Under pytest-xdist the artefacts are made once per test run, by the first worker that needs each (a file lock),
+and the SLURM command runs on the worker that has the cluster (``xdist_group``, tests/slurm_cluster.py).
 """
 from __future__ import annotations
 
+import fcntl
 import json
-import math
 import os
 import re
 import shlex
@@ -28,6 +37,7 @@ import shutil
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -80,9 +90,7 @@ BUDGETS: dict[tuple[str, str | None], list[str]] = {
 }
 #: an override of the command -> more budget after the app's (the sweeper's own counts)
 EXTRA_BUDGETS: dict[str, list[str]] = {
-    "experiment=tune_td3": ["hydra.sweeper.n_trials=2"],
-    "experiment=tune_pid": ["hydra.sweeper.n_trials=2"],
-    "experiment=tune_ibvs": ["hydra.sweeper.n_trials=2"],
+    # (an Optuna sweep's trial count is sweep_plan's: RUN_JOBS)
     # the artefact run is finished, and resuming a finished run does nothing: extend it, so the resume trains on
     "resume=true": ["collector.total_frames=480"],
 }
@@ -261,27 +269,103 @@ def skip_reason(cmd: str) -> str | None:
     return None
 
 
-def expected_jobs(args: list[str]) -> int:
-    """Jobs of a ``-m`` run: the product of the sweep's comma lists (the experiment's ``hydra.sweeper.params``
-    first, the command line after them, the last value of a key winning, as Hydra's basic sweeper does), or
-    Optuna's ``n_trials``."""
+#: a sweep (``-m``) runs this many of its jobs; every job of its grid is composed and validated first (sweep_plan)
+RUN_JOBS = 2
+#: app -> its Hydra config (conf/<name>.yaml): the apps that sweep
+CONFIG_NAME = {"tracking_rl.train": "config", "tracking_rl.evaluate": "config", "tracking_rl.mot_evaluate": "mot_evaluate"}
+
+
+def _is_hydra(override: str) -> bool:
+    return override.startswith(("hydra.", "hydra/"))
+
+
+def compose_app(app: str, overrides: list[str], hydra_config: bool = False):
+    """``app``'s config composed with ``overrides`` (Hydra's compose API, as tests/conftest.py's ``compose``), with
+    its ``hydra`` node where ``hydra_config``; Hydra is left as it was found."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.initialize import get_gh_backup, restore_gh_from_backup
+
+    backup = get_gh_backup()
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(version_base="1.3", config_dir=str(CONF)):
+            return compose(config_name=CONFIG_NAME[app], overrides=list(overrides), return_hydra_config=hydra_config)
+    finally:
+        restore_gh_from_backup(backup)
+
+
+@dataclass
+class SweepPlan:
+    """What a ``-m`` command sweeps: ``jobs``, the overrides of each job of its grid (Hydra's basic sweeper: all of
+    them, in its order; Optuna: the first value of each searched key, then each other choice or interval end, one key
+    at a time), and ``restrict``, the overrides appended to the command so that it runs ``runs`` of them."""
+
+    sweeper: str
+    hydra: list[str]
+    jobs: list[list[str]]
+    restrict: list[str]
+    runs: int
+
+
+def _values(override) -> list[str]:
+    """A swept override's values as Hydra writes them: each choice, or an interval's two ends."""
+    if override.is_discrete_sweep():
+        return list(override.sweep_string_iterator())
+    if override.is_interval_sweep():
+        return [repr(override.value().start), repr(override.value().end)]
+    raise AssertionError(f"{override.input_line}: a sweep this test does not know")
+
+
+def sweep_plan(app: str, overrides: list[str]) -> SweepPlan:
+    """The sweep of ``python -m APP -m OVERRIDES``: the master config (composed with the command's fixed overrides)
+    names the sweeper and its ``hydra.sweeper.params``, which come before the command line's (the last value of a
+    key wins, as in Hydra's sweepers)."""
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    sweeper = {}
-    if _last(args, "experiment"):
-        sweeper = (experiment_yaml(_last(args, "experiment")).get("hydra") or {}).get("sweeper") or {}
-    if "n_trials" in sweeper:
-        return int(_last(args, "hydra.sweeper.n_trials") or sweeper["n_trials"])
-    items = [f"{k}={v}" for k, v in (sweeper.get("params") or {}).items()]
-    items += [a for a in args if "=" in a and not a.startswith(("-", "hydra"))]
-    sizes = {}
-    for o in OverridesParser.create().parse_overrides(items):
-        sizes[o.get_key_element()] = len(list(o.sweep_string_iterator())) if o.is_sweep_override() else 1
-    return math.prod(sizes.values())
+    parser = OverridesParser.create()
+    hydra_ovs = [o for o in overrides if _is_hydra(o)]
+    task = [o for o in overrides if not _is_hydra(o)]
+    fixed = [o.input_line for o in parser.parse_overrides(task) if not o.is_sweep_override()]
+    sweeper = compose_app(app, hydra_ovs + fixed, hydra_config=True).hydra.sweeper
+    params = [f"{k}={v}" for k, v in (sweeper.get("params") or {}).items()]
+    parsed = parser.parse_overrides(params + task)
+    if sweeper._target_.endswith("BasicSweeper"):
+        jobs = BasicSweeper.split_arguments(parsed, None)[0]
+        axes = {o.get_key_element(): _values(o) if o.is_sweep_override() else None for o in parsed}  # last wins
+        swept = [(key, values) for key, values in axes.items() if values and len(values) > 1]
+        restrict = [f"{key}={','.join(values[:RUN_JOBS] if i == 0 else values[:1])}"
+                    for i, (key, values) in enumerate(swept)]
+        run = BasicSweeper.split_arguments(parser.parse_overrides(params + task + restrict), None)[0]
+        assert all(job in jobs for job in run), (run, jobs)
+        return SweepPlan("basic", hydra_ovs, jobs, restrict, len(run))
+    assert sweeper._target_.endswith("OptunaSweeper"), sweeper._target_
+    axes = {o.get_key_element(): _values(o) if o.is_sweep_override() else [o.get_value_element_as_str()]
+            for o in parsed}
+    first = {key: values[0] for key, values in axes.items()}
+    points = [first] + [dict(first, **{key: v}) for key, values in axes.items() for v in values[1:]]
+    jobs = [[f"{k}={v}" for k, v in point.items()] for point in points]
+    return SweepPlan("optuna", hydra_ovs, jobs, [f"hydra.sweeper.n_trials={RUN_JOBS}"], RUN_JOBS)
+
+
+def check_sweep_jobs(app: str, plan: SweepPlan) -> None:
+    """Every job of the plan composes, resolves and passes the apps' start-up check (``validate``)."""
+    from omegaconf import OmegaConf
+
+    from tracking_rl.experiment.validate import validate
+
+    for job in plan.jobs:
+        try:
+            cfg = compose_app(app, plan.hydra + job)
+            OmegaConf.to_container(cfg, resolve=True)
+            validate(cfg)
+        except Exception as e:  # noqa: BLE001  (the job and its error, whatever it is)
+            raise AssertionError(f"job {shlex.join(job)} of the sweep does not compose: {type(e).__name__}: {e}") from e
 
 
 # ---------------------------------------------------------------------------------------------------------------
-# Artefacts the placeholders stand for, made once per module on first use
+# Artefacts the placeholders stand for, made once per test run on first use
 # ---------------------------------------------------------------------------------------------------------------
 
 
@@ -291,59 +375,104 @@ def _run(args: list[str], cwd: Path, timeout: float = 900) -> subprocess.Complet
                           timeout=timeout, check=False)
 
 
-def _app(root: Path, module: str, *overrides: str) -> None:
-    proc = _run(["-m", module, *overrides], root)
-    assert proc.returncode == 0, f"artefact: {module} {' '.join(overrides)} failed:\n{proc.stderr[-4000:]}"
+def command_args(cmd: str) -> list[str]:
+    """What a case runs for the README command ``cmd`` (placeholders resolved), after ``python``: its words, then
+    its budget."""
+    return shlex.split(cmd)[1:] + BUDGETS[budget_key(cmd)] + extra_budget(cmd)
 
 
-def _new_dir(root: Path, parent: str, make) -> str:
-    before = set((root / parent).glob("*")) if (root / parent).is_dir() else set()
+#: README commands that make an artefact: the artefact is made by running the command as its case would (its words
+#: and budget, in a fresh directory), and the case checks that run instead of training the same thing again
+COMMAND_ARTEFACTS = {
+    "python -m tracking_rl.train experiment=ibvs_td3": "ibvs_td3_run",
+    "python -m tracking_rl.train experiment=mot_dddqn": "mot_run",
+    "python -m tracking_rl.perception_train": "perception_run",
+}
+VISDRONE_DETECTIONS = "data/visdrone_detections"
+RUN_RECORD = "readme_case.json"  # beside a command artefact's outputs/: its command, exit status and output
+
+
+def _app(base: Path, args: list[str]) -> None:
+    proc = _run(args, base)
+    (base / RUN_RECORD).write_text(json.dumps({"args": args, "returncode": proc.returncode, "stdout": proc.stdout,
+                                               "stderr": proc.stderr}))
+    assert proc.returncode == 0, f"artefact: python {shlex.join(args)} failed:\n{proc.stderr[-4000:]}"
+
+
+def _new_dir(base: Path, parent: str, make) -> str:
+    before = set((base / parent).glob("*")) if (base / parent).is_dir() else set()
     make()
-    new = sorted(set((root / parent).glob("*")) - before)
-    assert len(new) == 1, f"artefact: expected one new directory in {root / parent}, found {new}"
-    return str(new[0].relative_to(root))
+    new = sorted(set((base / parent).glob("*")) - before)
+    assert len(new) == 1, f"artefact: expected one new directory in {base / parent}, found {new}"
+    return str(new[0].relative_to(base))
+
+
+def _command_of(artefact: str) -> str:
+    return next(cmd for cmd, name in COMMAND_ARTEFACTS.items() if name == artefact)
 
 
 class Artefacts:
-    """Each artefact lives under ``root`` at a relative path; ``install`` copies it into a case's directory."""
+    """Each artefact is made in a directory of its own, ``root/<name>`` (its base), at a path relative to it, the
+    path the README's placeholder names; ``install`` copies it into a case's directory at the same path.
+
+    ``root`` is shared by pytest-xdist's workers: the first worker to need an artefact makes it, holding
+    ``<name>.lock``, and records it in ``<name>.json``; the others wait on the lock and use it."""
 
     def __init__(self, root: Path):
         self.root = root
-        self.paths: dict[str, str] = {}
+        self.paths: dict[str, tuple[Path, str]] = {}
 
-    def path(self, name: str) -> str:
+    def path(self, name: str) -> tuple[Path, str]:
+        """``(base, relative path)`` of the artefact ``name``, made if no worker has made it yet."""
         if name not in self.paths:
-            self.paths[name] = getattr(self, "make_" + name)()
+            self.root.mkdir(parents=True, exist_ok=True)
+            record = self.root / f"{name}.json"
+            with open(self.root / f"{name}.lock", "w") as lock:
+                fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+                if not record.is_file():
+                    base = self.root / name
+                    shutil.rmtree(base, ignore_errors=True)  # what an earlier, failed attempt left
+                    base.mkdir()
+                    made = getattr(self, "make_" + name)(base)
+                    base, rel = made if isinstance(made, tuple) else (base, made)
+                    record.write_text(json.dumps({"base": str(base), "rel": rel}))
+                info = json.loads(record.read_text())
+            self.paths[name] = (Path(info["base"]), info["rel"])
         return self.paths[name]
 
     def install(self, name: str, cwd: Path) -> str:
-        rel = self.path(name)
-        src, dst = self.root / rel, cwd / rel
+        base, rel = self.path(name)
+        src, dst = base / rel, cwd / rel
         if not dst.exists():
             dst.parent.mkdir(parents=True, exist_ok=True)
             (shutil.copytree if src.is_dir() else shutil.copy2)(src, dst)
         return rel
 
+    def command_run(self, cmd: str) -> tuple[dict, Path]:
+        """The run of the README command ``cmd`` that made its artefact: its record, and the directory it ran in."""
+        base, _ = self.path(COMMAND_ARTEFACTS[cmd])
+        return json.loads((base / RUN_RECORD).read_text()), base
+
     # -- runs -----------------------------------------------------------------------------------------------
-    def make_ibvs_td3_run(self) -> str:
+    def make_ibvs_td3_run(self, base: Path) -> str:
         """``outputs/train/<run>``: experiment=ibvs_td3 on TINY (the resume line continues it with that budget)."""
-        return _new_dir(self.root, "outputs/train", lambda: _app(self.root, "tracking_rl.train", "experiment=ibvs_td3", *TINY))
+        return _new_dir(base, "outputs/train", lambda: _app(base, command_args(_command_of("ibvs_td3_run"))))
 
-    def make_mot_run(self) -> str:
-        return _new_dir(self.root, "outputs/train", lambda: _app(self.root, "tracking_rl.train", "experiment=mot_dddqn", *MOT))
+    def make_mot_run(self, base: Path) -> str:
+        return _new_dir(base, "outputs/train", lambda: _app(base, command_args(_command_of("mot_run"))))
 
-    def make_sweep(self) -> str:
-        return _new_dir(self.root, "outputs/sweeps",
-                        lambda: _app(self.root, "tracking_rl.train", "-m", "algo=dqn", "seed=0,1", *TINY))
+    def make_sweep(self, base: Path) -> str:
+        return _new_dir(base, "outputs/sweeps",
+                        lambda: _app(base, ["-m", "tracking_rl.train", "-m", "algo=dqn", "seed=0,1", *TINY]))
 
-    def make_perception_run(self) -> str:
-        rel = _new_dir(self.root, "outputs/perception_train",
-                       lambda: _app(self.root, "tracking_rl.perception_train", *PERCEPTION_TRAIN))
-        assert (self.root / rel / "nano.pt").is_file()
+    def make_perception_run(self, base: Path) -> str:
+        rel = _new_dir(base, "outputs/perception_train",
+                       lambda: _app(base, command_args(_command_of("perception_run"))))
+        assert (base / rel / "nano.pt").is_file()
         return rel
 
     # -- data sets ------------------------------------------------------------------------------------------
-    def make_visdrone(self) -> str:
+    def make_visdrone(self, base: Path) -> str:
         """VisDrone2019-MOT layout: simulated table4 sequences as annotations/<seq>.txt, frames in sequences/<seq>/,
         and their noisy detections as a directory of MOTChallenge <seq>.txt files (``visdrone_detections``)."""
         import cv2
@@ -356,7 +485,7 @@ class Artefacts:
         from tracking_rl.mot.sources import simulated
 
         cfg = compose_config(["experiment=mot_dddqn", *MOT])
-        root, dets = self.root / "data" / "visdrone", self.root / "data" / "visdrone_detections"
+        root, dets = base / "data" / "visdrone", base / VISDRONE_DETECTIONS
         dets.mkdir(parents=True)
         for split, first in (("VisDrone2019-MOT-train", 0), ("VisDrone2019-MOT-val", 50)):
             (root / split / "annotations").mkdir(parents=True)
@@ -376,14 +505,13 @@ class Artefacts:
                 blank = np.zeros((seq.height, seq.width, 3), np.uint8)
                 for f in range(1, seq.num_frames + 1):
                     cv2.imwrite(str(frames / f"{f:07d}.jpg"), blank)
-        self.paths["visdrone_detections"] = str(dets.relative_to(self.root))
-        return str(root.relative_to(self.root))
+        return str(root.relative_to(base))
 
-    def make_visdrone_detections(self) -> str:
-        self.path("visdrone")
-        return self.paths["visdrone_detections"]
+    def make_visdrone_detections(self, base: Path) -> tuple[Path, str]:
+        """Made with ``visdrone``, in its directory."""
+        return self.path("visdrone")[0], VISDRONE_DETECTIONS
 
-    def make_mot17(self) -> str:
+    def make_mot17(self, base: Path) -> str:
         """MOTChallenge layout, train/ and test/: rendered frames in img1/, their boxes as gt.txt and det.txt
         (so ``data.detections=det`` and ``data.detections=detector`` both have what they read)."""
         import cv2
@@ -399,7 +527,7 @@ class Artefacts:
         from tracking_rl.perception.dataset import render_dataset
 
         ds = render_dataset(6, 128, 128, seed=4242, targets=(2, 4), occluders=0)
-        root = self.root / "data" / "mot17"
+        root = base / "data" / "mot17"
         for split in ("train", "test"):
             seq_dir = root / split / "REND-01"
             for sub in ("img1", "gt", "det"):
@@ -418,21 +546,23 @@ class Artefacts:
             write_mot_gt(seq_dir / "gt" / "gt.txt", Tracks(frame=r[:, 0], id=r[:, 1], xywh=r[:, 2:6], score=ones,
                                                           category=ones, visibility=ones))
             write_mot_det(seq_dir / "det" / "det.txt", Tracks(frame=r[:, 0], id=-ones, xywh=r[:, 2:6], score=0.9 * ones))
-        return str(root.relative_to(self.root))
+        return str(root.relative_to(base))
 
-    def make_yolo_weights(self) -> str:
+    def make_yolo_weights(self, base: Path) -> str:
         """Your own YOLOv8 weights: an untrained yolov8n-seg built from its YAML (nothing downloaded)."""
         os.environ.setdefault("YOLO_OFFLINE", "1")
         from ultralytics import YOLO
 
-        path = self.root / "data" / "yolo" / "best.pt"
+        path = base / "data" / "yolo" / "best.pt"
         path.parent.mkdir(parents=True)
         YOLO("yolov8n-seg.yaml").save(str(path))
-        return str(path.relative_to(self.root))
+        return str(path.relative_to(base))
 
 
 @pytest.fixture(scope="module")
 def artefacts(tmp_path_factory):
+    if os.environ.get("PYTEST_XDIST_WORKER"):  # one directory for all the workers of this run (their basetemp's parent)
+        return Artefacts(tmp_path_factory.getbasetemp().parent / "readme-artefacts")
     return Artefacts(tmp_path_factory.mktemp("readme-artefacts"))
 
 
@@ -466,6 +596,22 @@ def test_the_readme_command_list_and_its_tables_are_complete():
     assert used_extra == set(EXTRA_BUDGETS), f"unused EXTRA_BUDGETS: {set(EXTRA_BUDGETS) - used_extra}"
     assert used_skips == set(SKIPS), f"unused SKIPS: {set(SKIPS) - used_skips}"
     assert set(PRODUCTS) == {a for a, _ in BUDGETS}
+    assert set(COMMAND_ARTEFACTS) <= set(COMMANDS), f"not README commands: {set(COMMAND_ARTEFACTS) - set(COMMANDS)}"
+    assert all(not resolve(cmd)[1] and not skip_reason(cmd) for cmd in COMMAND_ARTEFACTS)
+
+
+def test_a_sweep_plan_composes_every_job_and_runs_two():
+    """sweep_plan on the two sweepers: Hydra's grid (experiment params first, the command line's last value of a
+    key winning) and an Optuna study."""
+    plan = sweep_plan("tracking_rl.train", ["experiment=mot_algos", "seed=0,1", "hydra/launcher=parallel", "algo.gamma=0.9"])
+    assert plan.sweeper == "basic" and plan.hydra == ["hydra/launcher=parallel"] and len(plan.jobs) == 3 * 2
+    assert plan.jobs[0] == ["algo=dqn", "seed=0", "experiment=mot_algos", "algo.gamma=0.9"]
+    assert plan.restrict == ["algo=dqn,ddqn", "seed=0"] and plan.runs == RUN_JOBS
+    plan = sweep_plan("tracking_rl.train", ["experiment=tune_ddpg", "preset=ideal"])
+    assert plan.sweeper == "optuna" and plan.restrict == [f"hydra.sweeper.n_trials={RUN_JOBS}"]
+    # the first point, then each other gamma and each other interval end, one key at a time
+    assert len(plan.jobs) == 1 + 2 + 1 + 1 + 1 and "algo.actor_lr=0.001" in plan.jobs[3]
+    assert plan.jobs[0][:2] == ["algo.gamma=0.9", "algo.actor_lr=0.0001"]
 
 
 ERROR_LINE = re.compile(r"^(error: |[\w.]*(Error|Exception)\b)")
@@ -484,39 +630,62 @@ def _files(cwd: Path) -> dict[Path, int]:
     return {p: p.stat().st_mtime_ns for p in cwd.rglob("*") if p.is_file()}
 
 
-@pytest.mark.parametrize("cmd", COMMANDS, ids=COMMANDS)
+def _case(cmd: str):
+    """The SLURM command runs on the worker that holds the cluster (tests/slurm_cluster.py)."""
+    marks = [pytest.mark.xdist_group(slurm.XDIST_GROUP)] if "hydra/launcher=slurm" in cmd.split() else []
+    return pytest.param(cmd, marks=marks, id=cmd)
+
+
+@pytest.mark.parametrize("cmd", [_case(cmd) for cmd in COMMANDS])
 def test_readme_command_runs_as_written(cmd, artefacts, tmp_path, request, monkeypatch):
     reason = skip_reason(cmd)
     if reason:
         pytest.skip(reason)
+    app = app_of(cmd)
+    if cmd in COMMAND_ARTEFACTS:  # made an artefact, as this case would run it: check that run
+        record, cwd = artefacts.command_run(cmd)
+        assert record["args"] == command_args(cmd)
+        proc = subprocess.CompletedProcess(record["args"], record["returncode"], record["stdout"], record["stderr"])
+        check_case(app, record["args"], proc, sorted(p for p in cwd.rglob("*") if p.is_file()), seconds=None)
+        return
     if "hydra/launcher=slurm" in cmd.split():  # sbatch, squeue, sacct: the fixture's cluster (its partition: cpu)
         request.getfixturevalue("slurm_cluster").use(monkeypatch)
-    app = app_of(cmd)
     template, _ = resolve(cmd)
     names = re.findall(r"\{(\w+)\}", template)
     paths = {name: artefacts.install(name, tmp_path) for name in names}
     for name, path in paths.items():
         template = template.replace("{" + name + "}", path)
-    args = shlex.split(template)[1:]  # drop "python": this interpreter runs it
-    args += BUDGETS[budget_key(cmd)] + extra_budget(cmd)
+    args = shlex.split(template)[1:] + BUDGETS[budget_key(cmd)] + extra_budget(cmd)  # "python" dropped: ours runs it
+    runs = None
+    if "-m" in args[2:]:  # a multirun (args[:2] is "-m <app>"): every job composes, RUN_JOBS of them run
+        plan = sweep_plan(app, [a for a in args[2:] if a != "-m"])
+        check_sweep_jobs(app, plan)
+        args += plan.restrict
+        runs = plan.runs
     before = _files(tmp_path)
     t0 = time.time()
     proc = _run(args, tmp_path)
     seconds = time.time() - t0
-    shown = "python " + shlex.join(args)
-    assert proc.returncode == 0, (f"{shown}\nexited {proc.returncode} after {seconds:.0f} s; first error line: "
-                                  f"{first_error(proc.stderr)!r}; stderr tail:\n"
-                                  f"{proc.stderr[-4000:]}\nstdout tail:\n{proc.stdout[-1500:]}")
     after = _files(tmp_path)
     made = sorted(p for p, t in after.items() if before.get(p) != t)
+    check_case(app, args, proc, made, seconds, runs)
+
+
+def check_case(app: str, args: list[str], proc: subprocess.CompletedProcess, made: list[Path],
+               seconds: float | None, runs: int | None = None) -> None:
+    """The case's command exited 0, left its product (one per job run, for a sweep) and, for train, no warning."""
+    shown = "python " + shlex.join(args)
+    took = f" after {seconds:.0f} s" if seconds is not None else ""
+    assert proc.returncode == 0, (f"{shown}\nexited {proc.returncode}{took}; first error line: "
+                                  f"{first_error(proc.stderr)!r}; stderr tail:\n"
+                                  f"{proc.stderr[-4000:]}\nstdout tail:\n{proc.stdout[-1500:]}")
     product = PRODUCTS[app]
     if product is None:
         json.loads(proc.stdout)  # bench: its JSON on stdout
     else:
         produced = [p for p in made if p.name == product]
-        if "-m" in args[2:]:  # a multirun (args[:2] is "-m <app>")
-            want = expected_jobs(args)
-            assert len(produced) == want, f"{shown}\nexpected {want} jobs with {product}, found {produced}"
+        if runs is not None:
+            assert len(produced) == runs, f"{shown}\nexpected {runs} jobs with {product}, found {produced}"
         else:
             assert produced, f"{shown}\nleft no new {product}; files written: {[str(p) for p in made][:30]}"
     if app == "tracking_rl.train":

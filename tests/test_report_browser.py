@@ -117,7 +117,7 @@ def test_a_run_report_shows_its_plots_and_plays_its_video(browser, tmp_path):
     assert "policy: pid" in text and text.strip() == (run / ".hydra" / "config.yaml").read_text().strip()
     cells = browser.execute_script("return Array.from(document.querySelectorAll('table tr')).slice(1)"
                                    ".map(r => [r.cells[0].textContent, Number(r.cells[1].textContent)])")
-    assert dict(cells) == json.loads((run / "eval.json").read_text())
+    assert dict(cells) == pytest.approx(json.loads((run / "eval.json").read_text()), rel=1e-3)  # 4 digits shown
 
     shot = tmp_path / "screenshot.png"
     assert browser.save_screenshot(str(shot))

@@ -84,6 +84,8 @@ def test_two_trainings_into_one_directory_the_second_stops_and_the_first_keeps_i
     assert second.returncode == 2
     assert f"error: run directory {shared} is in use by process {first.pid} " in second.stderr
     assert "Traceback" not in second.stderr
+    # the refused process writes nothing into the directory it does not hold: not its error into the run's log
+    assert "is in use by process" not in (shared / "train.log").read_text()
     print(f"second process refused after {seconds:.1f} s (interpreter start included)")
     assert first.wait(timeout=600) == 0, first.stderr[-3000:]
     # the first run's results are its own: byte-identical to the same config run alone

@@ -15,7 +15,12 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
+from tests.slurm_cluster import XDIST_GROUP
 from tests.test_train import IBVS_KEYS, TINY
+
+pytestmark = pytest.mark.xdist_group(XDIST_GROUP)  # beside the README's SLURM command: one cluster, one worker
 
 #: what this test asks of each job: one core, so that the two jobs run side by side on two
 RESOURCES = {"timeout_min": 10, "cpus_per_task": 1, "mem_gb": 2}

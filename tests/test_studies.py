@@ -1,8 +1,9 @@
 """The tune_* studies continue across sweeps (tracking_rl.experiment.studies.ResumeStudy): n_trials counts the
 whole study, a trial a killed sweep left running runs again, a finished study runs nothing, another budget is
-refused, and two sweeps never write one study."""
+refused, and two sweeps never write one study; the Optuna sweeper's best trial is its trials' best."""
 from __future__ import annotations
 
+import json
 import re
 import subprocess
 import sys
@@ -10,6 +11,7 @@ from pathlib import Path
 
 import optuna
 import pytest
+import yaml
 from optuna.trial import TrialState
 
 from tracking_rl.core.rundir import RunLock
@@ -38,6 +40,11 @@ def test_a_study_continues_where_a_killed_sweep_stopped(tmp_path):
     proc = _sweep(tmp_path, 2)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert _states(tmp_path) == ["COMPLETE", "COMPLETE"]
+    # the Optuna sweeper's results: its best trial is the best of the trials' own eval.json
+    first = next((tmp_path / "outputs" / "sweeps").iterdir())
+    evals = sorted(first.rglob("eval.json"))
+    best = yaml.safe_load((first / "optimization_results.yaml").read_text())
+    assert len(evals) == 2 and abs(best["best_value"] - max(json.loads(p.read_text())["mean_return"] for p in evals)) < 1e-6
     _study(tmp_path).ask()  # what a sweep killed mid-trial leaves: a trial RUNNING for ever
     proc = _sweep(tmp_path, 3)
     assert proc.returncode == 0, proc.stderr[-2000:]

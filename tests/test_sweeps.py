@@ -1,4 +1,5 @@
-"""Hydra multirun: the basic launcher, joblib, submitit (local) and the Optuna sweeper, on tiny configs."""
+"""Hydra multirun: the basic launcher (and report on its sweep), joblib and submitit (local), on tiny configs; the
+Optuna sweeper's runs are tests/test_studies.py's."""
 import json
 import os
 import signal
@@ -16,7 +17,9 @@ def _evals(sweep: Path):
     return sorted(sweep.rglob("eval.json"))
 
 
-def test_basic_multirun_over_algorithms_and_seeds(tmp_path):
+def test_basic_multirun_over_algorithms_and_seeds_and_its_report(tmp_path):
+    """The basic sweeper runs the product of two keys, one job directory each, four different runs; report pools
+    each algorithm's seeds (one sweep for both: the report needs a sweep over seeds)."""
     run_app("tracking_rl.train", "-m", "algo=dqn,ddqn", "seed=0,1", *TINY, f"hydra.sweep.dir={tmp_path}")
     evals = _evals(tmp_path)
     assert len(evals) == 4
@@ -24,6 +27,19 @@ def test_basic_multirun_over_algorithms_and_seeds(tmp_path):
     assert names == ["0_ibvs_dqn_seed0", "1_ibvs_dqn_seed1", "2_ibvs_ddqn_seed0", "3_ibvs_ddqn_seed1"]
     curves = {(p.parent / "metrics.csv").read_text() for p in evals}
     assert len(curves) == 4  # four different runs, not four copies
+
+    run_app("tracking_rl.report", f"report.dir={tmp_path}", f"hydra.run.dir={tmp_path / 'report_log'}")
+    import csv
+
+    with (tmp_path / "report.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["algo.name"], r["runs"]) for r in rows] == [("ddqn", "2"), ("dqn", "2")]
+    for r in rows:
+        name = r["algo.name"]
+        vals = [json.loads(p.read_text())["mean_return"] for p in tmp_path.glob(f"*_{name}_seed*/eval.json")]
+        assert abs(float(r["mean_return_mean"]) - sum(vals) / 2) < 1e-6
+    assert "± " in (tmp_path / "report.md").read_text()
+    assert (tmp_path / "report.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_buffer_and_gamma_sweep_with_the_joblib_launcher(tmp_path):
@@ -42,32 +58,6 @@ def test_submitit_local_launcher(tmp_path):
     assert len(evals) == 1 and (tmp_path / ".submitit").is_dir()
     cfg = yaml.safe_load((evals[0].parent / ".hydra" / "config.yaml").read_text())
     assert cfg["buffer"]["kind"] == "prioritized"  # per_ddpg brings prioritized replay
-
-
-def test_optuna_sweeper_records_the_best_trial(tmp_path):
-    run_app("tracking_rl.train", "-m", "experiment=tune_td3", "hydra.sweeper.n_trials=2", *TINY, f"hydra.sweep.dir={tmp_path}",
-            f"hydra.sweeper.storage=sqlite:///{tmp_path}/study.db")  # not the repository's outputs/studies
-    evals = _evals(tmp_path)
-    assert len(evals) == 2
-    best = yaml.safe_load((tmp_path / "optimization_results.yaml").read_text())
-    values = [json.loads(p.read_text())["mean_return"] for p in evals]
-    assert abs(best["best_value"] - max(values)) < 1e-6
-
-
-def test_report_tabulates_a_sweep_over_seeds(tmp_path):
-    run_app("tracking_rl.train", "-m", "algo=dqn,dddqn", "seed=0,1", *TINY, f"hydra.sweep.dir={tmp_path}")
-    run_app("tracking_rl.report", f"report.dir={tmp_path}", f"hydra.run.dir={tmp_path / 'report_log'}")
-    import csv
-
-    with (tmp_path / "report.csv").open() as f:
-        rows = list(csv.DictReader(f))
-    assert [(r["algo.name"], r["runs"]) for r in rows] == [("dddqn", "2"), ("dqn", "2")]
-    for r in rows:
-        name = r["algo.name"]
-        vals = [json.loads(p.read_text())["mean_return"] for p in tmp_path.glob(f"*_{name}_seed*/eval.json")]
-        assert abs(float(r["mean_return_mean"]) - sum(vals) / 2) < 1e-6
-    assert "± " in (tmp_path / "report.md").read_text()
-    assert (tmp_path / "report.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_slurm_launcher_config_composes_for_clusters():
@@ -121,10 +111,15 @@ def test_parallel_workers_stop_when_their_sweep_is_killed(tmp_path):
         assert len(workers) >= 2, _children(proc.pid)
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
-        deadline = time.monotonic() + 60
+        killed = time.monotonic()
+        deadline = killed + 60
         while any(_alive(pid) for pid in workers) and time.monotonic() < deadline:
-            time.sleep(0.5)
+            time.sleep(0.05)
+        gone_s = time.monotonic() - killed
         assert not any(_alive(pid) for pid in workers), "a worker went on after its sweep was killed"
+        # the README's "within a second": the watchdog polls every 0.5 s, the job unwinds, the worker exits
+        print(f"workers gone {gone_s:.2f} s after their sweep was killed")
+        assert gone_s < 2.5, f"the workers lingered {gone_s:.1f} s after their sweep was killed"
         assert len(list(tmp_path.glob("*/eval.json"))) == 0  # stopped mid-run, not run to the end
     finally:
         try:

@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from tracking_rl.core.config import ConfigError
-from tracking_rl.evaluate import evaluate_checkpoint
+from tracking_rl.evaluate import checkpoint_config, evaluate_checkpoint
 from tracking_rl.experiment.training import train
 from tracking_rl.experiment.validate import validate
 from tracking_rl.mot.evaluation import association_config, make_tracker, reward_config
@@ -214,8 +214,8 @@ def test_mot_evaluate_writes_the_first_sequences_videos_per_tracker(checkpoint, 
 
 def test_evaluate_writes_mot_videos_of_a_training_checkpoint(checkpoint, tmp_path):
     overrides = ["eval.video=1"]
-    cfg = compose_config([f"checkpoint={checkpoint}", *overrides])
-    results = evaluate_checkpoint(cfg, overrides, tmp_path)
+    payload, cfg = checkpoint_config(compose_config([f"checkpoint={checkpoint}", *overrides]), overrides)
+    results = evaluate_checkpoint(cfg, payload, tmp_path)
     assert results["episodes"] == 2
     assert sorted(p.name for p in (tmp_path / "videos").iterdir()) == ["episode_000.webm"]
     assert video_info(tmp_path / "videos" / "episode_000.webm")["frames"] == 12

@@ -63,31 +63,45 @@ def evaluate_classical(cfg: DictConfig, out: Path) -> dict:
     return write_results(task, results, traces, out, f"classical {cfg.policy}")
 
 
-def evaluate_checkpoint(cfg: DictConfig, overrides: list[str], out: Path) -> dict:
+def checkpoint_config(cfg: DictConfig, overrides: list[str]) -> tuple[dict, DictConfig]:
+    """``(payload, config)``: the checkpoint and the config it is evaluated with, its own with the command line's
+    keys and groups merged in (``merged_config``)."""
     if not cfg.get("checkpoint"):
         raise ValueError("checkpoint: expected the path of a checkpoint (checkpoint=outputs/train/<run>/checkpoints/final.pt)")
     payload = ckpt.load(cfg.checkpoint)
-    merged = merged_config(payload["config"], cfg, [o for o in overrides if not o.startswith(EVAL_ONLY)])
-    agent, merged = load_agent(cfg.checkpoint, merged, payload)
-    task = make_task(merged)
+    keep = [o for o in overrides if not o.startswith(EVAL_ONLY)]
+    merged = merged_config(payload["config"], cfg, keep, cfg.checkpoint)
+    return payload, merged
+
+
+def evaluate_checkpoint(cfg: DictConfig, payload: dict, out: Path) -> dict:
+    """A trained agent, evaluated with ``cfg`` (``checkpoint_config``'s)."""
+    agent, cfg = load_agent(cfg.checkpoint, cfg, payload)
+    task = make_task(cfg)
     results, traces = task.evaluate(agent.actor)
-    return write_results(task, results, traces, out, merged.algo.name)
+    return write_results(task, results, traces, out, cfg.algo.name)
 
 
 @hydra.main(config_path="../conf", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> float:
     end_with_parent()  # a parallel sweep's worker stops with its sweep (tracking_rl/core/orphan.py)
+    payload, overwrite = None, bool(cfg.get("overwrite", False))
     with user_errors():
-        validate(cfg)  # the command line's config; the checkpoint's own was checked when it was trained
-    with user_errors(), open_run(run_dir(), cfg, outputs=EVAL_OUTPUTS, overwrite=bool(cfg.get("overwrite", False))) as out:
         if cfg.get("policy") and cfg.get("checkpoint"):
             raise ValueError(f"policy={cfg.policy} and checkpoint=...: pass one of them")
+        if cfg.get("policy"):
+            validate(cfg)
+        else:  # the config evaluated (and recorded in .hydra/) is the checkpoint's with the command line's merged in
+            payload, cfg = checkpoint_config(cfg, list(HydraConfig.get().overrides.task))
+            validate(cfg, typed=False)  # its keys and types were checked when it was trained and composed
+    with user_errors(), open_run(run_dir(), cfg, outputs=EVAL_OUTPUTS, overwrite=overwrite,
+                                 resumable=False) as out:
         if cfg.get("policy") in classical.POLICIES:
             results = evaluate_classical(cfg, out)
         elif cfg.get("policy"):
             results = evaluate_scripted(cfg, out)
         else:
-            results = evaluate_checkpoint(cfg, list(HydraConfig.get().overrides.task), out)
+            results = evaluate_checkpoint(cfg, payload, out)
     return float(results[cfg.objective])
 
 

@@ -98,7 +98,7 @@ def evaluate(cfg: DictConfig, out: Path, overrides: list[str] | None = None) -> 
 
         payload = ckpt.load(cfg.checkpoint)
         keep = [o for o in (overrides or []) if not o.startswith((*EVAL_ONLY, "tracker"))]
-        rl_cfg = merged_config(payload["config"], cfg, keep)
+        rl_cfg = merged_config(payload["config"], cfg, keep, cfg.checkpoint)
         if not issubclass(task_class(rl_cfg), MOTTask):
             raise ConfigError(f"checkpoint: {cfg.checkpoint} was trained on task={rl_cfg.task.name}, not mot")
         agent, rl_cfg = load_agent(cfg.checkpoint, rl_cfg, payload)
@@ -132,7 +132,8 @@ def evaluate(cfg: DictConfig, out: Path, overrides: list[str] | None = None) -> 
 def main(cfg: DictConfig) -> float:
     with user_errors():
         validate(cfg)
-    with user_errors(), open_run(run_dir(), cfg, outputs=EVAL_OUTPUTS, overwrite=bool(cfg.get("overwrite", False))) as out:
+    with user_errors(), open_run(run_dir(), cfg, outputs=EVAL_OUTPUTS, overwrite=bool(cfg.get("overwrite", False)),
+                                 resumable=False) as out:
         flat = evaluate(cfg, out, list(HydraConfig.get().overrides.task))
     key = cfg.objective if cfg.objective in flat else next((k for k in flat if k.endswith(f"/{cfg.objective}")), None)
     return float(flat[key]) if key else float("nan")

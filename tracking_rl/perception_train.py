@@ -204,7 +204,8 @@ def plot_curves(rows: list[dict], path: Path) -> None:
 @hydra.main(config_path="../conf", config_name="perception_train", version_base="1.3")
 def main(cfg: DictConfig) -> float:
     overwrite = bool(cfg.get("overwrite", False))
-    with user_errors(), open_run(hydra_run_dir(), cfg, outputs=(".hydra/config.yaml", "metrics.csv", "nano.pt"), overwrite=overwrite) as out:
+    with user_errors(), open_run(hydra_run_dir(), cfg, outputs=(".hydra/config.yaml", "metrics.csv", "nano.pt"),
+                                 overwrite=overwrite, resumable=False) as out:
         last = train(cfg, out)
     return float(last.get(next(k for k in last if k.endswith("map_50")), 0.0))
 

@@ -17,6 +17,7 @@ from tensordict import TensorDictBase
 from torchrl.envs import EnvBase, Transform
 from torchrl.objectives import HardUpdate, SoftUpdate
 
+from tracking_rl.agents.buffers import TRANSITION_KEYS, make_buffer
 from tracking_rl.core import config as C
 from tracking_rl.core import schema as S
 
@@ -51,6 +52,40 @@ class Agent:
     def update(self, batch: TensorDictBase) -> dict[str, float]:
         """One gradient step on ``batch``; returns the losses it computed."""
         raise NotImplementedError
+
+    # ------------------------------------------------------------------ the family's data
+    #: whether the family learns from its own fresh rollouts only (no random warm-up frames, no replay)
+    on_policy = False
+
+    def init_storage(self, cfg: DictConfig, device) -> None:
+        """The data the family learns from; off-policy (this default): ``buffer=``'s replay buffer, sampled
+        ``optim.updates_per_batch`` times a batch of ``optim.batch_size`` once ``collector.learning_starts``
+        frames are in."""
+        self.buffer = make_buffer(cfg.buffer, int(cfg.optim.batch_size), device=device)
+        self.prioritized = cfg.buffer.kind == "prioritized"
+        self.learning_starts = int(cfg.collector.learning_starts)
+        self.updates_per_batch = int(cfg.optim.updates_per_batch)
+
+    def learn(self, batch: TensorDictBase, frames: int, total_frames: int) -> dict[str, list[float]]:
+        """Learn from a collected ``batch``, ``frames`` frames into a run of ``total_frames``; returns each loss
+        of each gradient step. Off-policy: the transitions into the replay buffer, then the updates."""
+        self.buffer.extend(batch.select(*TRANSITION_KEYS).reshape(-1))
+        logs: dict[str, list[float]] = {}
+        if frames >= self.learning_starts:
+            for _ in range(self.updates_per_batch):
+                sample = self.buffer.sample()
+                for k, v in self.update(sample).items():
+                    logs.setdefault(k, []).append(v)
+                if self.prioritized:
+                    self.buffer.update_tensordict_priority(sample)
+        return logs
+
+    def storage_state_dict(self) -> dict | None:
+        """The family's data for a full-state checkpoint (the replay buffer; ``None`` for none)."""
+        return self.buffer.state_dict()
+
+    def load_storage_state_dict(self, state: dict | None) -> None:
+        self.buffer.load_state_dict(state)
 
     def compile(self) -> None:
         """``optim.compile=true``: ``torch.compile`` each of the family's gradient steps (``COMPILED``: loss,

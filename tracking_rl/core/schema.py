@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional
 
 from hydra.core.config_store import ConfigStore
-from omegaconf import MISSING
+from omegaconf import MISSING, OmegaConf
 
 LOSS_FUNCTIONS = ("l1", "l2", "smooth_l1")
 TARGET_KINDS = ("soft", "hard")
@@ -551,6 +551,31 @@ class DDPGAlgo:
     target: TargetNetConfig = field(default_factory=TargetNetConfig)
 
 
+@dataclass
+class PPOAlgo:
+    """The on-policy family (algo=ppo): PPO's clipped surrogate on GAE advantages (tracking_rl/agents/ppo.py).
+    A rollout is collector.frames_per_batch frames (env.num_envs x T); collector.init_random_frames,
+    collector.learning_starts, optim.batch_size, optim.updates_per_batch and buffer.* are the off-policy families'."""
+
+    name: str = MISSING
+    _target_: str = "tracking_rl.agents.ppo.PPOAgent"  # the Agent class of the family
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    lr: float = 3.0e-4
+    lr_anneal: bool = True              # the learning rate falls linearly to 0 over collector.total_frames
+    hidden: List[int] = _list(64, 64)
+    loss_function: str = "l2"           # the value loss
+    grad_clip: float = 0.5
+    clip_epsilon: float = 0.2
+    epochs: int = 10                    # passes over each rollout
+    minibatches: int = 4                # minibatches a pass (a divisor of collector.frames_per_batch)
+    entropy_coef: float = 0.0
+    critic_coef: float = 0.5
+    normalize_advantage: bool = True    # per minibatch
+    target_kl: Optional[float] = None   # stop a rollout's epochs once the approximate KL exceeds 1.5 x this; null: off
+    init_log_std: float = 0.0           # the Gaussian's log std before tanh, learned, state independent
+
+
 # ------------------------------------------------------------------------------------ buffer=, logger=, data=
 @dataclass
 class UniformBuffer:
@@ -734,6 +759,7 @@ GROUP_SCHEMAS = (
     ("perception", "ultralytics", UltralyticsPerception),
     ("algo", "dqn", DQNAlgo),
     ("algo", "ddpg", DDPGAlgo),
+    ("algo", "ppo", PPOAlgo),
     ("buffer", "uniform", UniformBuffer),
     ("buffer", "prioritized", PrioritizedBuffer),
     ("logger", "logger", LoggerConfig),
@@ -750,6 +776,9 @@ def register() -> None:
     cs.store(name="base_mot_evaluate", node=MOTEvaluateConfig)
     for group, name, node in GROUP_SCHEMAS:
         cs.store(group=f"schema/{group}", name=name, node=node)
+    # ${runner:${policy},${algo.name}} in the run and job directory names (conf/config.yaml): what runs, the
+    # scripted or classical policy when there is one, else the trained algorithm
+    OmegaConf.register_new_resolver("runner", lambda policy, algo: policy or algo, replace=True)
 
 
 register()

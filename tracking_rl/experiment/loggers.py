@@ -3,16 +3,43 @@
 ``metrics.csv`` has one row per log step; columns are the union of every row's keys, so evaluation and
 loss columns appear once they exist. On resume the rows past the checkpoint's frame count are dropped,
 so the file matches an uninterrupted run's.
+
+A TorchRL logger needs its package (``tensorboard``: the ``tensorboard`` extra; ``wandb``, ``mlflow``: their own):
+:func:`check_logger` names what to install, at start-up (the train app runs it before it claims the run directory,
+and ``validate`` again), instead of the logger's traceback halfway into the run.
 """
 from __future__ import annotations
 
 import csv
+import importlib.util
 import math
 from pathlib import Path
 
-from torchrl.record.loggers import get_logger
-
 from tracking_rl.core import atomic
+from tracking_rl.core.config import ConfigError
+from tracking_rl.core.schema import LOGGER_BACKENDS
+
+#: logger.backend -> (the package its TorchRL logger imports, how to install it)
+LOGGER_PACKAGES = {
+    "tensorboard": ("tensorboard", "pip install 'tracking-rl[tensorboard]'"),
+    "wandb": ("wandb", "pip install wandb"),
+    "mlflow": ("mlflow", "pip install mlflow"),
+}
+
+
+def _installed(backend: str) -> bool:
+    return backend not in LOGGER_PACKAGES or importlib.util.find_spec(LOGGER_PACKAGES[backend][0]) is not None
+
+
+def check_logger(cfg) -> None:
+    """``ConfigError`` naming ``logger.backend`` and what to install when the logger's package is missing."""
+    backend = cfg.logger.backend
+    if backend in LOGGER_PACKAGES and not _installed(backend):
+        package, install = LOGGER_PACKAGES[backend]
+        others = " | ".join(b for b in LOGGER_BACKENDS if b != backend and _installed(b))
+        raise ConfigError(f"logger.backend: expected a logger whose package is installed, got {backend!r}: the "
+                          f"{package} package is not installed here ({install}), or choose another logger "
+                          f"(logger={others})")
 
 
 class MetricsLog:
@@ -25,6 +52,8 @@ class MetricsLog:
         backend = cfg.logger.backend
         self.logger = None
         if backend not in ("csv", "none"):
+            from torchrl.record.loggers import get_logger  # lazy: the train app checks loggers before torch loads
+
             self.logger = get_logger(backend, logger_name=str(out), experiment_name=cfg.logger.project)
         self._flush()
 

@@ -8,11 +8,19 @@ time per group, from the runs' ``errors.csv``; IBVS tasks) and ``report.html`` i
 also goes to the log. ``report.html`` is self-contained in ``report.dir`` (relative links, inline CSS, no script):
 for a run directory its resolved config, metrics, plots and videos (``videos/*.webm|mp4``); for a sweep the table
 and ``report.png``, then each group's plots (its first run's) and one video (the first of its runs that has one).
+
+Everything is read and checked before the first file is written: a ``report.group_by`` key or ``report.metrics``
+entry that no run has, a run's non-numeric metric or a malformed ``errors.csv`` is a one-line error, and then no
+report file is replaced (an earlier report stays as it was). The tables (``report.md``, the log, ``report.html``)
+show numbers to 4 significant digits (:func:`fmt`); ``report.csv`` keeps them whole.
 """
 from __future__ import annotations
 
+import contextlib
 import csv
+import functools
 import html
+import io
 import json
 import logging
 import math
@@ -24,9 +32,8 @@ import yaml
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
-import tracking_rl.core.schema  # noqa: F401  (registers the config schema)
-from tracking_rl.core import atomic
-from tracking_rl.core.config import class_at
+from tracking_rl.core import atomic, schema  # schema: registers the config schema
+from tracking_rl.core.config import ConfigError, class_at
 from tracking_rl.core.rundir import REPORT_LOCK, RunLock
 from tracking_rl.experiment.checkpoint import upgrade_config
 from tracking_rl.tasks.base import Task
@@ -46,6 +53,107 @@ def _select(cfg: dict, key: str):
             return None
         node = node[part]
     return node
+
+
+def _has(cfg: dict, key: str) -> bool:
+    """Whether the dotted ``key`` (any alternative of ``a|b``) is in ``cfg``, set or null."""
+    for alt in key.split("|"):
+        node, found = cfg, True
+        for part in alt.split("."):
+            if not isinstance(node, dict) or part not in node:
+                found = False
+                break
+            node = node[part]
+        if found:
+            return True
+    return False
+
+
+def _keys_near(configs: list[dict], key: str) -> tuple[str, list[str]]:
+    """The section of the runs' configs nearest to ``key`` (its longest prefix that is a section of some run; ``""``
+    for the top level) and the keys in it (a section as ``name.*``), sorted."""
+    parts = key.split("|")[0].split(".")
+    for depth in range(len(parts) - 1, -1, -1):
+        prefix = ".".join(parts[:depth])
+        nodes = [n for n in (_select(c, prefix) if prefix else c for c in configs) if isinstance(n, dict)]
+        if nodes:
+            names = {(f"{prefix}." if prefix else "") + k + (".*" if isinstance(n[k], dict) else "")
+                     for n in nodes for k in n}
+            return prefix, sorted(names)
+    return "", []
+
+
+@functools.lru_cache(maxsize=None)
+def _schema_trees() -> tuple[dict, dict[str, list[dict]]]:
+    """The config schema as plain dicts: the primary configs' keys, and each group's options' keys by group."""
+    def tree(node) -> dict:
+        return OmegaConf.to_container(OmegaConf.structured(node))
+
+    primary = {}
+    for node in (schema.Config, schema.MOTEvaluateConfig):
+        primary.update(tree(node))
+    groups: dict[str, list[dict]] = {}
+    for group, _, node in schema.GROUP_SCHEMAS:
+        groups.setdefault(group, []).append(tree(node))
+    return primary, groups
+
+
+def _in_schema(tree: dict, key: str) -> bool:
+    node = tree
+    for part in key.split("."):
+        if node == {}:  # a free mapping (Dict[str, Any]: scene.mot's keys are envs.mot_scene's)
+            return True
+        if not isinstance(node, dict) or part not in node:
+            return False
+        node = node[part]
+    return True
+
+
+def _schema_has(key: str) -> bool:
+    """Whether the dotted ``key`` (an alternative of ``a|b``) is a key of the config schema, of the primary config or
+    of some option of its group (``algo.zero_init``: the DDPG family's)."""
+    primary, groups = _schema_trees()
+    for alt in key.split("|"):
+        group, _, rest = alt.partition(".")
+        if _in_schema(primary, alt) or (rest and any(_in_schema(t, rest) for t in groups.get(group, []))):
+            return True
+    return False
+
+
+def check_group_by(runs, group_by: list[str]) -> None:
+    """``ConfigError`` for a ``report.group_by`` key that no run's config has (none of its ``a|b`` alternatives),
+    listing the keys the runs have there. A key of the config schema that no run has (``algo.zero_init`` over DQN
+    runs: none of them ran with it) is a group label ``None``, as for a run that predates the key."""
+    configs = [cfg for cfg, *_ in runs]
+    for key in group_by:
+        if any(_has(cfg, key) for cfg in configs) or _schema_has(key):
+            continue
+        prefix, names = _keys_near(configs, key)
+        where = f" under {prefix}" if prefix else ""
+        have = ", ".join(names) if names else "none (no run has a .hydra/config.yaml)"
+        raise ConfigError(f"report.group_by: no run's config has {key!r}; expected a key the runs have{where}: {have}")
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float))
+
+
+def check_metrics(runs, metrics: list[str], explicit: bool) -> None:
+    """``ConfigError`` for a ``report.metrics`` entry that no run's ``eval.json`` has (``explicit``: the user's list,
+    not the tasks' defaults), listing the metrics they have; ``ValueError`` naming the file for a tabulated metric
+    that is not a number."""
+    if explicit:
+        have: list[str] = []
+        for _, ev, _ in runs:
+            have += [k for k, v in ev.items() if _is_number(v) and k not in have]
+        for m in metrics:
+            if not any(m in ev for _, ev, _ in runs):
+                raise ConfigError(f"report.metrics: no run's eval.json has {m!r}; expected metrics the runs have: "
+                                  + ", ".join(sorted(have)))
+    for _, ev, run in runs:
+        for m in metrics:
+            if m in ev and not _is_number(ev[m]):
+                raise ValueError(f"report: {run / 'eval.json'}: {m!r} is {json.dumps(ev[m])}; expected a number")
 
 
 def collect(root: Path) -> list[tuple[dict, dict, Path]]:
@@ -106,12 +214,47 @@ def note_titles(rows: list[dict]) -> list[str]:
     return out
 
 
+SIGNIFICANT = 4  # digits of a number in the tables (report.md, the log, report.html); report.csv keeps them all
+
+
+def _decimals(scale: float) -> int | None:
+    """Decimals that show numbers of the size of ``scale`` to ``SIGNIFICANT`` digits; ``None``: too large or small
+    for fixed notation (scientific then)."""
+    scale = float(f"{abs(scale):.{SIGNIFICANT - 1}e}")  # rounded first: 9.99996 counts as 10
+    if scale == 0:
+        return 0
+    if not 1e-4 <= scale < 1e6:
+        return None
+    return max(0, SIGNIFICANT - 1 - math.floor(math.log10(scale)))
+
+
+def _fixed(x: float, decimals: int | None) -> str:
+    if not math.isfinite(x):
+        return str(x)
+    return f"{x:.{SIGNIFICANT - 1}e}" if decimals is None else f"{x:.{decimals}f}"
+
+
+def fmt(value) -> str:
+    """A value for reading: a float to ``SIGNIFICANT`` significant digits (1.1398979425430298 as 1.140), an integer
+    or anything else as it is."""
+    if isinstance(value, float):
+        return _fixed(value, _decimals(value) if math.isfinite(value) else 0)
+    return str(value)
+
+
+def mean_std(mean: float, std: float) -> str:
+    """``mean ± std``, both with the decimals that give the larger of the two ``SIGNIFICANT`` digits."""
+    finite = [abs(x) for x in (mean, std) if math.isfinite(x)]
+    decimals = _decimals(max(finite)) if finite else 0
+    return f"{_fixed(mean, decimals)} ± {_fixed(std, decimals)}"
+
+
 def cells(row: dict, group_by: list[str], metrics: list[str], notes: list[str] = ()) -> list[str]:
-    """A row of the table as text: its group labels, run count, ``mean ± std`` per metric (``-`` if none), and
-    its ``notes`` columns."""
+    """A row of the table as text: its group labels, run count, ``mean ± std`` per metric (``-`` if none; to
+    ``SIGNIFICANT`` digits, :func:`mean_std`), and its ``notes`` columns."""
     out = [str(row.get(k)) for k in group_by] + [str(row["runs"])]
     for m in metrics:
-        out.append(f"{row[m + '_mean']:.3f} ± {row[m + '_std']:.3f}" if f"{m}_mean" in row else "-")
+        out.append(mean_std(row[f"{m}_mean"], row[f"{m}_std"]) if f"{m}_mean" in row else "-")
     return out + [str(row.get(NOTES, {}).get(t, "-")) for t in notes]
 
 
@@ -145,64 +288,118 @@ def default_metrics(runs) -> list[str]:
     return out
 
 
+def _csv_text(rows: list[dict]) -> str:
+    """``report.csv``: every column of the rows (the notes after the metrics), the numbers whole."""
+    flat = [{**{k: v for k, v in r.items() if k != NOTES}, **r.get(NOTES, {})} for r in rows]
+    cols: list[str] = []
+    for r in flat:
+        cols += [k for k in r if k not in cols]
+    buf = io.StringIO(newline="")
+    w = csv.DictWriter(buf, fieldnames=cols)
+    w.writeheader()
+    w.writerows(flat)
+    return buf.getvalue()
+
+
 def write_report(root: Path, group_by: list[str], metrics: list[str] | None,
                  reference=None) -> tuple[list[dict], list[str]]:
     """Write ``report.csv``, ``report.md``, ``report.png`` and ``report.html`` of the runs under ``root`` (a sweep,
     or one run directory: a group of one); returns the rows and the metrics tabulated (``metrics``, or
-    :func:`default_metrics` when it is ``None``). ``reference`` (``report.reference``) adds a text column."""
+    :func:`default_metrics` when it is ``None``). ``reference`` (``report.reference``) adds a text column.
+
+    Everything is read, checked and drawn first; the files are then staged beside their targets and renamed only
+    once all of them are complete, so a report that cannot be made writes nothing and an earlier one stays."""
     if not root.is_dir():
         raise FileNotFoundError(f"report.dir: no directory at {root}")
     runs = collect(root)
     if not runs:
         raise FileNotFoundError(f"report.dir: no eval.json under {root}")
+    check_group_by(runs, group_by)
+    explicit = metrics is not None
     metrics = default_metrics(runs) if metrics is None else list(metrics)
+    check_metrics(runs, metrics, explicit)
     rows = summarise(runs, group_by, metrics)
     add_reference(rows, group_by, reference)
+    groups: dict[tuple, list[Path]] = {}
+    for cfg, _, run in runs:
+        groups.setdefault(group_key(cfg, group_by), []).append(run)
+    ordered = [groups[tuple(r[k] for k in group_by)] for r in rows]
+    curves = [pooled_errors(g) for g in ordered]  # reads (and checks) every errors.csv
 
-    with RunLock(root, REPORT_LOCK):  # one report writer at a time (a sweep's callback, a user's report)
-        with atomic.writing(root / "report.csv") as tmp, tmp.open("w", newline="") as f:
-            flat = [{**{k: v for k, v in r.items() if k != NOTES}, **r.get(NOTES, {})} for r in rows]
-            cols: list[str] = []
-            for r in flat:
-                cols += [k for k in r if k not in cols]
-            w = csv.DictWriter(f, fieldnames=cols)
-            w.writeheader()
-            w.writerows(flat)
-        atomic.write_text(root / "report.md", to_markdown(rows, group_by, metrics))
-        plot_report(rows, group_by, metrics, root / "report.png")
-        groups: dict[tuple, list[Path]] = {}
-        for cfg, _, run in runs:
-            groups.setdefault(group_key(cfg, group_by), []).append(run)
-        ordered = [groups[tuple(r[k] for k in group_by)] for r in rows]
-        plot_error_curves(rows, group_by, ordered, root / "report_errors.png")
-        atomic.write_text(root / "report.html", to_html(root, rows, group_by, metrics,
-                                                        [groups[tuple(r[k] for k in group_by)] for r in rows]))
+    figures: dict[str, object] = {}
+    try:
+        figures["report.png"] = report_figure(rows, group_by, metrics)
+        figures["report_errors.png"] = error_figure(rows, group_by, curves)
+        figures = {name: fig for name, fig in figures.items() if fig is not None}
+        texts = {"report.csv": _csv_text(rows), "report.md": to_markdown(rows, group_by, metrics),
+                 "report.html": to_html(root, rows, group_by, metrics, ordered, images=list(figures))}
+        # one report writer at a time (a sweep's callback, a user's report); all files staged, then all renamed
+        with RunLock(root, REPORT_LOCK), contextlib.ExitStack() as staged:
+            for name, text in texts.items():
+                _stage_text(staged.enter_context(atomic.writing(root / name)), text)
+            for name, fig in figures.items():
+                _stage_figure(staged.enter_context(atomic.writing(root / name)), fig)
+    finally:
+        for fig in figures.values():
+            plt.close(fig)
     return rows, metrics
+
+
+def _stage_text(tmp: Path, text: str) -> None:
+    with open(tmp, "w", encoding="utf-8", newline="") as f:
+        f.write(text)
+
+
+def _stage_figure(tmp: Path, fig) -> None:
+    fig.savefig(tmp, format="png", dpi=110)
+
+
+ERROR_COLUMNS = ("time_s", "alive", "e_x_mean", "e_x_std", "e_y_mean", "e_y_std", "norm_mean", "norm_std")
+
+
+def read_errors(path: Path) -> list[dict]:
+    """A run's ``errors.csv`` as numbers (``alive`` an integer); ``ValueError`` naming the file and line of a
+    malformed or truncated one."""
+    with path.open(newline="") as f:
+        reader = csv.DictReader(f)
+        missing = [c for c in ERROR_COLUMNS if c not in (reader.fieldnames or [])]
+        if missing:
+            raise ValueError(f"report: {path}: no column {', '.join(missing)}; expected the columns "
+                             f"{', '.join(ERROR_COLUMNS)} that evaluations write")
+        table = []
+        for row in reader:
+            values = {}
+            for c in ERROR_COLUMNS:
+                try:
+                    values[c] = int(row[c]) if c == "alive" else float(row[c])
+                except (TypeError, ValueError):
+                    got = "nothing" if row[c] is None else repr(row[c])
+                    raise ValueError(f"report: {path} line {reader.line_num}: column {c}: expected "
+                                     f"{'an integer' if c == 'alive' else 'a number'}, got {got} (a truncated or "
+                                     "foreign errors.csv)") from None
+            table.append(values)
+    return table
 
 
 def pooled_errors(runs: list[Path]) -> dict | None:
     """The ``errors.csv`` of ``runs`` (each a run's per-step statistics over its held-out episodes) pooled over the
     runs: per step the episodes still running and their mean and standard deviation of ``e_x``, ``e_y`` and the
     norm, as if all the runs' episodes were one set; ``None`` when no run has the file."""
-    tables = []
-    for run in runs:
-        path = run / "errors.csv"
-        if path.is_file():
-            with path.open(newline="") as f:
-                tables.append(list(csv.DictReader(f)))
+    tables = [read_errors(run / "errors.csv") for run in runs if (run / "errors.csv").is_file()]
+    tables = [t for t in tables if t]
     if not tables:
         return None
     steps = max(len(t) for t in tables)
     out: dict = {"time_s": [], "alive": []}
     for step in range(steps):
         rows = [t[step] for t in tables if step < len(t)]
-        n = [int(r["alive"]) for r in rows]
+        n = [r["alive"] for r in rows]
         total = sum(n)
-        out["time_s"].append(float(rows[0]["time_s"]))
+        out["time_s"].append(rows[0]["time_s"])
         out["alive"].append(total)
         for c in ("e_x", "e_y", "norm"):
-            m = [float(r[f"{c}_mean"]) for r in rows]
-            s = [float(r[f"{c}_std"]) for r in rows]
+            m = [r[f"{c}_mean"] for r in rows]
+            s = [r[f"{c}_std"] for r in rows]
             mean = sum(ni * mi for ni, mi in zip(n, m)) / total
             ss = sum((ni - 1) * si ** 2 + ni * (mi - mean) ** 2 for ni, mi, si in zip(n, m, s))
             out.setdefault(f"{c}_mean", []).append(mean)
@@ -211,11 +408,21 @@ def pooled_errors(runs: list[Path]) -> dict | None:
 
 
 def plot_error_curves(rows: list[dict], group_by: list[str], groups: list[list[Path]], path: Path) -> Path | None:
+    """``report_errors.png`` of :func:`error_figure`, from the groups' run directories."""
+    fig = error_figure(rows, group_by, [pooled_errors(g) for g in groups])
+    if fig is None:
+        return None
+    atomic.save_figure(fig, path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def error_figure(rows: list[dict], group_by: list[str], pooled: list[dict | None]):
     """``report_errors.png``: the normalised image error against time, one line per group (each controller) with
-    its +-1 std band over the held-out episodes still running (all seeds pooled), panels ``e_x``, ``e_y`` and
-    ``||e||`` (the layout of the IBVS seed's Figs. 3-5), and the fraction of episodes still running."""
-    curves = [(r, pooled_errors(g)) for r, g in zip(rows, groups)]
-    curves = [(r, c) for r, c in curves if c is not None]
+    its +-1 std band over the held-out episodes still running (all seeds pooled, ``pooled[i]`` the
+    :func:`pooled_errors` of ``rows[i]``), panels ``e_x``, ``e_y`` and ``||e||`` (the layout of the IBVS seed's
+    Figs. 3-5), and the fraction of episodes still running; ``None`` when no group has ``errors.csv``."""
+    curves = [(r, c) for r, c in zip(rows, pooled) if c is not None]
     if not curves:
         return None
     varying = [k for k in group_by if len({str(r.get(k)) for r, _ in curves}) > 1] or group_by
@@ -238,9 +445,7 @@ def plot_error_curves(rows: list[dict], group_by: list[str], groups: list[list[P
     axes[0].legend(fontsize=7, ncol=2)
     axes[0].set_title("image error of the target, mean +- std over the held-out episodes still running", fontsize=9)
     fig.tight_layout()
-    atomic.save_figure(fig, path, dpi=110)
-    plt.close(fig)
-    return path
+    return fig
 
 
 VIDEO_TYPES = {".webm": "video/webm", ".mp4": "video/mp4"}
@@ -256,11 +461,13 @@ def _videos(run: Path) -> list[Path]:
     return sorted(found, key=lambda p: (p.parent.name == "train", str(p)))
 
 
-def to_html(root: Path, rows: list[dict], group_by: list[str], metrics: list[str], runs: list[list[Path]]) -> str:
+def to_html(root: Path, rows: list[dict], group_by: list[str], metrics: list[str], runs: list[list[Path]],
+            images: list[str] | None = None) -> str:
     """``report.html``: ``runs[i]`` are the run directories of ``rows[i]``. For a run directory (``root`` holds
-    ``eval.json``) its metrics, every ``*.png``, its videos and its resolved config; for a sweep the table,
-    ``report.png`` and each group's plots (its first run's) and first video. Links are relative to ``root``; no CSS
-    or script is fetched."""
+    ``eval.json``) its metrics (numbers to :func:`fmt`'s digits), every ``*.png``, its videos and its resolved
+    config; for a sweep the table, ``report.png`` and each group's plots (its first run's) and first video. Links
+    are relative to ``root``; no CSS or script is fetched. ``images``: the report's figures (``report.png``,
+    ``report_errors.png``) that are written with the page; ``None``: those already in ``root``."""
     esc = html.escape
 
     def src(p: Path) -> str:
@@ -280,15 +487,17 @@ def to_html(root: Path, rows: list[dict], group_by: list[str], metrics: list[str
     if single:
         results = atomic.read_json(root / "eval.json", who="report")
         conf = root / ".hydra" / "config.yaml"
-        values = [[k, json.dumps(v) if isinstance(v, (dict, list)) else str(v)] for k, v in results.items()]
+        values = [[k, json.dumps(v) if isinstance(v, (dict, list)) else fmt(v)] for k, v in results.items()]
         parts += ["<h2>Metrics</h2>", table(["metric", "value"], values)]
-        parts += ["<h2>Plots and videos</h2>", *media(sorted(root.glob("*.png")), _videos(root))]
+        pngs = sorted({*root.glob("*.png"), *(root / name for name in images or [])})
+        parts += ["<h2>Plots and videos</h2>", *media(pngs, _videos(root))]
         config = conf.read_text() if conf.is_file() else "(no .hydra/config.yaml)"
         parts += ["<h2>Config</h2>", f"<pre>{esc(config)}</pre>"]
     else:
         notes = note_titles(rows)
         parts += [table(group_by + ["runs"] + metrics + notes, [cells(r, group_by, metrics, notes) for r in rows])]
-        parts += media([p for p in (root / "report.png", root / "report_errors.png") if p.is_file()], [])
+        figures = ("report.png", "report_errors.png")
+        parts += media([root / n for n in figures if (n in images if images is not None else (root / n).is_file())], [])
         for r, group in zip(rows, runs):
             video = next((v for run in group for v in _videos(run)), None)
             label = ", ".join(f"{k}={r[k]}" for k in group_by) or "all runs"
@@ -300,7 +509,18 @@ def to_html(root: Path, rows: list[dict], group_by: list[str], metrics: list[str
 
 
 def plot_report(rows: list[dict], group_by: list[str], metrics: list[str], path: Path) -> Path | None:
-    """One bar chart per metric of a sweep report: each group's mean with its std over seeds as error bars."""
+    """``report.png`` of :func:`report_figure`."""
+    fig = report_figure(rows, group_by, metrics)
+    if fig is None:
+        return None
+    atomic.save_figure(fig, path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def report_figure(rows: list[dict], group_by: list[str], metrics: list[str]):
+    """One bar chart per metric of a sweep report: each group's mean with its std over seeds as error bars;
+    ``None`` when no row has any of the metrics."""
     metrics = [m for m in metrics if any(f"{m}_mean" in r for r in rows)]
     if not rows or not metrics:
         return None
@@ -318,9 +538,7 @@ def plot_report(rows: list[dict], group_by: list[str], metrics: list[str], path:
         ax.grid(axis="y", alpha=0.3)
     fig.suptitle(f"mean ± std over {', '.join(str(r['runs']) for r in rows)} runs", fontsize=8)
     fig.tight_layout()
-    atomic.save_figure(fig, path, dpi=110)
-    plt.close(fig)
-    return path
+    return fig
 
 
 class ReportCallback(Callback):

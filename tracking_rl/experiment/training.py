@@ -1,7 +1,7 @@
 """The one training loop for every task and algorithm (the library behind the ``python -m tracking_rl.train`` app).
 
-collect (TorchRL ``Collector``) -> replay buffer -> ``agent.update`` -> target update -> log / validate /
-checkpoint, then a final held-out evaluation that writes ``eval.json`` and the plots. With
+collect (TorchRL ``Collector``) -> the family's learning step (``agent.learn``: the replay buffer and its updates
+for the off-policy families, the epochs over the rollout for ``ppo``) -> log / validate / checkpoint, then a final held-out evaluation that writes ``eval.json`` and the plots. With
 ``eval.select=best`` (default) the final evaluation uses the policy that scored best (``objective``) on the
 periodic validation episodes (``eval.val_seed``), which are disjoint from the held-out test episodes
 (``eval.seed``); ``eval.select=last`` takes the policy as it is at the end. The run directory
@@ -10,9 +10,12 @@ and with ``eval.video`` / ``logger.video_every_frames`` episode videos (``tracki
 """
 from __future__ import annotations
 
+import errno
 import json
 import logging
 import math
+import os
+import shutil
 from pathlib import Path
 
 import torch
@@ -23,17 +26,18 @@ from torchrl.collectors import Collector
 from tqdm import tqdm
 
 from tracking_rl.agents import make_agent
-from tracking_rl.agents.buffers import TRANSITION_KEYS, make_buffer
 from tracking_rl.core import atomic
 from tracking_rl.core.rundir import (
     TRAIN_OUTPUTS,
+    TRAIN_RESULTS,
     RunDirError,
+    clear_failed_start,
     existing_outputs,
     open_run,
     write_hydra_files,
 )
 from tracking_rl.experiment import checkpoint as ckpt
-from tracking_rl.experiment.loggers import MetricsLog
+from tracking_rl.experiment.loggers import MetricsLog, check_logger
 from tracking_rl.experiment.validate import validate
 from tracking_rl.experiment.videos import training_video, write_videos
 from tracking_rl.tasks import make_task
@@ -50,12 +54,16 @@ def train(cfg: DictConfig, out: Path) -> dict:
     """Train and evaluate into the run directory ``out``, which this process holds for the whole run
     (``tracking_rl.core.rundir.open_run``: a lock, and no overwriting of a run without ``resume`` or ``overwrite``)."""
     validate(cfg)
+    check_logger(cfg)
     out = Path(out)
     resume = bool(cfg.resume)
-    with open_run(out, cfg, resume=resume, overwrite=bool(cfg.get("overwrite", False)), write_config=False):
-        if resume and in_sweep() and not existing_outputs(out, TRAIN_OUTPUTS):
-            # a sweep continued with resume=true: its jobs that never started start (a single run stays an error)
-            log.info("resume=true: %s holds no run yet (a job of the sweep that never started); starting it", out)
+    with open_run(out, cfg, resume=resume, overwrite=bool(cfg.get("overwrite", False)), write_config=False,
+                  results=TRAIN_RESULTS):  # a directory without a checkpoint or a result is taken again
+        if resume and in_sweep() and not existing_outputs(out, TRAIN_RESULTS):
+            # a sweep continued with resume=true: its jobs that never started, or stopped before their first
+            # checkpoint, start (a single run stays an error)
+            if not clear_failed_start(out, TRAIN_OUTPUTS, TRAIN_RESULTS):
+                log.info("resume=true: %s holds no run yet (a job of the sweep that never started); starting it", out)
             resume = False
         return _train(cfg, out, resume=resume)
 
@@ -88,6 +96,10 @@ def load_for_resume(last: Path, cfg: DictConfig, out: Path) -> dict:
     """The checkpoint to resume from, after checking that the current config can continue it."""
     if not last.is_file():
         found = existing_outputs(out, TRAIN_OUTPUTS)
+        if found and not existing_outputs(out, TRAIN_RESULTS):
+            raise RunDirError(f"resume=true: {out} has no checkpoint to resume (expected {last}; it holds "
+                              f"{', '.join(found)}): the run there stopped before its first checkpoint: drop "
+                              "resume=true to start it again")
         if found:
             raise RunDirError(f"resume=true: {out} has no checkpoint to resume (expected {last}; it holds "
                               f"{', '.join(found)}); start again with overwrite=true, or in a new directory")
@@ -121,8 +133,7 @@ def _train(cfg: DictConfig, out: Path, resume: bool) -> dict:
     task = make_task(cfg)
     env = task.make_env()
     agent = make_agent(cfg.algo, env, compile=bool(cfg.optim.compile))
-    buffer = make_buffer(cfg.buffer, int(cfg.optim.batch_size), device=env.device)
-    prioritized = cfg.buffer.kind == "prioritized"
+    agent.init_storage(cfg, device=env.device)  # the family owns its data: a replay buffer, or none (ppo)
     total = int(cfg.collector.total_frames)
     fpb = int(cfg.collector.frames_per_batch)
 
@@ -133,7 +144,7 @@ def _train(cfg: DictConfig, out: Path, resume: bool) -> dict:
     if resumed is not None:
         try:
             agent.load_state_dict(resumed["agent"])
-            buffer.load_state_dict(resumed["buffer"])
+            agent.load_storage_state_dict(resumed["buffer"])
         except (RuntimeError, KeyError, ValueError) as err:
             raise RunDirError(f"resume=true: {last} does not fit the agent and buffer built from this config "
                               f"(a checkpoint of another version?): {str(err)[:300]}") from err
@@ -147,7 +158,7 @@ def _train(cfg: DictConfig, out: Path, resume: bool) -> dict:
     if remaining > 0:
         collector = Collector(
             env, agent.policy, frames_per_batch=fpb, total_frames=remaining,
-            init_random_frames=max(int(cfg.collector.init_random_frames) - state["frames"], 0),
+            init_random_frames=0 if agent.on_policy else max(int(cfg.collector.init_random_frames) - state["frames"], 0),
             trust_policy=True, auto_register_policy_transforms=False,
         )
         if resumed is not None:
@@ -164,18 +175,12 @@ def _train(cfg: DictConfig, out: Path, resume: bool) -> dict:
         state["frames"] += n
         state["batches"] += 1
         agent.exploration.step(n)
-        buffer.extend(batch.select(*TRANSITION_KEYS).reshape(-1))
         done = batch.get(("next", "done")).squeeze(-1)
         if done.any():
             state["episode_returns"] += batch.get(("next", "episode_reward")).squeeze(-1)[done].tolist()
             state["episode_frames"] += [state["frames"]] * int(done.sum())
-        if state["frames"] >= int(cfg.collector.learning_starts):
-            for _ in range(int(cfg.optim.updates_per_batch)):
-                sample = buffer.sample()
-                for k, v in agent.update(sample).items():
-                    losses.setdefault(k, []).append(v)
-                if prioritized:
-                    buffer.update_tensordict_priority(sample)
+        for k, v in agent.learn(batch, state["frames"], total).items():  # the family's learning step
+            losses.setdefault(k, []).extend(v)
         if bar is not None:
             bar.update(n)
         row = training_row(state, agent, losses) if state["batches"] % int(cfg.log.every_batches) == 0 else None
@@ -192,12 +197,12 @@ def _train(cfg: DictConfig, out: Path, resume: bool) -> dict:
             metrics.write(row)
         if state["frames"] >= state["next_ckpt"] and state["frames"] < total:
             state["next_ckpt"] += int(cfg.checkpointing.every_frames)
-            save_checkpoint(last, cfg, agent, buffer, task.env_state(env), state)
+            save_checkpoint(last, cfg, agent, task.env_state(env), state)
             collector.reset()  # start fresh episodes, exactly as a resumed run does
     if bar is not None:
         bar.close()
     if collector is not None:
-        save_checkpoint(last, cfg, agent, buffer, task.env_state(env), state)  # before shutdown: a shut-down env has no state
+        save_checkpoint(last, cfg, agent, task.env_state(env), state)  # before shutdown: a shut-down env has no state
         collector.shutdown()
     metrics.close()
 
@@ -207,7 +212,7 @@ def _train(cfg: DictConfig, out: Path, resume: bool) -> dict:
         final = ckpt.load(out / "checkpoints" / "best.pt")
         agent.loss.load_state_dict(final["agent"]["loss"])
         selected = state["best"]["frames"]
-    atomic.save_torch(out / "checkpoints" / "final.pt", final)
+    save_torch(out / "checkpoints" / "final.pt", final)
     results, traces = task.evaluate(agent.actor)
     results["train_frames"] = state["frames"]
     results["selected_frames"] = selected
@@ -240,7 +245,7 @@ def validate_and_keep_best(cfg, task, agent, state: dict, out: Path) -> dict:
     ev, _ = task.evaluate(agent.actor, episodes=int(cfg.eval.train_episodes), seed=int(cfg.eval.val_seed))
     if state["best"] is None or ev[cfg.objective] > state["best"]["value"]:
         state["best"] = {"value": ev[cfg.objective], "frames": state["frames"]}
-        atomic.save_torch(out / "checkpoints" / "best.pt", policy_weights(cfg, agent))
+        save_torch(out / "checkpoints" / "best.pt", policy_weights(cfg, agent))
     state["next_eval"] += int(cfg.eval.every_frames)
     return ev
 
@@ -251,12 +256,36 @@ def policy_weights(cfg, agent) -> dict:
             "config": OmegaConf.to_container(cfg, resolve=True)}
 
 
-def save_checkpoint(path: Path, cfg, agent, buffer, env_state: dict | None, state) -> None:
-    ckpt.save(path, {
+def _tensor_bytes(obj) -> int:
+    """The bytes of the tensors in a checkpoint payload (nested dicts, lists, TensorDicts)."""
+    if isinstance(obj, torch.Tensor):
+        return obj.untyped_storage().nbytes()
+    if hasattr(obj, "values") and callable(obj.values):
+        return sum(_tensor_bytes(v) for v in obj.values())
+    if isinstance(obj, (list, tuple)):
+        return sum(_tensor_bytes(v) for v in obj)
+    return 0
+
+
+def save_torch(path: Path, payload, save=atomic.save_torch) -> None:
+    """``save(path, payload)``, a torch writer. torch reports a full disk as ``RuntimeError: ... unexpected pos``,
+    with no errno: when the file system has less room than the payload's tensors, that is raised as the ``OSError``
+    (ENOSPC) it is, which the app reports in one line (``tracking_rl.core.errors``). The writer's temporary file
+    is gone either way (``tracking_rl.core.atomic``)."""
+    try:
+        save(path, payload)
+    except RuntimeError as err:
+        if shutil.disk_usage(path.parent).free < _tensor_bytes(payload):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path)) from err
+        raise
+
+
+def save_checkpoint(path: Path, cfg, agent, env_state: dict | None, state) -> None:
+    save_torch(path, {
         "config": OmegaConf.to_container(cfg, resolve=True),
         "agent": agent.state_dict(),
-        "buffer": buffer.state_dict(),
+        "buffer": agent.storage_state_dict(),  # the family's data: the replay buffer (none for ppo)
         "env": env_state,
         "rng": ckpt.rng_state(),
         "train": dict(state),
-    })
+    }, save=ckpt.save)

@@ -4,21 +4,21 @@ The keys, their types and defaults are the schema's (``tracking_rl/core/schema.p
 the schema does not have and a value of the wrong type. :func:`validate` (run by the apps before anything is built)
 rejects what composition lets through: keys added with ``+`` that the schema does not have, and the values a type
 cannot restrict (ranges, choices, keys that depend on each other), each with one line ``KEY: expected ..., got ...``.
+
+It runs in two stages: :func:`check_config`, the keys, types, ranges and choices, imports neither torch nor the
+agents and tasks, so that ``train`` runs it before it loads them (a typo costs a second, not the 5-10 s of loading
+TorchRL); then the checks that need the task or the agent family built, or torch (the device, ``optim.compile``).
 """
 from __future__ import annotations
 
 import dataclasses
 import re
 
-import torch
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, ListConfig, OmegaConf
 
-from tracking_rl.agents import agent_class
 from tracking_rl.core import config as C
 from tracking_rl.core import schema as S
 from tracking_rl.core.config import ConfigError
-from tracking_rl.tasks import make_task, task_class
-from tracking_rl.tasks.ibvs import IBVSTask
 
 #: the option schemas whose discriminating key must hold this value (task.name, buffer.kind, ...)
 _DISCRIMINATOR = {
@@ -53,6 +53,8 @@ def _check_device(device: str) -> None:
     m = re.fullmatch(r"cpu|cuda(?::(\d+))?", str(device))
     C.need(m is not None, "device", "cpu, cuda or cuda:N", device)
     if device != "cpu":
+        import torch  # lazy: the second stage
+
         if not torch.cuda.is_available():
             raise ConfigError(f"device: expected cpu (CUDA is not available on this machine), got {device!r}")
         n = torch.cuda.device_count()
@@ -61,9 +63,23 @@ def _check_device(device: str) -> None:
 
 
 # ---------------------------------------------------------------------------------------------------- validate
-def validate(cfg: DictConfig) -> None:
+def validate(cfg: DictConfig, typed: bool = True) -> None:
     """Check a composed ``conf/config.yaml`` (or ``mot_evaluate.yaml``) before anything is built; raise
-    ``ConfigError("KEY: expected ..., got VALUE")`` at the first problem."""
+    ``ConfigError("KEY: expected ..., got VALUE")`` at the first problem. ``typed=False``: a config without the
+    schema's types (a checkpoint's, merged with an evaluation's command line): its values only."""
+    check_config(cfg, typed)
+    _check_built(cfg)
+
+
+def check_config(cfg: DictConfig, typed: bool = True) -> None:
+    """The first stage: keys, types (``typed``), ranges and choices; imports no torch."""
+    if typed:
+        _check_types(cfg)
+    _check_values(cfg)
+
+
+def _check_types(cfg: DictConfig) -> None:
+    """Every key is the schema's, and each group holds an option of its schema."""
     check_keys(cfg)
     for group in _GROUPS:
         node = cfg._get_node(group) if group in cfg else None
@@ -87,17 +103,42 @@ def validate(cfg: DictConfig) -> None:
             C.need(node[key] == value, f"{group}.{key}", f"{value!r} (the {group} option is a {node_type.__name__})",
                    node[key])
 
-    _check_device(cfg.device)
+
+def _check_values(cfg: DictConfig) -> None:
+    """The ranges, choices and keys that depend on each other, as far as they need no task, agent or torch."""
+    C.need(re.fullmatch(r"cpu|cuda(?::(\d+))?", str(cfg.device)) is not None, "device", "cpu, cuda or cuda:N",
+           cfg.device)
     C.positive(cfg, "threads", "env.num_envs", "env.max_steps", "collector.total_frames", "collector.frames_per_batch",
               "optim.batch_size", "optim.updates_per_batch", "eval.episodes", "eval.train_episodes",
               "eval.every_frames", "checkpointing.every_frames", "log.every_batches")
     C.greater_zero(cfg, "env.dt")
+    check_seeds(cfg)
     C.need(bool(cfg.objective), "objective", "an eval.json key for sweepers to optimise", cfg.objective)
     if cfg.policy is not None:
         C.choice(cfg, "policy", S.SCRIPTED_POLICIES + S.CLASSICAL_POLICIES)
     if cfg.get("ablation") is not None:  # ablate=NAME switches off a disturbance only a difficulty preset has
         C.need(cfg.preset != "ideal", "ablate", "a preset with disturbances to switch off (preset=realistic or "
                f"hard); preset=ideal has none, so ablate={cfg.ablation} would change nothing", cfg.preset)
+    _controller_gains(cfg)
+    _collector_sizes(cfg)
+    C.choice(cfg, "eval.select", S.SELECT)
+    C.greater_zero(cfg, "eval.converge_threshold")
+    C.at_least_zero(cfg, "eval.converge_hold_s")
+    C.in_unit(cfg, "eval.visible_threshold")
+    _sensing_values(cfg)
+    _buffer(cfg)
+    _perception(cfg)
+    C.choice(cfg, "logger.backend", S.LOGGER_BACKENDS)
+    if cfg.data is not None:
+        C.choice(cfg, "data.format", S.DATA_FORMATS)
+
+
+def _check_built(cfg: DictConfig) -> None:
+    """The second stage: what needs the task or the agent family (built here), or torch."""
+    from tracking_rl.agents import agent_class  # lazy: torch and TorchRL
+    from tracking_rl.tasks import make_task  # lazy: the tasks import torch (check_config runs without)
+
+    _check_device(cfg.device)
     built = []
 
     def task():
@@ -106,21 +147,36 @@ def validate(cfg: DictConfig) -> None:
             built.append(make_task(cfg))
         return built[0]
 
-    _controller(cfg)
-    _collector(cfg)
-    _eval(cfg, task)
+    _controller_task(cfg)
+    _collector_starts(cfg, agent_class(cfg.algo).on_policy)
+    _video(cfg, task)
     _optim(cfg)
-    _sensing(cfg, task)
+    _sensing_task(cfg, task)
     task().check()  # the task's own keys (tracking_rl/tasks/<task>.py)
-    agent_class(cfg.algo).check(cfg)  # the family's (tracking_rl/agents/value.py | actor_critic.py)
-    _buffer(cfg)
-    _perception(cfg)
-    C.choice(cfg, "logger.backend", S.LOGGER_BACKENDS)
-    if cfg.data is not None:
-        C.choice(cfg, "data.format", S.DATA_FORMATS)
+    agent_class(cfg.algo).check(cfg)  # the family's (tracking_rl/agents/value.py | actor_critic.py | ppo.py)
 
 
-def _collector(cfg) -> None:
+#: the seeds' range: what numpy's and torch's generators take (torch.manual_seed: below 2**64; a signed 64-bit
+#: integer leaves room for the per-episode offsets added to the evaluation seeds)
+SEED_MAX = 2**63 - 1
+
+
+def check_seeds(node: DictConfig, prefix: str = "") -> None:
+    """Every key whose name holds ``seed`` (``seed``, ``eval.seed``, ``eval.val_seed``, and any a task, scene or data
+    option has) is an integer in [0, 2**63 - 1]: numpy's generators refuse a negative seed (``expected non-negative
+    integer``, naming no key) only when the run first draws with it, the held-out evaluation's at the very end."""
+    for key in node.keys():
+        child = node._get_node(key)
+        if isinstance(child, DictConfig):
+            if not child._is_none() and not child._is_missing():
+                check_seeds(child, f"{prefix}{key}.")
+        elif "seed" in str(key) and not isinstance(child, ListConfig) and not child._is_none():
+            value = node[key]
+            C.need(isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= SEED_MAX,
+                   f"{prefix}{key}", "an integer in [0, 2**63 - 1] (a seed)", value)
+
+
+def _collector_sizes(cfg) -> None:
     c = cfg.collector
     total, fpb, n = c.total_frames, c.frames_per_batch, cfg.env.num_envs
     C.need(fpb % n == 0, "collector.frames_per_batch", f"a multiple of env.num_envs={n}", fpb)
@@ -128,12 +184,18 @@ def _collector(cfg) -> None:
           f"a multiple of collector.frames_per_batch={fpb} (e.g. {-(-total // fpb) * fpb}: the collector would "
           "round it up)", total)
     C.at_least_zero(cfg, "collector.init_random_frames", "collector.learning_starts")
+
+
+def _collector_starts(cfg, on_policy: bool) -> None:
+    if on_policy:  # ppo learns from every rollout, each collected by its own policy
+        return
+    c, total = cfg.collector, cfg.collector.total_frames
     for key in ("learning_starts", "init_random_frames"):
         C.need(c[key] <= total, f"collector.{key}", f"at most collector.total_frames={total} (else nothing is "
               "learned)" if key == "learning_starts" else f"at most collector.total_frames={total}", c[key])
 
 
-def _sensing(cfg, task) -> None:
+def _sensing_values(cfg) -> None:
     C.need(isinstance(cfg.sensing.latency, int) and cfg.sensing.latency >= 0, "sensing.latency",
            "an integer >= 0 (frames)", cfg.sensing.latency)
     C.in_unit(cfg, "sensing.dropout.p_enter", "sensing.dropout.p_exit", "sensing.dropout.miss_bad",
@@ -142,6 +204,9 @@ def _sensing(cfg, task) -> None:
     d = cfg.sensing.dropout
     C.need(d.p_enter == 0 or d.p_exit > 0, "sensing.dropout.p_exit",
            "a probability in (0, 1] when p_enter > 0 (else the channel never leaves the bad state)", d.p_exit)
+
+
+def _sensing_task(cfg, task) -> None:
     if not task().uses_sensing:
         given = OmegaConf.to_container(cfg.sensing, resolve=True)
         default = OmegaConf.to_container(OmegaConf.structured(S.SensingConfig))
@@ -161,14 +226,6 @@ def _optim(cfg) -> None:
     except Exception as err:  # inductor raises its own InvalidCxxCompiler (a RuntimeError) or an OSError
         raise ConfigError(f"optim.compile: expected a C++ compiler for torch.compile (g++, or the one $CXX names), "
                           f"found none ({str(err).splitlines()[0][:200]}); install one or set optim.compile=false") from err
-
-
-def _eval(cfg, task) -> None:
-    C.choice(cfg, "eval.select", S.SELECT)
-    C.greater_zero(cfg, "eval.converge_threshold")
-    C.at_least_zero(cfg, "eval.converge_hold_s")
-    C.in_unit(cfg, "eval.visible_threshold")
-    _video(cfg, task)
 
 
 def _video(cfg, task) -> None:
@@ -201,12 +258,18 @@ def _video(cfg, task) -> None:
                    "log_video encodes with it (pip install 'moviepy>=1.0.3,<2')", every)
 
 
-def _controller(cfg) -> None:
+def _controller_gains(cfg) -> None:
     """The classical controllers' gains (checked whatever ``policy`` is: a sweep may set them before it)."""
     for axis in ("x", "y", "z"):
         C.at_least_zero(cfg, *(f"controller.pid.{axis}.{k}" for k in ("kp", "ki", "kd")))
     C.at_least_zero(cfg, "controller.pid.i_limit")
     C.greater_zero(cfg, "controller.ibvs.gain")
+
+
+def _controller_task(cfg) -> None:
+    from tracking_rl.tasks import task_class  # lazy: the tasks import torch (check_config runs without)
+    from tracking_rl.tasks.ibvs import IBVSTask  # lazy: as above
+
     if cfg.policy in S.CLASSICAL_POLICIES:
         C.need(issubclass(task_class(cfg), IBVSTask), "task",
                f"a task with the IBVS state (task=ibvs | occlusion) for policy={cfg.policy}", cfg.task.name)
