@@ -116,15 +116,18 @@ def trained_scene(runs, scene: str) -> dict:
 
 
 def test_an_option_that_changes_the_observation_names_the_keys(runs, tmp_path):
-    """preset=realistic gives the agent the attitude: an agent trained without it cannot take it (one line naming
-    the key); with the key set back it evaluates on the realistic dynamics."""
+    """preset=realistic gives the agent the attitude, the found flag and the altitude: an agent trained without them
+    cannot take them (one line naming the keys); with the keys set back it evaluates on the realistic dynamics."""
     proc = evaluate(runs / "ideal", tmp_path / "e", "preset=realistic", check=False)
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode == 2 and len(lines) == 1, proc.stderr
-    assert "this evaluation changes task.state_attitude (False -> True)" in lines[0]
-    evaluate(runs / "ideal", tmp_path / "ok", "preset=realistic", "task.state_attitude=false")
+    assert ("this evaluation changes task.state_altitude (False -> True), task.state_attitude (False -> True), "
+            "task.state_found (False -> True)") in lines[0]
+    off = ("task.state_attitude=false", "task.state_found=false", "task.state_altitude=false")
+    evaluate(runs / "ideal", tmp_path / "ok", "preset=realistic", *off)
     recorded = yaml.safe_load((tmp_path / "ok" / ".hydra" / "config.yaml").read_text())
     assert recorded["env"]["uav"]["model"] == "quadrotor" and recorded["task"]["state_attitude"] is False
+    assert recorded["task"]["state_found"] is False and recorded["task"]["state_altitude"] is False
 
 
 def test_the_algorithm_cannot_change_at_evaluation(runs, tmp_path):

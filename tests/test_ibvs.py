@@ -106,16 +106,17 @@ def test_state_command_appends_the_applied_command_over_the_action_bounds(compos
     cfg = compose("task=ibvs", f"preset={preset}", "task.state_command=true", f"env.uav.action_latency={latency}")
     env = make_env(cfg, num_envs=2, seed=0)
     first = 8 if preset == "realistic" else 6  # eq. 8, then roll and pitch on realistic (task.state_attitude)
+    last = first + 3  # then on realistic the found flag and the altitude (task.state_found, task.state_altitude)
     td = env.reset()
-    assert td["observation"].shape == (2, first + 3)
-    assert torch.equal(td["observation"][:, first:], torch.zeros(2, 3))
+    assert td["observation"].shape == (2, last + (2 if preset == "realistic" else 0))
+    assert torch.equal(td["observation"][:, first:last], torch.zeros(2, 3))
     issued = [torch.tensor([[0.5, -0.25, 0.1], [-1.0, 1.0, -0.5]]) * (k + 1) / 4 for k in range(4)]
     for k, action in enumerate(issued):
         td = env.step(td.set("action", action))["next"]
         head = [td["ibvs", "error"], td["ibvs", "rate"]] + ([td["sensing", "attitude"][:, :2]] if first == 8 else [])
         assert torch.equal(td["observation"][:, :first], torch.cat(head, -1))
         expected = issued[k - latency] if k >= latency else torch.zeros(2, 3)
-        torch.testing.assert_close(td["observation"][:, first:], expected, rtol=0, atol=1e-6)
+        torch.testing.assert_close(td["observation"][:, first:last], expected, rtol=0, atol=1e-6)
 
 
 def test_state_command_lengthens_the_occlusion_state_by_three(compose):

@@ -110,7 +110,7 @@ def test_a_zero_initialised_actor_starts_as_the_law_it_corrects(compose):
         task = make_task(cfg)
         torch.manual_seed(0)
         agent = make_agent(cfg.algo, task.make_env(num_envs=1))
-        obs = TensorDict({"observation": torch.randn(5, 8)}, batch_size=[5])  # realistic: eq. 8 and the attitude
+        obs = TensorDict({"observation": torch.randn(5, 10)}, batch_size=[5])  # realistic: eq. 8, attitude, found, altitude
         out = agent.actor(obs)["action"]
         metrics, _ = task.evaluate(agent.actor)
         assert (metrics == law_metrics) == zero and (out.abs().max().item() == 0.0) == zero

@@ -2,7 +2,8 @@
 # preset=hard: realistic, stronger. A fresh breeze of 3.6 m/s mean (Beaufort 3) with 1.5 m/s gusts; two steps of
 # latency (one frame of perception latency, one step before a command reaches the autopilot); longer dropout
 # bursts (10% of frames lost, 5 frames a burst); a manoeuvring target (scene=manoeuvring: faster, turning more
-# often and more sharply, and stopping for 1.5 s on average about every 5 s of motion).
+# often and more sharply, and stopping for 1.5 s on average about every 5 s of motion). The agents observe what they
+# observe on realistic (its task.state_* switches).
 defaults:
   - realistic
   - override /scene: manoeuvring

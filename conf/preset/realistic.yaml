@@ -13,6 +13,9 @@ task:
   # the agents' observation holds the attitude estimate's roll and pitch: their counterpart of the ibvs law's
   # de-rotation (controller.ibvs.derotate below), the same information for both sides
   state_attitude: true
+  # and the found flag and the altimeter: what both laws read besides the errors (their depth is the altitude)
+  state_found: true
+  state_altitude: true
 env:
   uav:
     model: quadrotor

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional
+from typing import Any, Dict, List, Optional, Union
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, OmegaConf
@@ -206,6 +206,14 @@ class IBVSTask:
     # and then the velocity command the last step applied, over the action bounds (3 more entries): what the
     # autopilot is still executing under an attitude lag and latency, which the errors alone do not say
     state_command: bool = False
+    # and then the found flag (1.0 / 0.0, ("ibvs", "found")), then the altitude over ALTITUDE_SCALE_M = 10 m
+    # (tracking_rl.transforms.ibvs_state): what the classical laws read besides the errors (on in preset=realistic|hard)
+    state_found: bool = False
+    state_altitude: bool = False
+    # the last K steps, oldest first, after everything else: each its applied command over the action bounds and the
+    # error and found flag it started from (tracking_rl.transforms.history); 0: none. An integer >= 0: the float in
+    # the type lets `task.history=1.5` reach validate's one-line error
+    history: Union[int, float] = 0
     # residual RL: the agent's action (after its adapter, in m/s) times residual_scale is added to this classical
     # law's command (controller.*), the sum saturated at the action bounds; null: the agent alone
     residual: Optional[str] = None      # null | ibvs

@@ -1,8 +1,9 @@
 """``IBVSTask`` (``task=ibvs``): image-based visual servoing, keep one ground target centred in the image.
 
 The chain (``make_env``): the simulator (``envs.uav_env.UAVTrackingEnv``) -> perception (``perception=``:
-detections, masks, fusion) -> the IBVS state ``[e_x, e_y, e_a, de_x, de_y, de_a]`` -> the reward (seed eq. 9)
--> the agent family's action adapter -> episode return and init tracking. The evaluation measures the true
+detections, masks, fusion) -> the IBVS state ``[e_x, e_y, e_a, de_x, de_y, de_a]`` (and the ``task.state_*``
+entries) -> the reward (seed eq. 9) -> the last ``task.history`` steps (``transforms.history``) -> the agent family's
+action adapter -> episode return and init tracking. The evaluation measures the true
 image error of the tracked target: convergence time, final error, lost rate, visibility.
 """
 from __future__ import annotations
@@ -29,6 +30,7 @@ from tracking_rl.tasks.metrics import (
 from tracking_rl.tasks.perception import perception_transforms
 from tracking_rl.tasks.plots import plot_errors, write_error_table
 from tracking_rl.transforms.ibvs_reward import IBVSRewardTransform
+from tracking_rl.transforms.history import HistoryTransform
 from tracking_rl.transforms.ibvs_state import IBVSStateTransform
 from tracking_rl.transforms.residual_action import ResidualActionTransform
 from tracking_rl.transforms.sensing import sensing_transforms
@@ -51,6 +53,9 @@ class IBVSTask(Task):
     def check(self) -> None:
         cfg, t = self.cfg, self.cfg.task
         C.greater_zero(cfg, "task.desired_area_frac")
+        h = C.get(cfg, "task.history")
+        C.need(isinstance(h, int) and not isinstance(h, bool) and h >= 0, "task.history",
+               "an integer >= 0 (steps; 0: no history)", h)
         C.need(len(t.action_levels) == 3 and all(v >= 2 for v in t.action_levels), "task.action_levels",
                "three levels >= 2 (vx, vy, vz)", C.get(cfg, "task.action_levels"))
         C.need(t.get("residual") in RESIDUAL_LAWS, "task.residual", "null or one of " + ", ".join(RESIDUAL_LAWS[1:]),
@@ -89,10 +94,12 @@ class IBVSTask(Task):
         stages = perception_transforms(cfg.perception, base)
         stages += sensing_transforms(cfg.sensing)  # burst dropouts, then latency (tracking_rl/transforms/sensing.py)
         stages.append(IBVSStateTransform(cam.width, cam.height, base.cfg.dt, desired_area_frac=task.desired_area_frac,
-                                          attitude=bool(task.state_attitude), command_scale=self.command_scale(base)))
+                                          command_scale=self.command_scale(base), **state_switches(task)))
         stages.append(IBVSRewardTransform(cam.width, cam.height, base.cfg.uav.v_max_xy, lost_reward=task.lost_reward,
                                           **task.reward))
         stages += self.extra_stages(base)
+        if int(task.history) > 0:  # last: the frames follow everything the chain put in the observation
+            stages.append(HistoryTransform(int(task.history), base.action_bounds))
         if task.residual is not None:  # before the adapter in the list: its inverse runs after it (on m/s)
             stages.append(self.residual_action(base))
         stages.append(self.action_adapter(task.action_levels))
@@ -166,6 +173,12 @@ class IBVSTask(Task):
     def plots(self, traces: dict, out: Path, title: str) -> list[Path]:
         write_error_table(traces, out / "errors.csv")  # per-step error statistics, for the sweep report's curves
         return [plot_errors(traces, out / "errors.png", title=f"{title}: normalised image error (held-out episodes)")]
+
+
+def state_switches(task) -> dict:
+    """``IBVSStateTransform``'s switches from ``task.state_attitude | state_found | state_altitude``."""
+    return {"attitude": bool(task.state_attitude), "found": bool(task.state_found),
+            "altitude": bool(task.state_altitude)}
 
 
 def scene_name(cfg) -> str:

@@ -13,7 +13,7 @@ from envs.uav_env import UAVTrackingEnv
 from tracking_rl.core import config as C
 from tracking_rl.core import schema as S
 from tracking_rl.core.config import ConfigError
-from tracking_rl.tasks.ibvs import IBVSTask
+from tracking_rl.tasks.ibvs import IBVSTask, state_switches
 from tracking_rl.transforms.occlusion_reward import OcclusionRewardTransform
 from tracking_rl.transforms.ibvs_state import state_dim
 from tracking_rl.transforms.occlusion_state import OcclusionStateTransform
@@ -43,7 +43,7 @@ class OcclusionTask(IBVSTask):
                 OcclusionStateTransform(base.camera, features=list(task.features), horizon_s=task.horizon_s,
                                         target_extent_m=task.target_extent_m, depth_ref=task.depth_ref,
                                         formula=task.t_occ_formula, accel_case=kf.get("model") == "ca",
-                                        base_dim=state_dim(task.state_attitude, task.state_command)),
+                                        base_dim=state_dim(command=bool(task.state_command), **state_switches(task))),
                 OcclusionRewardTransform(penalty=task.hidden_penalty, visible_threshold=task.visible_threshold),
             ]
         except TypeError as err:

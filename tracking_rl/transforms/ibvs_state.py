@@ -17,11 +17,16 @@ from tracking_rl.transforms.detections import ensure_group
 
 ATTITUDE = ("sensing", "attitude")  # roll, pitch, yaw estimate (tracking_rl.transforms.sensing)
 COMMAND = ("uav", "command")  # the velocity command the step applied, m/s (envs.uav_env)
+POSITION = ("uav", "position")  # its altitude [..., 2] is the altimeter the classical laws read (agents.classical)
+#: the altimeter's scale in the observation (task.state_altitude): the middle of the default initial altitude range
+#: env.uav.init_altitude = [8, 12] m, so the entry is about 1 at the start of an episode
+ALTITUDE_SCALE_M = 10.0
 
 
-def state_dim(attitude: bool = False, command: bool = False) -> int:
-    """Length of the IBVS observation: eq. 8's 6, then roll and pitch (2), then the applied command (3)."""
-    return 6 + 2 * bool(attitude) + 3 * bool(command)
+def state_dim(attitude: bool = False, command: bool = False, found: bool = False, altitude: bool = False) -> int:
+    """Length of the IBVS observation: eq. 8's 6, then roll and pitch (2), the applied command (3), the found
+    flag (1) and the altitude (1), each where on."""
+    return 6 + 2 * bool(attitude) + 3 * bool(command) + bool(found) + bool(altitude)
 
 
 def select_target(confidence: torch.Tensor, labels: torch.Tensor, valid: torch.Tensor, target_class: int):
@@ -69,14 +74,21 @@ class IBVSStateTransform(ChainTransform):
     after a reset). Under an attitude lag, latency and wind the errors alone are not a Markov state; the command the
     autopilot is still executing is what the controller itself knows (it issued it), and a PID carries the like in
     its integral.
+
+    With ``found=True`` (``task.state_found``) one more entry follows: ``("ibvs", "found")`` as 1.0 / 0.0. With
+    ``altitude=True`` (``task.state_altitude``) then one more: the UAV's altitude ``("uav", "position")[..., 2]``
+    over ``ALTITUDE_SCALE_M``, the altimeter the classical laws take their depth from (``agents.classical``: the
+    current altitude, undelayed and noise-free, as the laws read it). Layout: ``[eq. 8 (6), roll, pitch (2),
+    command (3), found (1), altitude (1)]``, each group only where on.
     """
 
     def __init__(self, width: int, height: int, dt: float, desired_area_frac: float = 0.02, target_class: int = 0,
-                 attitude: bool = False, command_scale: tuple[float, float, float] | None = None):
+                 attitude: bool = False, command_scale: tuple[float, float, float] | None = None,
+                 found: bool = False, altitude: bool = False):
         in_keys = [("detections", "fused_boxes")] + ([ATTITUDE] if attitude else [])
-        in_keys += [COMMAND] if command_scale is not None else []
+        in_keys += ([COMMAND] if command_scale is not None else []) + ([POSITION] if altitude else [])
         super().__init__(in_keys=in_keys, out_keys=["observation"])
-        self.attitude = bool(attitude)
+        self.attitude, self.found, self.altitude = bool(attitude), bool(found), bool(altitude)
         if command_scale is not None:
             command_scale = tuple(float(v) for v in command_scale)
             if len(command_scale) != 3 or min(command_scale) <= 0:
@@ -91,7 +103,7 @@ class IBVSStateTransform(ChainTransform):
 
     @property
     def obs_dim(self) -> int:
-        return state_dim(self.attitude, self.command_scale is not None)
+        return state_dim(self.attitude, self.command_scale is not None, self.found, self.altitude)
 
     def transform_observation_spec(self, observation_spec):
         b, dev = observation_spec.shape, observation_spec.device
@@ -121,8 +133,16 @@ class IBVSStateTransform(ChainTransform):
         td.set(("ibvs", "rate"), rate)
         td.set(("ibvs", "found"), f)
         td.set(("ibvs", "box"), box)
+        td.set("observation", torch.cat(self._parts(td, error, rate, f), dim=-1))
+        return td
+
+    def _parts(self, td: TensorDictBase, error: torch.Tensor, rate: torch.Tensor, found: torch.Tensor) -> list:
+        """The observation's pieces, in the layout of the class docstring."""
         parts = [error, rate] + ([td.get(ATTITUDE)[..., :2].to(error)] if self.attitude else [])
         if self.command_scale is not None:
             parts.append(td.get(COMMAND).to(error) / error.new_tensor(self.command_scale))
-        td.set("observation", torch.cat(parts, dim=-1))
-        return td
+        if self.found:
+            parts.append(found.to(error))
+        if self.altitude:
+            parts.append(td.get(POSITION)[..., 2:3].to(error) / ALTITUDE_SCALE_M)
+        return parts

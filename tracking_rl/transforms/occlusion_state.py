@@ -1,6 +1,8 @@
 """``OcclusionStateTransform``: the IBVS state plus occlusion-aware features, each switchable for ablation.
 
-``observation = [s_ibvs (6, seed drl_ibvs eq. 8; +2 with task.state_attitude, +3 with task.state_command), features...]`` with ``features`` any of (in this order):
+``observation = [s_ibvs (6, seed drl_ibvs eq. 8; +2 with task.state_attitude, +3 with task.state_command, +1 with
+task.state_found, +1 with task.state_altitude: tracking_rl.transforms.ibvs_state), features...]`` (then, with
+``task.history``, the history frames: tracking_rl.transforms.history) with ``features`` any of (in this order):
 
 * ``"estimate"`` (3): the Kalman estimate's image error ``(e_x, e_y)`` (the estimated ground position
   projected into the image, normalised as eq. 8) and ``1`` while the target is not detected (0 otherwise): what
