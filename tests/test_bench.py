@@ -73,13 +73,18 @@ def test_quick_report_has_every_key(quick_report, capsys):
         assert row["ratio"] == pytest.approx(row["project_updates_per_s"] / row["plain_updates_per_s"])
         assert "compiled_ratio" not in row  # --skip compile
 
-    assert set(report["train"]) == {"dddqn", "td3"}
-    assert report["train"]["dddqn"]["agent"] == "ValueAgent" and report["train"]["td3"]["agent"] == "ActorCriticAgent"
+    assert set(report["train"]) == {"dddqn", "td3", "ppo"}
+    assert [report["train"][a]["agent"] for a in ("dddqn", "td3", "ppo")] == ["ValueAgent", "ActorCriticAgent", "PPOAgent"]
     for algo, row in report["train"].items():
-        assert row["frames"] == 400
-        for key in ("run_s", "frames_per_s", "updates", "update_s", "updates_per_s", "eval_s"):
+        for key in ("run_s", "frames_per_s", "updates", "update_s", "updates_per_s", "eval_s", "learn_s", "collect_s"):
             assert _positive(row[key]), (algo, key, row[key])
-        assert row["updates"] == 2 * 5  # two batches past learning_starts, 5 updates each
+        assert row["update_s"] <= row["learn_s"] and row["learn_s"] + row["eval_s"] < row["run_s"]
+        assert row["collect_s"] == pytest.approx(row["run_s"] - row["learn_s"] - row["eval_s"])
+    for algo in ("dddqn", "td3"):
+        assert report["train"][algo]["frames"] == 400
+        assert report["train"][algo]["updates"] == 2 * 5  # two batches past learning_starts, 5 updates each
+    ppo = report["train"]["ppo"]  # 4 rollouts of 64 envs x 16 steps on realistic, 5 epochs x 4 minibatches each
+    assert ppo["frames"] == 4 * 64 * 16 and ppo["updates"] == 4 * 5 * 4 and ppo["preset"] == "realistic"
     assert _positive(report["total_s"])
 
 
@@ -97,7 +102,7 @@ def test_stdout_is_one_json_object():
     proc = subprocess.run([sys.executable, "-m", "tracking_rl.bench", "--quick", "--sizes", "2", "--skip", "render", "perception", "compile"],
                           capture_output=True, text=True, check=True, cwd=Path(__file__).resolve().parents[1])
     printed = json.loads(proc.stdout)
-    assert printed["env"].keys() == {"2"} and "render" not in printed and "perception" not in printed and set(printed["train"]) == {"dddqn", "td3"}
+    assert printed["env"].keys() == {"2"} and "render" not in printed and "perception" not in printed and set(printed["train"]) == {"dddqn", "td3", "ppo"}
 
 
 def test_bad_sizes_rejected():

@@ -86,13 +86,16 @@ BUDGETS: dict[tuple[str, str | None], list[str]] = {
                                                 "sets.default_res.num_frames=8"],
     ("tracking_rl.report", None): [],
     ("tracking_rl.mot_curves", None): [],
-    ("tracking_rl.bench", None): ["--quick"],
+    # the compile section's minute of torch.compile is tests/test_bench.py's (test_update_section_with_compile)
+    ("tracking_rl.bench", None): ["--quick", "--skip", "compile"],
 }
 #: an override of the command -> more budget after the app's (the sweeper's own counts)
 EXTRA_BUDGETS: dict[str, list[str]] = {
     # (an Optuna sweep's trial count is sweep_plan's: RUN_JOBS)
     # the artefact run is finished, and resuming a finished run does nothing: extend it, so the resume trains on
     "resume=true": ["collector.total_frames=480"],
+    # its 32 minibatches would not divide the budget's 40-frame rollouts
+    "experiment=ibvs_ppo": ["algo.minibatches=4"],
 }
 #: the task an app runs when the command names none (its config's default)
 DEFAULT_TASK = {"tracking_rl.mot_evaluate": "mot"}

@@ -30,7 +30,7 @@ def run_app(module, *overrides, check=True, **kw):
     return proc
 
 
-@pytest.mark.parametrize("algo", ["dqn", "ddqn", "dddqn", "ddpg", "td3", "per_ddpg", "ddpg algo.noise.kind=ou",
+@pytest.mark.parametrize("algo", ["dqn", "ddqn", "dddqn", "ddpg", "td3", "per_ddpg", "ppo", "ddpg algo.noise.kind=ou",
                                   "dddqn perception=classical camera=small scene=crowd",
                                   "td3 task.residual=ibvs preset=realistic", "dddqn task.residual=ibvs"])
 def test_every_algorithm_trains_and_writes_the_run_files(compose, tmp_path, algo):

@@ -77,7 +77,8 @@ from tracking_rl.viz.video import VideoWriter
 DEFAULT_SIZES = (1, 64, 1024)
 RENDER_ROWS = (((128, 128), 0), ((128, 128), 3), ((640, 480), 0), ((640, 480), 3))  # (size, occluder discs)
 RENDER_TARGETS = 10
-TRAIN_ALGOS = ("dddqn", "td3")
+TRAIN_ALGOS = ("dddqn", "td3", "ppo")
+UPDATE_ALGOS = ("dddqn", "td3")  # the update section: each beside a plain-torch update of the same networks
 TRACK_TARGETS = (10, 30, 100)
 
 
@@ -359,9 +360,19 @@ def bench_video(quick: bool) -> dict:
 
 
 # ---------------------------------------------------------------------------------------------- training
+#: ppo's section: the on-policy family at many envs on preset=realistic (rollouts of num_envs x T frames)
+PPO_TRAIN = {"num_envs": 1024, "steps": 16, "batches": 4, "quick_num_envs": 64}
+
+
 def train_overrides(algo: str, quick: bool, threads: int) -> list[str]:
     common = [f"algo={algo}", "progress=false", "logger=none", f"threads={threads}",
               "eval.every_frames=100000", "checkpointing.every_frames=100000"]
+    if algo == "ppo":
+        n = PPO_TRAIN["quick_num_envs"] if quick else PPO_TRAIN["num_envs"]
+        fpb = n * PPO_TRAIN["steps"]
+        return common + ["preset=realistic", f"env.num_envs={n}", f"collector.frames_per_batch={fpb}",
+                         f"collector.total_frames={fpb * PPO_TRAIN['batches']}", "algo.epochs=5",
+                         "algo.minibatches=4", "eval.episodes=2", "log.every_batches=1"]
     if quick:
         return common + ["collector.total_frames=400", "collector.frames_per_batch=200",
                          "collector.init_random_frames=200", "collector.learning_starts=200",
@@ -370,9 +381,12 @@ def train_overrides(algo: str, quick: bool, threads: int) -> list[str]:
 
 
 def bench_train(algo: str, quick: bool, threads: int) -> dict:
-    """Wall-clock throughput of one short ``train()`` run; updates/s from the time inside ``agent.update``."""
+    """Wall-clock throughput of one short ``train()`` run (collection + learning: ``frames_per_s``) and its time
+    split: ``learn_s`` inside the family's learning step (``agent.learn``: a replay buffer's extend and samples, or
+    PPO's GAE and epochs; ``update_s`` of it in the gradient steps), ``eval_s`` in the validation and held-out
+    evaluations, ``collect_s`` the rest (the env, the policy's forward passes, logging and checkpoints)."""
     cfg = compose(train_overrides(algo, quick, threads))
-    timers = {"update_s": 0.0, "updates": 0, "eval_s": 0.0}
+    timers = {"update_s": 0.0, "updates": 0, "eval_s": 0.0, "learn_s": 0.0}
     make_agent, make_task = train_mod.make_agent, train_mod.make_task
 
     def timed_make_agent(*args, **kwargs):
@@ -387,6 +401,16 @@ def bench_train(algo: str, quick: bool, threads: int) -> dict:
             return out
 
         agent.update = timed_update
+        learn = agent.learn
+
+        def timed_learn(*a, **kw):
+            t0 = time.perf_counter()
+            try:
+                return learn(*a, **kw)
+            finally:
+                timers["learn_s"] += time.perf_counter() - t0
+
+        agent.learn = timed_learn
         return agent
 
     def timed_make_task(*args, **kwargs):
@@ -419,9 +443,14 @@ def bench_train(algo: str, quick: bool, threads: int) -> dict:
         "updates": timers["updates"],
         "update_s": timers["update_s"],
         "updates_per_s": timers["updates"] / timers["update_s"] if timers["update_s"] > 0 else None,
+        "learn_s": timers["learn_s"],
         "eval_s": timers["eval_s"],
+        "collect_s": run_s - timers["learn_s"] - timers["eval_s"],
+        "train_frames_per_s": frames / (run_s - timers["eval_s"]),
         "num_envs": int(cfg.env.num_envs),
-        "batch_size": int(cfg.optim.batch_size),
+        "preset": str(cfg.preset),
+        "batch_size": (int(cfg.collector.frames_per_batch) // int(cfg.algo.minibatches) if cfg.algo.name == "ppo"
+                       else int(cfg.optim.batch_size)),  # ppo: its minibatch
         "agent": agent_class(cfg.algo).__name__,
     }
 
@@ -608,10 +637,10 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
                    help="env batch sizes, e.g. --sizes 1 64 1024 or --sizes 1,64 (default 1 64 1024)")
     p.add_argument("--min-time", type=float, default=None, help="seconds per timing (default 1.0; --quick 0.05)")
     p.add_argument("--threads", type=int, default=1, help="torch intra-op threads (default 1, as the configs)")
-    p.add_argument("--skip", nargs="*", default=[], choices=["env", "occlusion", "tracking", "perception", "render", "video", "update", "compile",
+    p.add_argument("--skip", nargs="*", action="extend", default=[], choices=["env", "occlusion", "tracking", "perception", "render", "video", "update", "compile",
                                                            "train"],
-                   help="sections to skip (compile: the update section's optim.compile=true agent, whose steps take "
-                        "a minute or more to compile on a small CPU)")
+                   help="sections to skip, over one or more --skip (compile: the update section's optim.compile=true "
+                        "agent, whose steps take a minute or more to compile on a small CPU)")
     p.add_argument("--out", type=Path, default=None, help="also write the JSON here")
     args = p.parse_args(argv)
     args.sizes = sorted({n for group in args.sizes for n in group}) if args.sizes else list(DEFAULT_SIZES)
@@ -651,7 +680,7 @@ def run(args: argparse.Namespace) -> dict:
         report["video"] = bench_video(args.quick)
     if "update" not in args.skip:
         compile = "compile" not in args.skip
-        report["update"] = {algo: bench_update(algo, args.min_time, args.quick, compile) for algo in TRAIN_ALGOS}
+        report["update"] = {algo: bench_update(algo, args.min_time, args.quick, compile) for algo in UPDATE_ALGOS}
     if "train" not in args.skip:
         report["train"] = {}
         for algo in TRAIN_ALGOS:

@@ -1,0 +1,110 @@
+"""The on-policy family, ``algo=ppo`` (tracking_rl/agents/ppo.py): its learning step, its known result on
+Pendulum-v1, the ``ideal`` IBVS target at a small budget, resume after SIGKILL, and its meaningless pairs."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import torch
+
+from tracking_rl.agents import make_agent
+from tracking_rl.core.config import ConfigError
+from tracking_rl.experiment.training import train
+from tracking_rl.experiment.validate import validate
+from tracking_rl.tasks import make_task
+
+from test_train import ROOT, TINY, run_app
+
+PPO_IDEAL = ["eval.episodes=20", "eval.every_frames=204800",  # experiment=ibvs_ppo: its 409600 frames
+             "checkpointing.every_frames=204800", "progress=false"]
+PPO_TINY = [o for o in TINY if not o.startswith(("collector.init_random_frames", "collector.learning_starts",
+                                                   "optim."))]
+
+
+def _agent_and_batch(compose, *overrides):
+    cfg = compose("algo=ppo", *PPO_TINY, *overrides)
+    validate(cfg)
+    task = make_task(cfg)
+    env = task.make_env(int(cfg.env.num_envs), seed=0)
+    agent = make_agent(cfg.algo, env)
+    agent.init_storage(cfg, env.device)
+    with torch.no_grad():  # as the collector collects
+        batch = env.rollout(10, agent.policy, break_when_any_done=False)  # [num_envs, T], time last
+    return cfg, agent, batch
+
+
+def test_a_rollout_is_learned_in_epochs_x_minibatches_steps_with_the_annealed_rate(compose):
+    """GAE fills the advantages, then algo.epochs passes of algo.minibatches steps; the rate falls linearly with
+    the frames already collected; every loss term is finite."""
+    cfg, agent, batch = _agent_and_batch(compose, "algo.epochs=3", "algo.minibatches=4")
+    before = [p.detach().clone() for p in agent.loss.parameters()]
+    logs = agent.learn(batch, frames=batch.numel() * 2, total_frames=batch.numel() * 4)
+    assert agent.num_updates == 3 * 4 and len(logs["loss_objective"]) == 12
+    assert "advantage" in batch.keys() and "value_target" in batch.keys()
+    assert all(torch.isfinite(torch.tensor(v)).all() for v in logs.values())
+    assert agent.optimizers["ppo"].param_groups[0]["lr"] == pytest.approx(float(cfg.algo.lr) * (1 - 1 / 4))
+    assert any(not torch.equal(a, b) for a, b in zip(before, agent.loss.parameters()))
+
+
+def test_the_kl_stop_ends_a_rollouts_epochs_early(compose):
+    """algo.target_kl: the first minibatch whose approximate KL exceeds 1.5 x target_kl ends the rollout's epochs."""
+    _, agent, batch = _agent_and_batch(compose, "algo.epochs=10", "algo.minibatches=4", "algo.target_kl=1e-9",
+                                       "algo.lr=0.01")
+    logs = agent.learn(batch, frames=batch.numel(), total_frames=batch.numel())
+    assert 1 <= agent.num_updates < 40
+    assert logs["kl_approx"][-1] > 1.5e-9
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["buffer=prioritized"], "buffer: expected uniform (the default: algo=ppo learns from its rollouts"),
+    (["algo.minibatches=3"], "algo.minibatches: expected a divisor of collector.frames_per_batch=40"),
+    (["algo.target_kl=0"], "algo.target_kl: expected null (no early stop) or a KL divergence > 0"),
+    (["algo.gae_lambda=1.5"], "algo.gae_lambda: expected a GAE lambda in [0, 1]"),
+])
+def test_meaningless_ppo_settings_are_one_line_errors_naming_the_key(compose, args, needle):
+    with pytest.raises(ConfigError) as err:
+        validate(compose("algo=ppo", *PPO_TINY, *args))
+    assert str(err.value).startswith(needle) and "\n" not in str(err.value)
+
+
+def test_ppo_learns_pendulum(compose, tmp_path):
+    """The known result: experiment=gym_pendulum_ppo's held-out mean return (10 episodes of 200 steps) reaches
+    -250 at its budget (a random policy scores about -1200; RL Zoo's PPO -172 +- 100 at 1M steps)."""
+    results = train(compose("experiment=gym_pendulum_ppo", "progress=false"), tmp_path)
+    print(f"ppo Pendulum-v1: held-out mean return {results['mean_return']:.1f} at {results['train_frames']} frames")
+    assert results["mean_return"] >= -250
+
+
+def test_ppo_centres_the_ideal_target_and_evaluate_reproduces_it(tmp_path):
+    """experiment=ibvs_ppo on the ideal preset at its budget (409600 frames): every held-out target is kept and most are
+    centred; final.pt evaluated with the run's settings gives the run's eval.json."""
+    run = tmp_path / "run"
+    run_app("tracking_rl.train", "experiment=ibvs_ppo", *PPO_IDEAL, f"hydra.run.dir={run}")
+    own = json.loads((run / "eval.json").read_text())
+    print(f"ppo ideal: converged {own['converged_rate']}, lost {own['lost_rate']}, "
+          f"median {own['convergence_time_median_s']} s at {own['train_frames']} frames")
+    assert own["lost_rate"] == 0.0 and own["converged_rate"] >= 0.9
+    run_app("tracking_rl.evaluate", f"checkpoint={run / 'checkpoints' / 'final.pt'}", f"hydra.run.dir={tmp_path / 'ev'}")
+    again = json.loads((tmp_path / "ev" / "eval.json").read_text())
+    assert again == {k: v for k, v in own.items() if k not in ("train_frames", "selected_frames")}
+
+
+def test_a_killed_ppo_run_resumes_to_the_same_result(tmp_path):
+    longer = [o for o in PPO_TINY if not o.startswith("collector.total_frames")] + ["collector.total_frames=1200"]
+    full, killed = tmp_path / "full", tmp_path / "killed"
+    run_app("tracking_rl.train", "algo=ppo", *longer, f"hydra.run.dir={full}")
+    proc = subprocess.Popen([sys.executable, "-m", "tracking_rl.train", "algo=ppo", *longer, f"hydra.run.dir={killed}"],
+                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    ckpt = killed / "checkpoints" / "last.pt"
+    deadline = time.time() + 300
+    while not ckpt.is_file() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.02)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert ckpt.is_file() and not (killed / "eval.json").exists(), "the run must die mid-way for this test to mean anything"
+    run_app("tracking_rl.train", "algo=ppo", *longer, f"hydra.run.dir={killed}", "resume=true")
+    assert (full / "eval.json").read_text() == (killed / "eval.json").read_text()
+    assert (full / "metrics.csv").read_text() == (killed / "metrics.csv").read_text()

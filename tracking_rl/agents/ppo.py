@@ -1,0 +1,163 @@
+"""``PPOAgent``: proximal policy optimisation on a bounded continuous action (``algo=ppo``).
+
+PPO (Schulman et al., 2017, arXiv 1707.06347) with the clipped surrogate of its eq. (7): a Gaussian policy squashed by
+``tanh`` onto ``[-1, 1]`` (TorchRL's ``TanhNormal``; a state-independent, learned scale) and a value network, trained
+by TorchRL's ``ClipPPOLoss`` on advantages from ``GAE`` (Schulman et al., 2016, arXiv 1506.02438: ``gamma``,
+``gae_lambda``). The family owns its data: each collected batch (``env.num_envs x T`` frames) is the rollout it
+learns from, ``algo.epochs`` passes of ``algo.minibatches`` minibatches, then discarded. Options: advantage
+normalisation per minibatch, the learning rate annealed linearly to zero over the run (``algo.lr_anneal``), and an
+early stop of a batch's epochs once the approximate KL divergence from the collecting policy exceeds
+``algo.target_kl`` (as Stable-Baselines3 and CleanRL do; ``null``: off). The agent acts in ``[-1, 1]`` per axis;
+``NormalizedActionTransform`` scales that to the task's physical bounds. Evaluation takes the distribution's
+deterministic action (``tanh`` of the mean).
+"""
+from __future__ import annotations
+
+import torch
+from omegaconf import DictConfig
+from tensordict import TensorDictBase
+from tensordict.nn import AddStateIndependentNormalScale, TensorDictModule
+from torch import nn
+from torchrl.data import Bounded
+from torchrl.envs import EnvBase
+from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
+from torchrl.objectives import ClipPPOLoss
+from torchrl.objectives.value import GAE
+
+from tracking_rl.agents.base import Agent, observation_dim
+from tracking_rl.core import config as C
+from tracking_rl.transforms.scale_action import NormalizedActionTransform
+
+
+class NoExploration:
+    """PPO explores by sampling its own stochastic policy: no schedule for the loop to step."""
+
+    def step(self, frames: int) -> None:
+        pass
+
+
+class PPOAgent(Agent):
+    """The actor (``policy`` samples, ``actor`` is the same module, deterministic at evaluation), the value network,
+    one optimizer over both (``"ppo"``), and ``GAE``."""
+
+    on_policy = True
+
+    def __init__(self, cfg, policy, actor, loss, optimizers, advantage):
+        self.cfg = cfg
+        self.policy, self.actor, self.loss = policy, actor, loss
+        self.optimizers, self.exploration = optimizers, NoExploration()
+        self.target_updater = None  # no target networks
+        self.grad_clip = float(cfg.grad_clip)
+        self.num_updates = 0
+        self.advantage = advantage
+        self.base_lr = float(cfg.lr)
+
+    @classmethod
+    def from_env(cls, cfg: DictConfig, env: EnvBase) -> "PPOAgent":
+        action_spec = env.full_action_spec_unbatched["action"]
+        if not isinstance(action_spec, Bounded):
+            raise ValueError(f"algo={cfg.name} needs a bounded continuous action; the task gives {type(action_spec).__name__}")
+        obs_dim, act_dim, hidden = observation_dim(env), int(action_spec.shape[-1]), list(cfg.hidden)
+        loc = MLP(in_features=obs_dim, out_features=act_dim, num_cells=hidden, activation_class=nn.Tanh)
+        last = [m for m in loc.modules() if isinstance(m, nn.Linear)][-1]
+        nn.init.orthogonal_(last.weight, gain=0.01)  # a near-zero first mean: the policy starts mid-range
+        nn.init.zeros_(last.bias)
+        scale = AddStateIndependentNormalScale(act_dim, scale_mapping="exp", init_value=float(cfg.init_log_std))
+        actor = ProbabilisticActor(
+            TensorDictModule(nn.Sequential(loc, scale), in_keys=["observation"], out_keys=["loc", "scale"]),
+            in_keys=["loc", "scale"], spec=action_spec, distribution_class=TanhNormal,
+            distribution_kwargs={"low": action_spec.space.low, "high": action_spec.space.high},
+            return_log_prob=True,
+        )
+        critic = ValueOperator(MLP(in_features=obs_dim, out_features=1, num_cells=hidden, activation_class=nn.Tanh),
+                               in_keys=["observation"])
+        actor, critic = actor.to(env.device), critic.to(env.device)
+        loss = ClipPPOLoss(actor, critic, clip_epsilon=float(cfg.clip_epsilon), entropy_bonus=cfg.entropy_coef > 0,
+                           entropy_coeff=float(cfg.entropy_coef), critic_coeff=float(cfg.critic_coef),
+                           loss_critic_type=cfg.loss_function, normalize_advantage=bool(cfg.normalize_advantage))
+        advantage = GAE(gamma=float(cfg.gamma), lmbda=float(cfg.gae_lambda), value_network=critic,
+                        average_gae=False, device=env.device)
+        optimizers = {"ppo": torch.optim.Adam(loss.parameters(), lr=float(cfg.lr), eps=1e-5)}
+        return cls(cfg, actor, actor, loss, optimizers, advantage)
+
+    @staticmethod
+    def action_adapter(levels) -> NormalizedActionTransform:
+        return NormalizedActionTransform()
+
+    @staticmethod
+    def check(cfg: DictConfig) -> None:
+        C.in_unit(cfg, "algo.gamma", what="a discount in [0, 1]")
+        C.in_unit(cfg, "algo.gae_lambda", what="a GAE lambda in [0, 1]")
+        C.choice(cfg, "algo.loss_function", ("l1", "l2", "smooth_l1"))
+        C.greater_zero(cfg, "algo.lr", "algo.grad_clip", "algo.clip_epsilon")
+        C.at_least_zero(cfg, "algo.entropy_coef", "algo.critic_coef")
+        C.positive(cfg, "algo.epochs", "algo.minibatches")
+        hidden = C.get(cfg, "algo.hidden")
+        C.need(len(hidden) >= 1 and all(h >= 1 for h in hidden), "algo.hidden", "a list of positive layer widths", hidden)
+        kl = cfg.algo.target_kl
+        C.need(kl is None or kl > 0, "algo.target_kl", "null (no early stop) or a KL divergence > 0", kl)
+        C.need(cfg.buffer.kind == "uniform", "buffer", "uniform (the default: algo=ppo learns from its rollouts and "
+               "keeps no replay buffer to prioritise)", cfg.buffer.kind)
+        fpb = int(cfg.collector.frames_per_batch)
+        C.need(fpb % int(cfg.algo.minibatches) == 0, "algo.minibatches",
+               f"a divisor of collector.frames_per_batch={fpb} (the rollout splits into equal minibatches)",
+               cfg.algo.minibatches)
+
+    # ------------------------------------------------------------------ learning
+    def init_storage(self, cfg: DictConfig, device) -> None:
+        """None: each rollout is learned from once, then dropped."""
+
+    def storage_state_dict(self) -> None:
+        return None
+
+    def load_storage_state_dict(self, state) -> None:
+        pass
+
+    def learn(self, batch: TensorDictBase, frames: int, total_frames: int) -> dict[str, list[float]]:
+        """Learn from one rollout ``batch`` (``[num_envs, T]``, time last) collected after ``frames`` of
+        ``total_frames``: GAE, then ``epochs`` x ``minibatches`` clipped-surrogate steps."""
+        if self.cfg.lr_anneal:
+            for group in self.optimizers["ppo"].param_groups:
+                group["lr"] = self.base_lr * max(1.0 - (frames - batch.numel()) / total_frames, 0.0)
+        with torch.no_grad():
+            self.advantage(batch)
+        flat = batch.select(*self.loss_keys()).reshape(-1)  # a minibatch copies only what the loss reads
+        n, k = flat.numel(), int(self.cfg.minibatches)
+        size = n // k
+        logs: dict[str, list[float]] = {}
+        target_kl = self.cfg.target_kl
+        for _ in range(int(self.cfg.epochs)):
+            order = torch.randperm(n, device=flat.device)
+            stop = False
+            for i in range(k):
+                out = self.update(flat[order[i * size:(i + 1) * size]])
+                for key, value in out.items():
+                    logs.setdefault(key, []).append(value)
+                if target_kl is not None and out["kl_approx"] > 1.5 * float(target_kl):
+                    stop = True
+                    break
+            if stop:
+                break
+        return logs
+
+    def loss_keys(self) -> list:
+        """What ``ClipPPOLoss`` reads of a rollout: the actor's and the critic's inputs, the action, its log-prob
+        under the collecting policy, and GAE's advantage and value target."""
+        keys = self.loss.tensor_keys
+        modules = (self.loss.actor_network, self.loss.critic_network)
+        return list(dict.fromkeys([*(k for m in modules for k in m.in_keys), keys.action, keys.sample_log_prob,
+                                   keys.advantage, keys.value_target]))
+
+    def update(self, minibatch: TensorDictBase) -> dict[str, float]:
+        """One gradient step of the clipped surrogate, the value loss and the entropy bonus on ``minibatch``."""
+        out = self.loss(minibatch)
+        total = out["loss_objective"] + out["loss_critic"]
+        if "loss_entropy" in out.keys():
+            total = total + out["loss_entropy"]
+        self._step(["ppo"], total)
+        self.num_updates += 1
+        logs = {"loss_objective": out["loss_objective"].item(), "loss_critic": out["loss_critic"].item()}
+        if "loss_entropy" in out.keys():
+            logs["loss_entropy"] = out["loss_entropy"].item()
+        logs["kl_approx"] = out["kl_approx"].item() if "kl_approx" in out.keys() else 0.0
+        return logs
