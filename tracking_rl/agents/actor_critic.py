@@ -5,8 +5,10 @@ al., 2016) uses TorchRL's ``DDPGLoss``; TD3 (``algo.td3: true``, Fujimoto et al.
 critics, target policy smoothing (``policy_noise``, ``noise_clip``) and delayed actor and target updates
 (``policy_delay``). ``critic_warmup``: the first updates step the critic alone (a critic burn-in, for a
 residual agent that starts as the law it corrects, ``zero_init``). Exploration adds Gaussian or
-Ornstein-Uhlenbeck noise (``algo.noise``). The agent acts in ``[-1, 1]`` per axis; ``NormalizedActionTransform``
-scales that to the task's physical bounds.
+Ornstein-Uhlenbeck noise (``algo.noise``). With ``algo.privileged_critic`` the critics read
+``[observation, ("privileged", "state"), action]`` (the simulator's truth, ``tracking_rl.transforms.privileged``;
+the replay buffer stores it and its next), the actor the observation alone. The agent acts in ``[-1, 1]`` per
+axis; ``NormalizedActionTransform`` scales that to the task's physical bounds.
 """
 from __future__ import annotations
 
@@ -24,7 +26,7 @@ from torchrl.modules import (
 )
 from torchrl.objectives import DDPGLoss, TD3Loss
 
-from tracking_rl.agents.base import Agent, check_common, observation_dim
+from tracking_rl.agents.base import PRIVILEGED_STATE, Agent, check_common, critic_in_keys, observation_dim
 from tracking_rl.agents.networks import QCritic, actor_trunk
 from tracking_rl.core import config as C
 from tracking_rl.core import schema as S
@@ -60,12 +62,14 @@ class ActorCriticAgent(Agent):
             TensorDictModule(trunk, in_keys=["observation"], out_keys=["param"]),
             TanhModule(in_keys=["param"], out_keys=["action"], spec=action_spec),
         )
-        critic = TensorDictModule(QCritic(obs_dim, act_dim, hidden), in_keys=["observation", "action"],
-                                  out_keys=["state_action_value"])
+        privileged = bool(cfg.get("privileged_critic", False))  # the critic also reads ("privileged", "state")
+        critic = TensorDictModule(QCritic(observation_dim(env, privileged), act_dim, hidden),
+                                  in_keys=critic_in_keys(privileged) + ["action"], out_keys=["state_action_value"])
         actor, critic = actor.to(env.device), critic.to(env.device)  # before the loss copies them into targets
         if cfg.td3:
-            loss = TD3Loss(actor, critic, action_spec=action_spec, num_qvalue_nets=2, policy_noise=float(cfg.policy_noise),
-                           noise_clip=float(cfg.noise_clip), loss_function=cfg.loss_function)
+            loss = TD3Loss(td3_actor(actor, privileged), critic, action_spec=action_spec, num_qvalue_nets=2,
+                           policy_noise=float(cfg.policy_noise), noise_clip=float(cfg.noise_clip),
+                           loss_function=cfg.loss_function)
             critic_params, delay, value_key = loss.qvalue_network_params, int(cfg.policy_delay), "loss_qvalue"
             critic_loss = td3_critic_loss
         else:
@@ -130,6 +134,17 @@ class ActorCriticAgent(Agent):
         value = self.critic_loss(self.loss, batch)
         self._step(["critic"], value)
         return value.detach()
+
+
+def td3_actor(actor: TensorDictSequential, privileged: bool) -> TensorDictSequential:
+    """The actor as ``TD3Loss`` gets it. Its losses hand the critics only what they select of the actor's
+    in_keys and outputs (DDPGLoss keeps the critic's other keys, TD3Loss does not), so for a privileged critic the
+    privileged state passes through it unchanged; the agent's ``actor`` (evaluation) and ``policy`` (collection)
+    are ``actor`` itself, whose in_keys hold the observation alone. The parameters are ``actor``'s."""
+    if not privileged:
+        return actor
+    return TensorDictSequential(TensorDictModule(nn.Identity(), in_keys=[PRIVILEGED_STATE], out_keys=[PRIVILEGED_STATE]),
+                                actor)
 
 
 def td3_critic_loss(loss: TD3Loss, batch: TensorDictBase) -> torch.Tensor:

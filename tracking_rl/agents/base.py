@@ -17,9 +17,10 @@ from tensordict import TensorDictBase
 from torchrl.envs import EnvBase, Transform
 from torchrl.objectives import HardUpdate, SoftUpdate
 
-from tracking_rl.agents.buffers import TRANSITION_KEYS, make_buffer
+from tracking_rl.agents.buffers import make_buffer, transition_keys
 from tracking_rl.core import config as C
 from tracking_rl.core import schema as S
+from tracking_rl.transforms.privileged import STATE as PRIVILEGED_STATE  # the critic's input with algo.privileged_critic
 
 
 class Agent:
@@ -53,6 +54,11 @@ class Agent:
         """One gradient step on ``batch``; returns the losses it computed."""
         raise NotImplementedError
 
+    @property
+    def privileged(self) -> bool:
+        """``algo.privileged_critic``: whether the critic also reads ``("privileged", "state")`` (false where absent)."""
+        return bool(self.cfg.get("privileged_critic", False))
+
     # ------------------------------------------------------------------ the family's data
     #: whether the family learns from its own fresh rollouts only (no random warm-up frames, no replay)
     on_policy = False
@@ -69,7 +75,7 @@ class Agent:
     def learn(self, batch: TensorDictBase, frames: int, total_frames: int) -> dict[str, list[float]]:
         """Learn from a collected ``batch``, ``frames`` frames into a run of ``total_frames``; returns each loss
         of each gradient step. Off-policy: the transitions into the replay buffer, then the updates."""
-        self.buffer.extend(batch.select(*TRANSITION_KEYS).reshape(-1))
+        self.buffer.extend(batch.select(*transition_keys(self.privileged)).reshape(-1))
         logs: dict[str, list[float]] = {}
         if frames >= self.learning_starts:
             for _ in range(self.updates_per_batch):
@@ -149,12 +155,27 @@ def target_updater(cfg: DictConfig, loss):
     raise C.ConfigError(f"algo.target.kind: expected 'soft' or 'hard', got {target.kind!r}")
 
 
-def observation_dim(env: EnvBase) -> int:
-    """The length of the task's flat ``observation`` vector."""
+def observation_dim(env: EnvBase, privileged: bool = False) -> int:
+    """The length of the task's flat ``observation`` vector; with ``privileged`` (a privileged critic's input) plus
+    that of ``("privileged", "state")``."""
     spec = env.observation_spec.get("observation", None)
     if spec is None or spec.ndim - len(env.batch_size) != 1:
         raise ValueError("the task must write a flat 'observation' vector for the agent")
+    return int(spec.shape[-1]) + (privileged_dim(env) if privileged else 0)
+
+
+def privileged_dim(env: EnvBase) -> int:
+    """The length of the env's ``("privileged", "state")`` vector."""
+    spec = env.observation_spec.get(PRIVILEGED_STATE, None)
+    if spec is None or spec.ndim - len(env.batch_size) != 1:
+        raise ValueError("algo.privileged_critic: expected an env that writes a flat ('privileged', 'state') vector "
+                         "(task=ibvs | occlusion with algo.privileged_critic=true)")
     return int(spec.shape[-1])
+
+
+def critic_in_keys(privileged: bool) -> list:
+    """The observation keys a critic reads: ``observation``, then ``("privileged", "state")`` where privileged."""
+    return ["observation"] + ([PRIVILEGED_STATE] if privileged else [])
 
 
 def check_common(cfg: DictConfig) -> None:

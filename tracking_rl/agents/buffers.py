@@ -7,9 +7,18 @@ from torchrl.data import (
     TensorDictReplayBuffer,
 )
 
+from tracking_rl.transforms.privileged import STATE
+
 #: the keys a transition needs; the rest of the chain's outputs (world state, detections) stay out of the buffer
 TRANSITION_KEYS = ("observation", "action", ("next", "observation"), ("next", "reward"), ("next", "done"),
                    ("next", "terminated"))
+#: what a privileged critic's transition adds (``algo.privileged_critic``: the critic reads the state and its next)
+PRIVILEGED_KEYS = (STATE, ("next", *STATE))
+
+
+def transition_keys(privileged: bool = False) -> tuple:
+    """The keys the replay buffer stores: ``TRANSITION_KEYS``, and ``PRIVILEGED_KEYS`` with a privileged critic."""
+    return TRANSITION_KEYS + PRIVILEGED_KEYS if privileged else TRANSITION_KEYS
 
 
 def make_buffer(cfg, batch_size: int, device=None):

@@ -36,14 +36,15 @@ def q_net(in_dim: int, num_actions: int, hidden: list[int], dueling: bool) -> nn
 
 
 class QCritic(nn.Module):
-    """``Q(s, a)`` from the concatenated observation and action."""
+    """``Q(s, a)`` from its inputs concatenated in order: the observation (``obs_dim`` wide, with a privileged
+    critic the observation and then the privileged state), then the action (``act_dim``)."""
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: list[int]):
         super().__init__()
         self.net = MLP(in_features=obs_dim + act_dim, out_features=1, num_cells=list(hidden), activation_class=nn.ReLU)
 
-    def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        return self.net(torch.cat([obs, action], dim=-1))
+    def forward(self, *inputs: torch.Tensor) -> torch.Tensor:
+        return self.net(torch.cat(inputs, dim=-1))
 
 
 def actor_trunk(obs_dim: int, act_dim: int, hidden: list[int]) -> nn.Module:

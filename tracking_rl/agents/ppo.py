@@ -9,7 +9,8 @@ normalisation per minibatch, the learning rate annealed linearly to zero over th
 early stop of a batch's epochs once the approximate KL divergence from the collecting policy exceeds
 ``algo.target_kl`` (as Stable-Baselines3 and CleanRL do; ``null``: off). The agent acts in ``[-1, 1]`` per axis;
 ``NormalizedActionTransform`` scales that to the task's physical bounds. Evaluation takes the distribution's
-deterministic action (``tanh`` of the mean).
+deterministic action (``tanh`` of the mean). With ``algo.privileged_critic`` the value network reads
+``[observation, ("privileged", "state")]`` (GAE also the next ones the collector writes), the actor the observation.
 """
 from __future__ import annotations
 
@@ -24,7 +25,7 @@ from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from tracking_rl.agents.base import Agent, observation_dim
+from tracking_rl.agents.base import Agent, critic_in_keys, observation_dim
 from tracking_rl.core import config as C
 from tracking_rl.transforms.scale_action import NormalizedActionTransform
 
@@ -69,8 +70,9 @@ class PPOAgent(Agent):
             distribution_kwargs={"low": action_spec.space.low, "high": action_spec.space.high},
             return_log_prob=True,
         )
-        critic = ValueOperator(MLP(in_features=obs_dim, out_features=1, num_cells=hidden, activation_class=nn.Tanh),
-                               in_keys=["observation"])
+        privileged = bool(cfg.get("privileged_critic", False))  # the value net also reads ("privileged", "state")
+        critic = ValueOperator(MLP(in_features=observation_dim(env, privileged), out_features=1, num_cells=hidden,
+                                   activation_class=nn.Tanh), in_keys=critic_in_keys(privileged))  # MLP concatenates
         actor, critic = actor.to(env.device), critic.to(env.device)
         loss = ClipPPOLoss(actor, critic, clip_epsilon=float(cfg.clip_epsilon), entropy_bonus=cfg.entropy_coef > 0,
                            entropy_coeff=float(cfg.entropy_coef), critic_coeff=float(cfg.critic_coef),

@@ -54,6 +54,9 @@ class ValueAgent(Agent):
         C.greater_zero(cfg, "algo.lr")
         C.in_unit(cfg, "algo.eps_init", "algo.eps_end", what="a probability in [0, 1]")
         C.at_least_zero(cfg, "algo.eps_anneal_frames")
+        privileged = cfg.algo.get("privileged_critic", False)
+        C.need(not privileged, "algo.privileged_critic", f"false for algo={cfg.algo.name} (the DQN family's Q network "
+               "is its policy: there is no separate critic to give the privileged state)", privileged)
 
     COMPILED = ("_value_step",)
 

@@ -517,6 +517,7 @@ class DQNAlgo:
     eps_end: float = 0.05               # final exploration epsilon
     eps_anneal_frames: int = 20_000
     target: TargetNetConfig = field(default_factory=lambda: TargetNetConfig(kind="hard", interval=500))
+    privileged_critic: bool = False     # refused (true): the Q network is the policy, no separate critic to give it
 
 
 @dataclass
@@ -555,6 +556,8 @@ class DDPGAlgo:
     # initialised; with zero_init and task.residual the critic first learns the law's values, so the actor's first
     # gradients are not those of a random critic (the residual's remedy for a policy that degrades the law). 0: off
     critic_warmup: int = 0
+    # the critic also reads the simulator's truth, ("privileged", "state") (tracking_rl/transforms/privileged.py)
+    privileged_critic: bool = False
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     target: TargetNetConfig = field(default_factory=TargetNetConfig)
 
@@ -582,6 +585,7 @@ class PPOAlgo:
     normalize_advantage: bool = True    # per minibatch
     target_kl: Optional[float] = None   # stop a rollout's epochs once the approximate KL exceeds 1.5 x this; null: off
     init_log_std: float = 0.0           # the Gaussian's log std before tanh, learned, state independent
+    privileged_critic: bool = False     # the value network also reads ("privileged", "state"), the actor not
 
 
 # ------------------------------------------------------------------------------------ buffer=, logger=, data=

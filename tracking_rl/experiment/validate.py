@@ -152,6 +152,7 @@ def _check_built(cfg: DictConfig) -> None:
     _video(cfg, task)
     _optim(cfg)
     _sensing_task(cfg, task)
+    _privileged_task(cfg, task)
     task().check()  # the task's own keys (tracking_rl/tasks/<task>.py)
     agent_class(cfg.algo).check(cfg)  # the family's (tracking_rl/agents/value.py | actor_critic.py | ppo.py)
 
@@ -213,6 +214,13 @@ def _sensing_task(cfg, task) -> None:
         for key in (k for k in default if given[k] != default[k]):
             C.need(False, f"sensing.{key}", f"the default: task={cfg.task.name} has no sensing stage (the UAV tasks "
                    "ibvs and occlusion do)", given[key])
+
+
+def _privileged_task(cfg, task) -> None:
+    """``algo.privileged_critic=true`` needs a task that writes the privileged state (``Task.writes_privileged``)."""
+    if cfg.algo.get("privileged_critic", False) and not task().writes_privileged:
+        C.need(False, "algo.privileged_critic", f"false (task={cfg.task.name} writes no privileged state; the UAV "
+               "tasks ibvs and occlusion do)", True)
 
 
 def _optim(cfg) -> None:

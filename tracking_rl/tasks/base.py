@@ -38,6 +38,8 @@ class Task:
     report_metrics: tuple[str, ...] = ("mean_return",)
     writes_videos: bool = False  # whether :meth:`videos` writes episode videos (eval.video)
     uses_sensing: bool = False  # whether the task puts the sensing.* stages in its chain (tracking_rl/transforms/sensing.py)
+    #: whether the task can write ("privileged", "state") for a privileged critic (algo.privileged_critic)
+    writes_privileged: bool = False
 
     def __init__(self, cfg: DictConfig, action_adapter: Callable[..., Transform] | None = None):
         self.cfg = cfg
@@ -47,6 +49,11 @@ class Task:
     @property
     def name(self) -> str:
         return str(self.cfg.task.name)
+
+    @property
+    def privileged(self) -> bool:
+        """Whether the env is to write ``("privileged", "state")``: ``algo.privileged_critic`` (false where absent)."""
+        return bool(self.cfg.algo.get("privileged_critic", False))
 
     # ------------------------------------------------------------------ what each task defines
     def check(self) -> None:

@@ -2,7 +2,8 @@
 
 The chain (``make_env``): the simulator (``envs.uav_env.UAVTrackingEnv``) -> perception (``perception=``:
 detections, masks, fusion) -> the IBVS state ``[e_x, e_y, e_a, de_x, de_y, de_a]`` (and the ``task.state_*``
-entries) -> the reward (seed eq. 9) -> the last ``task.history`` steps (``transforms.history``) -> the agent family's
+entries) -> the reward (seed eq. 9) -> with ``algo.privileged_critic`` the critic's ground truth
+(``transforms.privileged``) -> the last ``task.history`` steps (``transforms.history``) -> the agent family's
 action adapter -> episode return and init tracking. The evaluation measures the true
 image error of the tracked target: convergence time, final error, lost rate, visibility.
 """
@@ -32,6 +33,7 @@ from tracking_rl.tasks.plots import plot_errors, write_error_table
 from tracking_rl.transforms.ibvs_reward import IBVSRewardTransform
 from tracking_rl.transforms.history import HistoryTransform
 from tracking_rl.transforms.ibvs_state import IBVSStateTransform
+from tracking_rl.transforms.privileged import PrivilegedStateTransform
 from tracking_rl.transforms.residual_action import ResidualActionTransform
 from tracking_rl.transforms.sensing import sensing_transforms
 from tracking_rl.viz.episodes import video_renderer, write_servo_videos
@@ -44,6 +46,7 @@ RESIDUAL_LAWS = (None, "ibvs")
 
 class IBVSTask(Task):
     uses_sensing = True  # sensing.* (latency, burst dropouts) between perception and the state
+    writes_privileged = True  # ("privileged", "state") for algo.privileged_critic (tracking_rl/transforms/privileged.py)
     # issue 14's controller table: its columns, in this order
     writes_videos = True
     report_metrics = ("convergence_time_median_s", "converged_rate", "lost_rate", "final_error_median", "mean_error",
@@ -98,6 +101,8 @@ class IBVSTask(Task):
         stages.append(IBVSRewardTransform(cam.width, cam.height, base.cfg.uav.v_max_xy, lost_reward=task.lost_reward,
                                           **task.reward))
         stages += self.extra_stages(base)
+        if self.privileged:  # the critic's ground truth; reads the simulator's keys only, draws nothing
+            stages.append(PrivilegedStateTransform(cam.width, cam.height, base.cfg.dt, task.desired_area_frac))
         if int(task.history) > 0:  # last: the frames follow everything the chain put in the observation
             stages.append(HistoryTransform(int(task.history), base.action_bounds))
         if task.residual is not None:  # before the adapter in the list: its inverse runs after it (on m/s)
