@@ -33,6 +33,8 @@ def requirement(prefix: str):
 UAVConfig = S.UAVConfig
 TargetConfig = S.TargetsConfig
 WindConfig = S.WindConfig
+RandomizeConfig = S.RandomizeConfig
+DropoutRanges = S.DropoutRanges
 
 
 OCCLUDER_PLACEMENTS = ("path", "uniform")
@@ -70,6 +72,14 @@ class SimConfig:
     camera: Camera = field(default_factory=Camera)
     targets: TargetConfig = field(default_factory=TargetConfig)
     occluders: OccluderConfig = field(default_factory=OccluderConfig)
+    randomize: RandomizeConfig = field(default_factory=RandomizeConfig)
+
+    @property
+    def randomized(self) -> bool:
+        """Whether any ``randomize`` range is set (all null: the fixed values, no extra draws)."""
+        r = self.randomize
+        return any(v is not None for v in (r.attitude_tau, r.wind_speed, r.gust_std, r.latency, r.dropout.p_enter,
+                                           r.dropout.p_exit, r.dropout.miss_bad))
 
     def validate(self, prefix: str = "env") -> "SimConfig":
         need = requirement(prefix)
@@ -126,7 +136,36 @@ class SimConfig:
         need(0 <= o.path_time[0] <= o.path_time[1], "occluders.path_time", "a range 0 <= lo <= hi (s)", o.path_time)
         need(o.lateral >= 0, "occluders.lateral", "a sideways offset >= 0 (in radii)", o.lateral)
         need(o.spread > 0, "occluders.spread", "a positive half-size (m)", o.spread)
+        self._validate_randomize(need, prefix)
         return self
+
+    def _validate_randomize(self, need, prefix: str) -> None:
+        """``randomize``'s ranges: ``[low, high]`` with ``low <= high`` inside each parameter's own domain."""
+        r, d = self.randomize, self.randomize.dropout
+        _range(need, "randomize.attitude_tau", r.attitude_tau, "values >= 0 (s)", 0.0)
+        need(r.attitude_tau is None or self.uav.model == "quadrotor", "randomize.attitude_tau",
+             f"null with {prefix}.uav.model={self.uav.model} (only the quadrotor has an attitude lag)", r.attitude_tau)
+        _range(need, "randomize.wind_speed", r.wind_speed, "speeds >= 0 (m/s)", 0.0)
+        _range(need, "randomize.gust_std", r.gust_std, "standard deviations >= 0 (m/s)", 0.0)
+        need(r.latency is None or (isinstance(r.latency, (list, tuple)) and all(_is_int(k) for k in r.latency)),
+             "randomize.latency", "[low, high] integers >= 0 (frames) with low <= high", r.latency)
+        _range(need, "randomize.latency", r.latency, "integers >= 0 (frames)", 0)
+        _range(need, "randomize.dropout.p_enter", d.p_enter, "probabilities in [0, 1]", 0.0, 1.0)
+        _range(need, "randomize.dropout.p_exit", d.p_exit, "probabilities in (0, 1] (a bad spell must end)", 0.0, 1.0,
+               open_low=True)
+        _range(need, "randomize.dropout.miss_bad", d.miss_bad, "probabilities in [0, 1]", 0.0, 1.0)
+
+
+def _range(need, key: str, value, what: str, lo: float, hi: float = math.inf, open_low: bool = False) -> None:
+    """``value`` is null or a ``[low, high]`` pair with ``lo <= low <= high <= hi`` (``lo < low``: ``open_low``)."""
+    if value is None:
+        return
+    expected = f"[low, high] with low <= high, {what}"
+    ok = isinstance(value, (list, tuple)) and len(value) == 2 and all(
+        isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in value)
+    need(ok, key, expected, value)
+    low, high = value
+    need((lo < low if open_low else lo <= low) and low <= high <= hi, key, expected, list(value))
 
 
 def _is_int(x) -> bool:
@@ -178,6 +217,8 @@ def as_container(node):
 def _sim_value(cls, key: str, value, full: str):
     """``SimConfig`` values: a tuple-typed field is a pair of numbers (``[low, high]``; ``wind.mean``: a vector)."""
     f = next(f for f in dataclasses.fields(cls) if f.name == key)
+    if value is None and "Optional" in str(f.type):  # a randomize range left off
+        return None
     if isinstance(f.default, tuple) or "tuple" in str(f.type) or "List[float]" in str(f.type):
         pair = "an [east, north] pair (m/s)" if cls is WindConfig else "a [low, high] pair"
         try:

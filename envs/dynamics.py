@@ -119,8 +119,11 @@ def wind_velocity_target(v_cmd: torch.Tensor, wind_xy: torch.Tensor, tau: float,
     return v_cmd + torch.cat([shift, torch.zeros_like(v_cmd[..., 2:])], dim=-1)
 
 
-def wind_gust_step(gust: torch.Tensor, dt: float, std: float, tau: float, noise: torch.Tensor) -> torch.Tensor:
+def wind_gust_step(gust: torch.Tensor, dt: float, std: float | torch.Tensor, tau: float,
+                   noise: torch.Tensor) -> torch.Tensor:
     """One exact step of the Ornstein-Uhlenbeck gust ``dg = -g / tau dt + std sqrt(2 / tau) dW``.
+
+    ``std``: one value, or a tensor that broadcasts against ``gust`` (``[B, 1]``: one per environment).
 
     Over ``dt`` the solution is ``g' = g e^{-dt/tau} + std sqrt(1 - e^{-2 dt/tau}) xi`` with ``xi ~ N(0, 1)``
     (``noise``): mean-reverting to 0, stationary variance ``std^2``, autocorrelation ``e^{-|lag|/tau}``.
@@ -163,29 +166,39 @@ def thrust_attitude(a_des: torch.Tensor, yaw: torch.Tensor, tilt_max: float, thr
     return roll, pitch, thrust
 
 
-def attitude_update(att: torch.Tensor, att_d: torch.Tensor, dt: float, tau: float, yaw_rate_max: float) -> torch.Tensor:
+def _lag_gain(dt: float, tau: float | torch.Tensor) -> float | torch.Tensor:
+    """``1 - exp(-dt / tau)`` (1 at ``tau = 0``), for one ``tau`` or a tensor of them."""
+    if isinstance(tau, torch.Tensor):
+        return 1.0 - torch.exp(-dt / tau.clamp(min=1e-12))  # tau = 0: exp(-inf-ish) = 0, gain 1
+    return 1.0 if tau <= 0 else 1.0 - math.exp(-dt / tau)
+
+
+def attitude_update(att: torch.Tensor, att_d: torch.Tensor, dt: float, tau: float | torch.Tensor,
+                    yaw_rate_max: float) -> torch.Tensor:
     """First-order response of ``(roll, pitch, yaw)`` to the set points ``att_d`` with time constant ``tau``.
 
     ``x += (x_d - x)(1 - exp(-dt / tau))`` (``tau = 0``: at once); the yaw moves along the shorter way round, at
-    most ``yaw_rate_max dt`` per step.
+    most ``yaw_rate_max dt`` per step. ``tau``: one value, or a tensor ``[...]`` (one per environment).
     """
-    gain = 1.0 if tau <= 0 else 1.0 - math.exp(-dt / tau)
+    gain = _lag_gain(dt, tau)
+    gain_rp = gain.unsqueeze(-1) if isinstance(gain, torch.Tensor) else gain
     d = att_d - att
     d_yaw = torch.remainder(d[..., 2] + math.pi, 2 * math.pi) - math.pi
     d_yaw = (d_yaw * gain).clamp(-yaw_rate_max * dt, yaw_rate_max * dt)
-    new = torch.cat([att[..., :2] + d[..., :2] * gain, (att[..., 2] + d_yaw).unsqueeze(-1)], dim=-1)
+    new = torch.cat([att[..., :2] + d[..., :2] * gain_rp, (att[..., 2] + d_yaw).unsqueeze(-1)], dim=-1)
     new_yaw = torch.remainder(new[..., 2] + math.pi, 2 * math.pi) - math.pi
     return torch.cat([new[..., :2], new_yaw.unsqueeze(-1)], dim=-1)
 
 
 def quadrotor_step(v: torch.Tensor, att: torch.Tensor, v_cmd: torch.Tensor, wind_xy: torch.Tensor, yaw_sp: torch.Tensor,
-                   dt: float, *, vel_gain: float, drag: float, attitude_tau: float, tilt_max: float,
+                   dt: float, *, vel_gain: float, drag: float, attitude_tau: float | torch.Tensor, tilt_max: float,
                    thrust_max: float, yaw_rate_max: float, a_max_xy: float = 0.0, a_max_z: float = 0.0,
                    g: float = GRAVITY) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """One step of the quadrotor (module docstring, (Q1)-(Q3)): returns ``(v', att', T)`` (``T`` the thrust applied).
 
     ``v``, ``v_cmd`` ``[..., 3]`` ground velocities, ``att`` ``[..., 3]`` (roll, pitch, yaw), ``wind_xy``
-    ``[..., 2]``, ``yaw_sp`` ``[...]`` the held heading; ``tilt_max`` in radians, ``thrust_max`` in m/s^2.
+    ``[..., 2]``, ``yaw_sp`` ``[...]`` the held heading; ``tilt_max`` in radians, ``thrust_max`` in m/s^2;
+    ``attitude_tau`` one value or ``[...]`` (one per environment, ``env.randomize``).
     """
     a_des = velocity_controller(v, v_cmd, vel_gain, drag, a_max_xy, a_max_z)
     roll_d, pitch_d, _ = thrust_attitude(a_des, att[..., 2], tilt_max, thrust_max, g)

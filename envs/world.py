@@ -24,6 +24,13 @@ step, before the targets move, and in this order:
 
 These draws happen only when their probability is positive, so a world without turns or stops keeps its random
 stream. After a reset every target moves.
+
+Domain randomisation (``env.randomize``, the training env only): at each environment's reset (only those
+``reset(mask)`` names) the world draws that environment's attitude lag ``attitude_tau`` ``[B]`` (s), mean wind
+``wind_mean`` ``[B, 2]`` (m/s: a speed in ``randomize.wind_speed`` towards a heading uniform in ``[0, 2 pi)``) and
+gust std ``gust_std`` ``[B]`` (m/s), each uniform in its range, from the world's generator, after the scene's draws
+and before the initial gust. A null range leaves that parameter at its ``env.uav`` / ``env.wind`` value for every
+environment; with every range null nothing is drawn and the step uses the scalar values, as without randomisation.
 """
 from __future__ import annotations
 
@@ -71,7 +78,12 @@ class World:
         self.uav_att = z(b, 3)  # roll, pitch, yaw (rad; envs.dynamics' frames); zeros for the point mass
         self.cmd_fifo = z(b, cfg.uav.action_latency, 3)  # issued, not yet applied; oldest first
         self.wind_gust = z(b, 2)
-        self.wind_mean = torch.tensor([float(x) for x in cfg.wind.mean], device=self.device)
+        # per-environment physical parameters (env.randomize redraws them at reset; else the config's, fixed)
+        self.wind_mean = torch.tensor([float(x) for x in cfg.wind.mean], device=self.device).repeat(b, 1)
+        self.attitude_tau = torch.full((b,), float(cfg.uav.attitude_tau), device=self.device)
+        self.gust_std = torch.full((b,), float(cfg.wind.gust_std), device=self.device)
+        r = cfg.randomize
+        self.gusty = cfg.wind.gust_std > 0 if r.gust_std is None else r.gust_std[1] > 0  # whether gusts are drawn
         self.tgt_pos, self.tgt_vel, self.tgt_acc = z(b, t, 2), z(b, t, 2), z(b, t, 2)
         self.tgt_heading, self.tgt_yaw_rate = z(b, t), z(b, t)
         self.tgt_stopped = torch.zeros(b, t, dtype=torch.bool, device=self.device)  # random_turns: stopped now
@@ -157,9 +169,24 @@ class World:
         self.cmd_fifo[m] = 0.0  # hover commands until the first issued one arrives
         if cfg.occluders.num:  # drawn last, so scenes without occluders keep their random stream
             self._reset_occluders(m, pos[:, 0], vel[:, 0], acc[:, 0] * (model[:, 0:1] == 2), heading[:, 0])
-        wc = cfg.wind
-        if wc.gust_std > 0:  # after everything else and only with gusts: still air keeps its random stream
-            self.wind_gust[m] = wc.gust_std * torch.randn(k, 2, generator=self.generator, device=self.device)
+        if cfg.randomized:  # only with env.randomize: a config without it keeps its random stream
+            self._randomize(m)
+        if self.gusty:  # after everything else and only with gusts: still air keeps its random stream
+            std = self.gust_std[m].unsqueeze(-1) if cfg.randomize.gust_std is not None else cfg.wind.gust_std
+            self.wind_gust[m] = std * torch.randn(k, 2, generator=self.generator, device=self.device)
+
+    def _randomize(self, m: torch.Tensor) -> None:
+        """Draw the environments ``m``'s ``attitude_tau``, ``wind_mean`` and ``gust_std`` (``env.randomize``'s set
+        ranges, in this order; module docstring)."""
+        r, k = self.cfg.randomize, int(m.numel())
+        if r.attitude_tau is not None:
+            self.attitude_tau[m] = self._u(k, lo=r.attitude_tau[0], hi=r.attitude_tau[1])
+        if r.wind_speed is not None:
+            speed = self._u(k, lo=r.wind_speed[0], hi=r.wind_speed[1])
+            heading = self._u(k, lo=0.0, hi=2 * math.pi)
+            self.wind_mean[m] = speed.unsqueeze(-1) * torch.stack([torch.cos(heading), torch.sin(heading)], -1)
+        if r.gust_std is not None:
+            self.gust_std[m] = self._u(k, lo=r.gust_std[0], hi=r.gust_std[1])
 
     def _reset_occluders(self, m, p0, v0, a0, heading) -> None:
         """Occluder discs for the environments ``m`` around the tracked target (``OccluderConfig``)."""
@@ -204,7 +231,8 @@ class World:
     # ------------------------------------------------------------------ step
     @property
     def wind(self) -> torch.Tensor:
-        """The horizontal wind ``[B, 2]`` (m/s, east, north) at the UAVs: ``env.wind.mean`` plus the gust."""
+        """The horizontal wind ``[B, 2]`` (m/s, east, north) at the UAVs: the mean (``env.wind.mean``, or the
+        episode's draw) plus the gust."""
         return self.wind_mean + self.wind_gust
 
     def step(self, v_cmd: torch.Tensor) -> torch.Tensor:
@@ -214,18 +242,20 @@ class World:
         after a reset); it is returned. The gust advances first, and the step applies
         the new wind (``wind``).
         """
-        cfg, uc, tc, wc = self.cfg, self.cfg.uav, self.cfg.targets, self.cfg.wind
+        cfg, uc, tc, wc, r = self.cfg, self.cfg.uav, self.cfg.targets, self.cfg.wind, self.cfg.randomize
         if uc.action_latency > 0:
             fifo = torch.cat([self.cmd_fifo, v_cmd.unsqueeze(1)], dim=1)
             v_cmd, self.cmd_fifo = fifo[:, 0].clone(), fifo[:, 1:].clone()
-        if wc.gust_std > 0:
+        if self.gusty:
             xi = torch.randn(self.wind_gust.shape, generator=self.generator, device=self.device)
-            self.wind_gust = wind_gust_step(self.wind_gust, cfg.dt, wc.gust_std, wc.gust_tau, xi)
-        windy = wc.gust_std > 0 or any(float(x) != 0.0 for x in wc.mean)
+            std = self.gust_std.unsqueeze(-1) if r.gust_std is not None else wc.gust_std
+            self.wind_gust = wind_gust_step(self.wind_gust, cfg.dt, std, wc.gust_tau, xi)
+        windy = self.gusty or r.wind_speed is not None or any(float(x) != 0.0 for x in wc.mean)
         if uc.model == "quadrotor":
             self.uav_vel, self.uav_att, _ = quadrotor_step(
                 self.uav_vel, self.uav_att, v_cmd, self.wind, torch.zeros_like(self.uav_att[:, 2]), cfg.dt,
-                vel_gain=uc.vel_gain, drag=uc.drag, attitude_tau=uc.attitude_tau,
+                vel_gain=uc.vel_gain, drag=uc.drag,
+                attitude_tau=self.attitude_tau if r.attitude_tau is not None else uc.attitude_tau,
                 tilt_max=math.radians(uc.tilt_max_deg), thrust_max=uc.thrust_max_g * GRAVITY,
                 yaw_rate_max=uc.yaw_rate_max, a_max_xy=uc.a_max_xy, a_max_z=uc.a_max_z,
             )
@@ -327,8 +357,11 @@ class World:
     _OPTIONAL = ("occ_centre", "occ_height", "occ_radius", "uav_att", "cmd_fifo", "wind_gust", "tgt_stopped",
                  "tgt_cruise")
 
+    #: the per-environment parameters (``env.randomize``); a checkpoint without them keeps the config's values
+    _PARAMS = ("attitude_tau", "wind_mean", "gust_std")
+
     def state_dict(self) -> dict:
-        state = {k: getattr(self, k).clone() for k in self._STATE}
+        state = {k: getattr(self, k).clone() for k in self._STATE + self._PARAMS}
         state["generator"] = self.generator.get_state()
         state["next_id"] = self._next_id
         return state
@@ -339,5 +372,7 @@ class World:
                 getattr(self, k).copy_(state[k])
             else:  # an older checkpoint: no discs, a level airframe, still air, nothing in the FIFO, no stops
                 getattr(self, k).zero_()
+        for k in (k for k in self._PARAMS if k in state):
+            getattr(self, k).copy_(state[k])
         self.generator.set_state(state["generator"])
         self._next_id = int(state["next_id"])

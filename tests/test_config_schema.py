@@ -308,7 +308,7 @@ def test_every_upgraded_key_gets_the_schema_default():
     from tracking_rl.experiment.checkpoint import ADDED_KEYS
 
     groups = {"": S.Config, "task": S.IBVSTask, "optim": S.OptimConfig, "logger": S.LoggerConfig,
-              "eval": S.EvalConfig, "scene.targets": S.TargetsConfig, "algo": S.DDPGAlgo}
+              "eval": S.EvalConfig, "scene.targets": S.TargetsConfig, "algo": S.DDPGAlgo, "env": S.EnvConfig}
     for section, key, value, *only in ADDED_KEYS:
         node = OmegaConf.to_container(OmegaConf.structured(groups[section]), resolve=False,
                                       throw_on_missing=False)

@@ -79,6 +79,34 @@ class WindConfig:
 
 
 @dataclass
+class DropoutRanges:
+    """env.randomize.dropout: per-episode ranges of sensing.dropout's rates (each null: the preset's value)."""
+
+    p_enter: Optional[List[float]] = None   # [low, high] in [0, 1]
+    p_exit: Optional[List[float]] = None    # [low, high] in (0, 1]
+    miss_bad: Optional[List[float]] = None  # [low, high] in [0, 1]
+
+
+@dataclass
+class RandomizeConfig:
+    """env.randomize: training-time domain randomisation, drawn per environment at each of its resets.
+
+    Each key is a ``[low, high]`` range drawn uniformly (integers for ``latency``), or null: that parameter keeps the
+    preset's fixed value. All null (the default) is off: no extra random draws, the outputs of a config without
+    randomisation. Only the training env draws; every evaluation (held-out, validation, tracking_rl.evaluate)
+    runs the preset's fixed values. A range replaces the value it randomises (named below).
+    """
+
+    attitude_tau: Optional[List[float]] = None  # s, >= 0: env.uav.attitude_tau (env.uav.model=quadrotor)
+    # m/s, >= 0: the mean wind's speed, blowing towards a heading drawn uniformly in [0, 2 pi): env.wind.mean
+    wind_speed: Optional[List[float]] = None
+    gust_std: Optional[List[float]] = None      # m/s, >= 0: env.wind.gust_std
+    # frames, integers >= 0: sensing.latency (a List[Any]: a non-integer reaches validate's one-line error)
+    latency: Optional[List[Any]] = None
+    dropout: DropoutRanges = field(default_factory=DropoutRanges)  # sensing.dropout.*
+
+
+@dataclass
 class CameraConfig:
     """camera=default: a 640x480 pinhole looking down (the IBVS seed normalises errors by 320 / 240)."""
 
@@ -105,6 +133,7 @@ class EnvConfig:
     uav: UAVConfig = field(default_factory=UAVConfig)
     wind: WindConfig = field(default_factory=WindConfig)
     camera: CameraConfig = field(default_factory=CameraConfig)
+    randomize: RandomizeConfig = field(default_factory=RandomizeConfig)
 
 
 # ---------------------------------------------------------------------------------------------------- loop sections

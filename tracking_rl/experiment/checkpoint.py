@@ -110,4 +110,6 @@ ADDED_KEYS = (
     ("logger", "video_every_frames", 0),
     ("scene.targets", "stop_prob", 0.0),  # an older run's targets never stopped
     ("scene.targets", "stop_mean_s", 2.0),
+    ("env", "randomize", {"attitude_tau": None, "wind_speed": None, "gust_std": None, "latency": None,
+                          "dropout": {"p_enter": None, "p_exit": None, "miss_bad": None}}),  # an older run: fixed values
 )

@@ -131,7 +131,7 @@ def _train(cfg: DictConfig, out: Path, resume: bool) -> dict:
     torch.set_num_threads(int(cfg.threads))
     ckpt.seed_everything(int(cfg.seed))
     task = make_task(cfg)
-    env = task.make_env()
+    env = task.make_env(training=True)  # the only env with env.randomize's draws: every evaluation runs fixed values
     agent = make_agent(cfg.algo, env, compile=bool(cfg.optim.compile))
     agent.init_storage(cfg, device=env.device)  # the family owns its data: a replay buffer, or none (ppo)
     total = int(cfg.collector.total_frames)

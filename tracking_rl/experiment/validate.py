@@ -153,6 +153,7 @@ def _check_built(cfg: DictConfig) -> None:
     _optim(cfg)
     _sensing_task(cfg, task)
     _privileged_task(cfg, task)
+    _randomize_task(cfg, task)
     task().check()  # the task's own keys (tracking_rl/tasks/<task>.py)
     agent_class(cfg.algo).check(cfg)  # the family's (tracking_rl/agents/value.py | actor_critic.py | ppo.py)
 
@@ -221,6 +222,17 @@ def _privileged_task(cfg, task) -> None:
     if cfg.algo.get("privileged_critic", False) and not task().writes_privileged:
         C.need(False, "algo.privileged_critic", f"false (task={cfg.task.name} writes no privileged state; the UAV "
                "tasks ibvs and occlusion do)", True)
+
+
+def _randomize_task(cfg, task) -> None:
+    """``env.randomize``'s ranges stay null for a task whose training env does not draw them (``Task.randomizes``)."""
+    given = OmegaConf.to_container(OmegaConf.select(cfg, "env.randomize", default={}) or {}, resolve=True)
+    ranges = {**{k: v for k, v in given.items() if k != "dropout"},
+              **{f"dropout.{k}": v for k, v in (given.get("dropout") or {}).items()}}
+    for key, value in ranges.items():
+        if value is not None and not task().randomizes:
+            C.need(False, f"env.randomize.{key}", f"null: task={cfg.task.name} draws no per-episode parameters (the "
+                   "UAV tasks ibvs and occlusion do)", value)
 
 
 def _optim(cfg) -> None:

@@ -40,6 +40,7 @@ class Task:
     uses_sensing: bool = False  # whether the task puts the sensing.* stages in its chain (tracking_rl/transforms/sensing.py)
     #: whether the task can write ("privileged", "state") for a privileged critic (algo.privileged_critic)
     writes_privileged: bool = False
+    randomizes: bool = False  # whether its training env draws env.randomize's ranges (else they must stay null)
 
     def __init__(self, cfg: DictConfig, action_adapter: Callable[..., Transform] | None = None):
         self.cfg = cfg
@@ -59,12 +60,21 @@ class Task:
     def check(self) -> None:
         """Check this task's keys of the config (``ConfigError`` naming the key); run before anything is built."""
 
-    def make_env(self, num_envs: int | None = None, seed: int | None = None) -> EnvBase:
-        """The environment with ``num_envs`` copies (default ``env.num_envs``), seeded with ``seed`` (default ``seed``)."""
-        return self._make_env(*self._counts(num_envs, seed))
+    def make_env(self, num_envs: int | None = None, seed: int | None = None, training: bool = False) -> EnvBase:
+        """The environment with ``num_envs`` copies (default ``env.num_envs``), seeded with ``seed`` (default ``seed``).
+
+        ``training=True``: the training env (``tracking_rl.experiment.training``), the only one that draws
+        ``env.randomize``'s per-episode parameters; every other env (the held-out evaluation, the validation
+        episodes, ``tracking_rl.evaluate``, the specs an agent is rebuilt from) runs the preset's fixed values."""
+        counts = self._counts(num_envs, seed)
+        return self._make_training_env(*counts) if training else self._make_env(*counts)
 
     def _make_env(self, num_envs: int, seed: int) -> EnvBase:
         raise NotImplementedError
+
+    def _make_training_env(self, num_envs: int, seed: int) -> EnvBase:
+        """The training env; the evaluation env unless the task randomises (:attr:`randomizes`)."""
+        return self._make_env(num_envs, seed)
 
     def horizon(self, env: EnvBase) -> int:
         """The number of steps an evaluation episode may last."""

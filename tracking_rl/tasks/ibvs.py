@@ -47,6 +47,7 @@ RESIDUAL_LAWS = (None, "ibvs")
 class IBVSTask(Task):
     uses_sensing = True  # sensing.* (latency, burst dropouts) between perception and the state
     writes_privileged = True  # ("privileged", "state") for algo.privileged_critic (tracking_rl/transforms/privileged.py)
+    randomizes = True  # env.randomize: the training env draws attitude lag, wind, latency and dropout rates per episode
     # issue 14's controller table: its columns, in this order
     writes_videos = True
     report_metrics = ("convergence_time_median_s", "converged_rate", "lost_rate", "final_error_median", "mean_error",
@@ -71,17 +72,20 @@ class IBVSTask(Task):
         C.need("targets" in cfg.scene, "scene", f"a scene with ground targets for task={self.name} (scene=moving | "
                "static | random_turns | crowd | occluders)", scene_name(cfg))
         try:  # the simulator's own checks (envs.config.SimConfig.validate) before the env is built
-            sim_config(self.sim_node(int(cfg.env.num_envs)))
+            sim_config(self.sim_node(int(cfg.env.num_envs), randomize=True))
         except ConfigError as err:  # the simulator names its keys env.*: targets and occluders come from scene=
             msg = str(err)
             for part in ("targets", "occluders"):
                 msg = msg.replace(f"env.{part}.", f"scene.{part}.")
             raise ConfigError(msg) from err
 
-    def sim_node(self, num_envs: int) -> dict:
-        """The simulator's config: ``env`` with the scene's targets (and occluders) and the device."""
+    def sim_node(self, num_envs: int, randomize: bool = False) -> dict:
+        """The simulator's config: ``env`` with the scene's targets (and occluders) and the device; without
+        ``randomize`` (every env but the training one) ``env.randomize`` is left out: the preset's fixed values."""
         cfg = self.cfg
         node = OmegaConf.to_container(cfg.env, resolve=True)
+        if not randomize:
+            node.pop("randomize", None)
         node["num_envs"] = num_envs
         node["targets"] = OmegaConf.to_container(cfg.scene.targets, resolve=True)
         if "occluders" in cfg.scene:
@@ -90,12 +94,17 @@ class IBVSTask(Task):
         return node
 
     # ------------------------------------------------------------------ environment
-    def _make_env(self, num_envs: int, seed: int) -> TransformedEnv:
+    def _make_training_env(self, num_envs: int, seed: int) -> TransformedEnv:
+        return self._make_env(num_envs, seed, randomize=True)
+
+    def _make_env(self, num_envs: int, seed: int, randomize: bool = False) -> TransformedEnv:
+        """The chain (module docstring); ``randomize``: with ``env.randomize``'s per-episode draws (training only)."""
         cfg, task = self.cfg, self.cfg.task
-        base = UAVTrackingEnv(self.sim_node(num_envs), seed=seed)
+        base = UAVTrackingEnv(self.sim_node(num_envs, randomize), seed=seed)
         cam = base.camera
         stages = perception_transforms(cfg.perception, base)
-        stages += sensing_transforms(cfg.sensing)  # burst dropouts, then latency (tracking_rl/transforms/sensing.py)
+        # burst dropouts, then latency (tracking_rl/transforms/sensing.py), with the training env's ranges
+        stages += sensing_transforms(cfg.sensing, base.cfg.randomize if base.cfg.randomized else None)
         stages.append(IBVSStateTransform(cam.width, cam.height, base.cfg.dt, desired_area_frac=task.desired_area_frac,
                                           command_scale=self.command_scale(base), **state_switches(task)))
         stages.append(IBVSRewardTransform(cam.width, cam.height, base.cfg.uav.v_max_xy, lost_reward=task.lost_reward,

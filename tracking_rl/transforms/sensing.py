@@ -27,6 +27,15 @@ deviation is non-zero.
 first-in first-out queue of the last ``k`` detection groups (and estimates) lives in ``("sensing", "delay")``
 (leaves ``[B, k, ...]``, oldest first). After a reset the queue holds ``k`` empty groups (no valid detection;
 a zero attitude): the pipeline has seen nothing of the new episode yet.
+
+Randomised (``env.randomize``, the training env only): each env draws its own parameters at its resets, from the
+env's generator, and keeps them in the tensordict for the episode (the partial-reset merge keeps the others'):
+``env.randomize.latency = [k_lo, k_hi]`` gives env ``i`` a latency ``k_i`` uniform over the integers in
+``[k_lo, k_hi]`` (``("sensing", "latency")`` ``[1]``): the queue holds ``k_hi`` frames and env ``i`` reads the
+one ``k_i`` frames old (``k_i = 0``: the frame itself); ``env.randomize.dropout.*`` give it its own channel
+rates ``("sensing", "dropout")`` ``[3]`` (``p_enter, p_exit, miss_bad``, each uniform in its range, the
+preset's value where the range is null), drawn before the channel's first state. Without ranges the stages draw
+nothing more and write neither key.
 """
 from __future__ import annotations
 
@@ -54,11 +63,18 @@ def _drop(value: torch.Tensor, lost: torch.Tensor) -> torch.Tensor:
     return value & keep if value.dtype == torch.bool else value * keep.to(value.dtype)
 
 
+def _uniform(gen, n: int, low: float, high: float, device) -> torch.Tensor:
+    return low + (high - low) * torch.rand(n, generator=gen, device=device)
+
+
 class BurstDropoutTransform(ChainTransform):
     """Writes ``("sensing", "bad")`` ``[1]`` (the channel's state at this frame) and empties the ``"detections"``
-    group of the frames it loses."""
+    group of the frames it loses. ``ranges``: ``{name: (low, high)}`` for the rates drawn per env at reset
+    (``env.randomize.dropout``; the others keep their value), then also ``("sensing", "dropout")`` ``[3]``."""
 
-    def __init__(self, p_enter: float, p_exit: float, miss_bad: float = 1.0):
+    RATES = ("p_enter", "p_exit", "miss_bad")
+
+    def __init__(self, p_enter: float, p_exit: float, miss_bad: float = 1.0, ranges: dict | None = None):
         super().__init__(in_keys=[("detections", "valid")], out_keys=[("sensing", "bad")])
         for name, p in (("p_enter", p_enter), ("p_exit", p_exit), ("miss_bad", miss_bad)):
             if not 0.0 <= p <= 1.0:
@@ -67,6 +83,12 @@ class BurstDropoutTransform(ChainTransform):
             raise ValueError(f"sensing.dropout.p_exit: expected a probability in (0, 1] when p_enter > 0 (else the "
                              f"channel never leaves the bad state), got {p_exit}")
         self.p_enter, self.p_exit, self.miss_bad = float(p_enter), float(p_exit), float(miss_bad)
+        self.ranges = {k: tuple(map(float, v)) for k, v in (ranges or {}).items() if v is not None} or None
+        if self.ranges and self.ranges.get("p_enter", (0.0, self.p_enter))[1] > 0 and "p_exit" not in self.ranges \
+                and self.p_exit <= 0:
+            raise ValueError(f"sensing.dropout.p_exit: expected a probability in (0, 1] with env.randomize.dropout."
+                             f"p_enter={list(self.ranges['p_enter'])} (else the channel never leaves the bad state), "
+                             f"got {p_exit}")
 
     @property
     def pi_bad(self) -> float:
@@ -75,19 +97,37 @@ class BurstDropoutTransform(ChainTransform):
 
     def transform_observation_spec(self, observation_spec):
         b, dev = observation_spec.shape, observation_spec.device
-        ensure_group(observation_spec, "sensing")["bad"] = Categorical(2, shape=(*b, 1), dtype=torch.bool, device=dev)
+        group = ensure_group(observation_spec, "sensing")
+        group["bad"] = Categorical(2, shape=(*b, 1), dtype=torch.bool, device=dev)
+        if self.ranges is not None:
+            group["dropout"] = Unbounded(shape=(*b, 3), device=dev)
         return observation_spec
+
+    def _rates(self, td: TensorDictBase, prev_td: TensorDictBase | None, n: int, dev):
+        """``(p_enter, p_exit, miss_bad, pi_bad)``: the fixed floats, or ``[B]`` tensors drawn at reset (``ranges``)."""
+        if self.ranges is None:
+            return self.p_enter, self.p_exit, self.miss_bad, self.pi_bad
+        if prev_td is None:
+            rates = torch.stack([_uniform(self.generator, n, *self.ranges[k], dev) if k in self.ranges
+                                 else torch.full((n,), getattr(self, k), device=dev) for k in self.RATES], -1)
+        else:
+            rates = prev_td.get(("sensing", "dropout"))
+        td.set(("sensing", "dropout"), rates)
+        p_enter, p_exit, miss_bad = rates.unbind(-1)
+        pi_bad = torch.where(p_enter > 0, p_enter / (p_enter + p_exit).clamp(min=1e-12), torch.zeros_like(p_enter))
+        return p_enter, p_exit, miss_bad, pi_bad
 
     def compute(self, td: TensorDictBase, prev_td: TensorDictBase | None) -> TensorDictBase:
         gen, det = self.generator, td.get("detections")
         n, dev = det.batch_size[0], det.device
+        p_enter, p_exit, miss_bad, pi_bad = self._rates(td, prev_td, n, dev)
         u = torch.rand(n, 2, generator=gen, device=dev)
         if prev_td is None:
-            bad = u[:, 0] < self.pi_bad
+            bad = u[:, 0] < pi_bad
         else:
             was = prev_td.get(("sensing", "bad")).squeeze(-1)
-            bad = torch.where(was, u[:, 0] >= self.p_exit, u[:, 0] < self.p_enter)
-        lost = bad & (u[:, 1] < self.miss_bad)
+            bad = torch.where(was, u[:, 0] >= p_exit, u[:, 0] < p_enter)
+        lost = bad & (u[:, 1] < miss_bad)
         for key in _leaf_keys(det):
             det.set(key, _drop(det.get(key), lost))
         td.set(("sensing", "bad"), bad.unsqueeze(-1))
@@ -127,13 +167,22 @@ class AttitudeEstimateTransform(ChainTransform):
 
 
 class DetectionDelayTransform(ChainTransform):
-    """Replaces the ``"detections"`` group by the one of ``latency`` frames ago; the queue is ``("sensing", "delay")``."""
+    """Replaces the ``"detections"`` group by the one of ``latency`` frames ago; the queue is ``("sensing", "delay")``.
 
-    def __init__(self, latency: int):
+    ``latency_range = (k_lo, k_hi)`` (``env.randomize.latency``): each env draws its latency in it at reset
+    (``("sensing", "latency")`` ``[1]``), over a queue of ``k_hi`` frames; ``latency`` is then unused."""
+
+    def __init__(self, latency: int, latency_range: tuple[int, int] | None = None):
         super().__init__(in_keys=[("detections", "valid")], out_keys=[("sensing", "delay")])
+        if latency_range is not None:
+            lo, latency = (int(k) for k in latency_range)
+            if not 0 <= lo <= latency:
+                raise ValueError(f"env.randomize.latency: expected [low, high] integers with 0 <= low <= high, got "
+                                 f"{list(latency_range)}")
+            latency_range = (lo, latency)
         if not isinstance(latency, int) or latency < 1:
             raise ValueError(f"sensing.latency: expected an integer >= 1 frame for a delay stage, got {latency!r}")
-        self.latency = latency
+        self.latency, self.latency_range = latency, latency_range
         self._keys: list | None = None
 
     def transform_observation_spec(self, observation_spec):
@@ -146,8 +195,23 @@ class DetectionDelayTransform(ChainTransform):
             leaf = observation_spec[key]
             shape = (*b, self.latency, *leaf.shape[len(b):])
             queue[key] = Unbounded(shape=shape, dtype=leaf.dtype, device=dev)
-        ensure_group(observation_spec, "sensing")["delay"] = queue
+        group = ensure_group(observation_spec, "sensing")
+        group["delay"] = queue
+        if self.latency_range is not None:
+            group["latency"] = Unbounded(shape=(*b, 1), dtype=torch.long, device=dev)
         return observation_spec
+
+    def _read_index(self, td: TensorDictBase, prev_td: TensorDictBase | None, n: int, dev) -> torch.Tensor | None:
+        """Where each env reads in ``[queue, now]`` (``latency - k_i``), or ``None`` with one fixed latency."""
+        if self.latency_range is None:
+            return None
+        if prev_td is None:
+            lo, hi = self.latency_range
+            k = torch.randint(lo, hi + 1, (n, 1), generator=self.generator, device=dev)
+        else:
+            k = prev_td.get(("sensing", "latency"))
+        td.set(("sensing", "latency"), k)
+        return self.latency - k.squeeze(-1)
 
     def compute(self, td: TensorDictBase, prev_td: TensorDictBase | None) -> TensorDictBase:
         if self._keys is None:  # outside an env: the detections (and the estimate) the tensordict holds
@@ -156,25 +220,37 @@ class DetectionDelayTransform(ChainTransform):
                 self._keys.append(("sensing", "attitude"))
         queue = None if prev_td is None else prev_td.get(("sensing", "delay"), None)
         new_queue = {}
+        first = td.get(self._keys[0])
+        index = self._read_index(td, prev_td, first.shape[0], first.device)
         for key in self._keys:
             now = td.get(key)
             old = (torch.zeros(now.shape[0], self.latency, *now.shape[1:], dtype=now.dtype, device=now.device)
                    if queue is None else queue.get(key))
-            td.set(key, old[:, 0])
-            new_queue[key] = torch.cat([old[:, 1:], now.unsqueeze(1)], dim=1)
+            frames = torch.cat([old, now.unsqueeze(1)], dim=1)  # oldest first, then this frame
+            td.set(key, old[:, 0] if index is None else frames[torch.arange(now.shape[0], device=now.device), index])
+            new_queue[key] = frames[:, 1:]
         for key, value in new_queue.items():
             td.set(("sensing", "delay", *key), value)
         return td
 
 
-def sensing_transforms(sensing) -> list:
+def sensing_transforms(sensing, randomize=None) -> list:
     """The stages ``sensing`` asks for, in capture order: the attitude estimate, the dropout channel, then the delay.
 
-    The estimate is always there (the truth, drawing nothing, when its deviations are 0); the others only when on."""
+    The estimate is always there (the truth, drawing nothing, when its deviations are 0); the others only when on.
+    ``randomize`` (``envs.config.RandomizeConfig``, the training env's; ``None``: fixed values): its ``latency``
+    range replaces ``sensing.latency`` (a delay stage when its high end is >= 1), its ``dropout`` ranges the
+    channel's rates (a dropout stage whenever one is set)."""
     stages = [AttitudeEstimateTransform(float(sensing.attitude_noise_deg), float(sensing.attitude_bias_deg))]
     d = sensing.dropout
-    if d.p_enter > 0:
-        stages.append(BurstDropoutTransform(float(d.p_enter), float(d.p_exit), float(d.miss_bad)))
-    if int(sensing.latency) > 0:
+    ranges = {k: getattr(randomize.dropout, k) for k in BurstDropoutTransform.RATES} if randomize is not None else {}
+    ranges = {k: v for k, v in ranges.items() if v is not None}
+    if d.p_enter > 0 or ranges:
+        stages.append(BurstDropoutTransform(float(d.p_enter), float(d.p_exit), float(d.miss_bad), ranges=ranges))
+    k_range = None if randomize is None else randomize.latency
+    if k_range is not None:
+        if int(k_range[1]) > 0:
+            stages.append(DetectionDelayTransform(int(k_range[1]), latency_range=tuple(k_range)))
+    elif int(sensing.latency) > 0:
         stages.append(DetectionDelayTransform(int(sensing.latency)))
     return stages
