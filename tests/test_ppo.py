@@ -108,3 +108,22 @@ def test_a_killed_ppo_run_resumes_to_the_same_result(tmp_path):
     run_app("tracking_rl.train", "algo=ppo", *longer, f"hydra.run.dir={killed}", "resume=true")
     assert (full / "eval.json").read_text() == (killed / "eval.json").read_text()
     assert (full / "metrics.csv").read_text() == (killed / "metrics.csv").read_text()
+
+
+def test_normalize_obs_keeps_running_statistics_of_every_learned_rollout(compose):
+    """algo.normalize_obs: after each rollout is learned from, the shared RunningNorm holds the mean and variance
+    of every observation so far (the first rollout is learned with the identity); the loss's networks read the
+    same statistics, and they are part of the state a checkpoint stores."""
+    cfg, agent, first = _agent_and_batch(compose, "algo.normalize_obs=true", "algo.epochs=1", "algo.minibatches=2")
+    assert torch.equal(agent.norm(first["observation"]), first["observation"])  # identity before any update
+    agent.learn(first, frames=first.numel(), total_frames=4 * first.numel())
+    second = first.clone()
+    second.set("observation", 2.0 * first["observation"] + 1.0)  # another rollout's observations
+    agent.learn(second, frames=2 * first.numel(), total_frames=4 * first.numel())
+    seen = torch.cat([first["observation"], second["observation"]]).reshape(-1, first["observation"].shape[-1])
+    assert torch.allclose(agent.norm.mean, seen.mean(0), atol=1e-5)
+    assert torch.allclose(agent.norm.var, seen.var(0, unbiased=False), atol=1e-4)
+    assert agent.norm.count.item() == seen.shape[0]
+    state = agent.loss.state_dict()
+    stored = [k for k in state if k.endswith("norm.mean")]
+    assert len(stored) == 2 and all(torch.equal(state[k], agent.norm.mean) for k in stored)  # actor's and critic's

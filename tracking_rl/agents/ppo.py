@@ -30,6 +30,48 @@ from tracking_rl.core import config as C
 from tracking_rl.transforms.scale_action import NormalizedActionTransform
 
 
+class RunningNorm(nn.Module):
+    """``x -> (x - mean) / sqrt(var + eps)`` per entry, with running statistics over every observation seen so far.
+
+    The statistics change only in :meth:`update` (Chan et al.'s parallel merge of the counts, means and variances):
+    ``learn`` updates them after it has learned from a rollout, so that the log-probabilities the rollout was
+    collected with and those the loss recomputes read the same statistics, and the next rollout is collected with
+    the new ones. Before its first update it is the identity. Its buffers are part of the agent's state: stored in
+    the checkpoint, used unchanged at evaluation."""
+
+    def __init__(self, dim: int, eps: float = 1e-8):
+        super().__init__()
+        self.eps = eps
+        self.register_buffer("count", torch.zeros(()))
+        self.register_buffer("mean", torch.zeros(dim))
+        self.register_buffer("var", torch.ones(dim))
+
+    @torch.no_grad()
+    def update(self, x: torch.Tensor) -> None:
+        x = x.reshape(-1, x.shape[-1]).to(self.mean)
+        n = x.shape[0]
+        total = self.count + n
+        delta = x.mean(0) - self.mean
+        m2 = self.var * self.count + x.var(0, unbiased=False) * n + delta.square() * self.count * n / total
+        self.mean += delta * n / total
+        self.var.copy_(m2 / total)
+        self.count.copy_(total)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return (x - self.mean) / torch.sqrt(self.var + self.eps)
+
+
+class NormalizedInput(nn.Module):
+    """``module(norm(observation), *rest)``: a network whose first input, the observation, is normalised."""
+
+    def __init__(self, norm: nn.Module, module: nn.Module):
+        super().__init__()
+        self.norm, self.module = norm, module
+
+    def forward(self, observation: torch.Tensor, *rest: torch.Tensor) -> torch.Tensor:
+        return self.module(self.norm(observation), *rest)
+
+
 class NoExploration:
     """PPO explores by sampling its own stochastic policy: no schedule for the loop to step."""
 
@@ -64,15 +106,19 @@ class PPOAgent(Agent):
         nn.init.orthogonal_(last.weight, gain=0.01)  # a near-zero first mean: the policy starts mid-range
         nn.init.zeros_(last.bias)
         scale = AddStateIndependentNormalScale(act_dim, scale_mapping="exp", init_value=float(cfg.init_log_std))
+        # algo.normalize_obs: one RunningNorm shared by the actor and the critic (else the identity)
+        norm = RunningNorm(obs_dim) if cfg.normalize_obs else nn.Identity()
         actor = ProbabilisticActor(
-            TensorDictModule(nn.Sequential(loc, scale), in_keys=["observation"], out_keys=["loc", "scale"]),
+            TensorDictModule(NormalizedInput(norm, nn.Sequential(loc, scale)), in_keys=["observation"],
+                             out_keys=["loc", "scale"]),
             in_keys=["loc", "scale"], spec=action_spec, distribution_class=TanhNormal,
             distribution_kwargs={"low": action_spec.space.low, "high": action_spec.space.high},
             return_log_prob=True,
         )
         privileged = bool(cfg.get("privileged_critic", False))  # the value net also reads ("privileged", "state")
-        critic = ValueOperator(MLP(in_features=observation_dim(env, privileged), out_features=1, num_cells=hidden,
-                                   activation_class=nn.Tanh), in_keys=critic_in_keys(privileged))  # MLP concatenates
+        value = MLP(in_features=observation_dim(env, privileged), out_features=1, num_cells=hidden,
+                    activation_class=nn.Tanh)  # MLP concatenates its inputs
+        critic = ValueOperator(NormalizedInput(norm, value), in_keys=critic_in_keys(privileged))
         actor, critic = actor.to(env.device), critic.to(env.device)
         loss = ClipPPOLoss(actor, critic, clip_epsilon=float(cfg.clip_epsilon), entropy_bonus=cfg.entropy_coef > 0,
                            entropy_coeff=float(cfg.entropy_coef), critic_coeff=float(cfg.critic_coef),
@@ -80,7 +126,9 @@ class PPOAgent(Agent):
         advantage = GAE(gamma=float(cfg.gamma), lmbda=float(cfg.gae_lambda), value_network=critic,
                         average_gae=False, device=env.device)
         optimizers = {"ppo": torch.optim.Adam(loss.parameters(), lr=float(cfg.lr), eps=1e-5)}
-        return cls(cfg, actor, actor, loss, optimizers, advantage)
+        agent = cls(cfg, actor, actor, loss, optimizers, advantage)
+        agent.norm = norm if cfg.normalize_obs else None
+        return agent
 
     @staticmethod
     def action_adapter(levels) -> NormalizedActionTransform:
@@ -140,6 +188,8 @@ class PPOAgent(Agent):
                     break
             if stop:
                 break
+        if self.norm is not None:  # the next rollout's statistics (RunningNorm: after this one is learned from)
+            self.norm.update(batch.get("observation"))
         return logs
 
     def loss_keys(self) -> list:

@@ -612,6 +612,7 @@ class PPOAlgo:
     entropy_coef: float = 0.0
     critic_coef: float = 0.5
     normalize_advantage: bool = True    # per minibatch
+    normalize_obs: bool = False         # the actor's and critic's observation over running statistics (ppo.RunningNorm)
     target_kl: Optional[float] = None   # stop a rollout's epochs once the approximate KL exceeds 1.5 x this; null: off
     init_log_std: float = 0.0           # the Gaussian's log std before tanh, learned, state independent
     privileged_critic: bool = False     # the value network also reads ("privileged", "state"), the actor not

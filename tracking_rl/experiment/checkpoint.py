@@ -105,6 +105,7 @@ ADDED_KEYS = (
     ("algo", "privileged_critic", False, None, ("tracking_rl.agents.value.ValueAgent",
                                                 "tracking_rl.agents.actor_critic.ActorCriticAgent",
                                                 "tracking_rl.agents.ppo.PPOAgent")),
+    ("algo", "normalize_obs", False, None, ("tracking_rl.agents.ppo.PPOAgent",)),
     ("eval", "video", 0),
     ("", "video", {"codec": "vp8", "fps": None, "inset": True}),
     ("logger", "video_every_frames", 0),
