@@ -309,7 +309,9 @@ def test_every_upgraded_key_gets_the_schema_default():
 
     groups = {"": S.Config, "task": S.IBVSTask, "optim": S.OptimConfig, "logger": S.LoggerConfig,
               "eval": S.EvalConfig, "scene.targets": S.TargetsConfig, "algo": S.DDPGAlgo, "env": S.EnvConfig}
+    algos = {a._target_: a for a in (S.DQNAlgo, S.DDPGAlgo, S.PPOAlgo)}  # an algo key: each family it is for
     for section, key, value, *only in ADDED_KEYS:
-        node = OmegaConf.to_container(OmegaConf.structured(groups[section]), resolve=False,
-                                      throw_on_missing=False)
-        assert node[key] == value, (section, key)
+        agents = (list(only) + [None, None])[1] if section == "algo" else None
+        for node_type in [algos[a] for a in agents] if agents else [groups[section]]:
+            node = OmegaConf.to_container(OmegaConf.structured(node_type), resolve=False, throw_on_missing=False)
+            assert node[key] == value, (section, key, node_type.__name__)
