@@ -96,6 +96,7 @@ EXTRA_BUDGETS: dict[str, list[str]] = {
     "resume=true": ["collector.total_frames=480"],
     # its 32 minibatches would not divide the budget's 40-frame rollouts
     "experiment=ibvs_ppo": ["algo.minibatches=4"],
+    "experiment=ibvs_ppo_recipe": ["algo.minibatches=4"],
 }
 #: the task an app runs when the command names none (its config's default)
 DEFAULT_TASK = {"tracking_rl.mot_evaluate": "mot"}
