@@ -308,7 +308,8 @@ def test_every_upgraded_key_gets_the_schema_default():
     from tracking_rl.experiment.checkpoint import ADDED_KEYS
 
     groups = {"": S.Config, "task": S.IBVSTask, "optim": S.OptimConfig, "logger": S.LoggerConfig,
-              "eval": S.EvalConfig, "scene.targets": S.TargetsConfig, "algo": S.DDPGAlgo, "env": S.EnvConfig}
+              "eval": S.EvalConfig, "scene.targets": S.TargetsConfig, "algo": S.DDPGAlgo, "algo.noise": S.NoiseConfig,
+              "env": S.EnvConfig}
     algos = {a._target_: a for a in (S.DQNAlgo, S.DDPGAlgo, S.PPOAlgo)}  # an algo key: each family it is for
     for section, key, value, *only in ADDED_KEYS:
         agents = (list(only) + [None, None])[1] if section == "algo" else None

@@ -5,7 +5,11 @@ al., 2016) uses TorchRL's ``DDPGLoss``; TD3 (``algo.td3: true``, Fujimoto et al.
 critics, target policy smoothing (``policy_noise``, ``noise_clip``) and delayed actor and target updates
 (``policy_delay``). ``critic_warmup``: the first updates step the critic alone (a critic burn-in, for a
 residual agent that starts as the law it corrects, ``zero_init``). Exploration adds Gaussian or
-Ornstein-Uhlenbeck noise (``algo.noise``). With ``algo.privileged_critic`` the critics read
+Ornstein-Uhlenbeck noise (``algo.noise``); with ``algo.noise.scale_range`` the Gaussian std is drawn per environment
+and episode (``tracking_rl.agents.exploration``). ``algo.n_step``: the critic's target is the n-step return,
+``sum_{i<k} gamma^i r_{t+i} + gamma^k (1 - terminated) Q'(s_{t+k}, pi'(s_{t+k}))``, ``k <= n`` cut at a done
+(``tracking_rl.agents.buffers.n_step_transitions``; the losses' ``TD0Estimator`` reads ``k`` from
+``steps_to_next_obs``). With ``algo.privileged_critic`` the critics read
 ``[observation, ("privileged", "state"), action]`` (the simulator's truth, ``tracking_rl.transforms.privileged``;
 the replay buffer stores it and its next), the actor the observation alone. The agent acts in ``[-1, 1]`` per
 axis; ``NormalizedActionTransform`` scales that to the task's physical bounds.
@@ -26,7 +30,8 @@ from torchrl.modules import (
 )
 from torchrl.objectives import DDPGLoss, TD3Loss
 
-from tracking_rl.agents.base import PRIVILEGED_STATE, Agent, check_common, critic_in_keys, observation_dim
+from tracking_rl.agents.base import PRIVILEGED_STATE, Agent, check_common, check_n_step, critic_in_keys, observation_dim
+from tracking_rl.agents.exploration import PerEnvGaussianModule
 from tracking_rl.agents.networks import QCritic, actor_trunk
 from tracking_rl.core import config as C
 from tracking_rl.core import schema as S
@@ -99,6 +104,12 @@ class ActorCriticAgent(Agent):
         C.positive(cfg, "algo.policy_delay")
         C.at_least_zero(cfg, "algo.critic_warmup")
         C.choice(cfg, "algo.noise.kind", S.NOISE_KINDS)
+        check_n_step(cfg)
+        scale_range = C.get(cfg, "algo.noise.scale_range")
+        if scale_range is not None:
+            C.pair(cfg, "algo.noise.scale_range", low=0.0)
+            C.need(cfg.algo.noise.kind == "gaussian", "algo.noise.scale_range", "null with algo.noise.kind="
+                   f"{cfg.algo.noise.kind} (per-env scales are drawn for the gaussian noise only)", scale_range)
 
     def update(self, batch: TensorDictBase) -> dict[str, float]:
         """One critic step; on a delayed call (every ``policy_delay``-th) also the actor step and the target update.
@@ -162,7 +173,14 @@ def ddpg_critic_loss(loss: DDPGLoss, batch: TensorDictBase) -> torch.Tensor:
 
 
 def exploration_noise(noise: DictConfig, action_spec: Bounded):
-    """``algo.noise``: Gaussian or Ornstein-Uhlenbeck noise on the actor's action, annealed over ``anneal_frames``."""
+    """``algo.noise``: Gaussian or Ornstein-Uhlenbeck noise on the actor's action, annealed over ``anneal_frames``
+    (the factor ``sigma_init -> sigma_end``). Gaussian: std ``scale``, or with ``scale_range`` a std per
+    environment drawn from ``U[low, high]`` at the start of each of its episodes (:class:`PerEnvGaussianModule`)."""
+    scale_range = noise.get("scale_range", None)
+    if noise.kind == "gaussian" and scale_range is not None:
+        low, high = (float(v) for v in scale_range)
+        return PerEnvGaussianModule(action_spec, low, high, sigma_init=float(noise.sigma_init),
+                                    sigma_end=float(noise.sigma_end), annealing_num_steps=int(noise.anneal_frames))
     if noise.kind == "gaussian":
         return AdditiveGaussianModule(action_spec, sigma_init=float(noise.sigma_init), sigma_end=float(noise.sigma_end),
                                       annealing_num_steps=int(noise.anneal_frames), std=float(noise.scale), safe=True)

@@ -17,7 +17,7 @@ from tensordict import TensorDictBase
 from torchrl.envs import EnvBase, Transform
 from torchrl.objectives import HardUpdate, SoftUpdate
 
-from tracking_rl.agents.buffers import make_buffer, transition_keys
+from tracking_rl.agents.buffers import make_buffer, n_step_postproc, n_step_transitions, transition_keys
 from tracking_rl.core import config as C
 from tracking_rl.core import schema as S
 from tracking_rl.transforms.privileged import STATE as PRIVILEGED_STATE  # the critic's input with algo.privileged_critic
@@ -66,7 +66,10 @@ class Agent:
     def init_storage(self, cfg: DictConfig, device) -> None:
         """The data the family learns from; off-policy (this default): ``buffer=``'s replay buffer, sampled
         ``optim.updates_per_batch`` times a batch of ``optim.batch_size`` once ``collector.learning_starts``
-        frames are in."""
+        frames are in. With ``algo.n_step`` = n > 1 each collected batch enters it as n-step transitions
+        (TorchRL's ``MultiStep``, :func:`~tracking_rl.agents.buffers.n_step_transitions`)."""
+        n_step = int(self.cfg.get("n_step", 1))
+        self.multi_step = n_step_postproc(float(self.cfg.gamma), n_step) if n_step > 1 else None
         self.buffer = make_buffer(cfg.buffer, int(cfg.optim.batch_size), device=device)
         self.prioritized = cfg.buffer.kind == "prioritized"
         self.learning_starts = int(cfg.collector.learning_starts)
@@ -74,8 +77,12 @@ class Agent:
 
     def learn(self, batch: TensorDictBase, frames: int, total_frames: int) -> dict[str, list[float]]:
         """Learn from a collected ``batch``, ``frames`` frames into a run of ``total_frames``; returns each loss
-        of each gradient step. Off-policy: the transitions into the replay buffer, then the updates."""
-        self.buffer.extend(batch.select(*transition_keys(self.privileged)).reshape(-1))
+        of each gradient step. Off-policy: the transitions (n-step ones with ``algo.n_step`` > 1) into the replay
+        buffer, then the updates."""
+        transitions = batch.select(*transition_keys(self.privileged))
+        if self.multi_step is not None:
+            transitions = n_step_transitions(self.multi_step, transitions)
+        self.buffer.extend(transitions.reshape(-1))
         logs: dict[str, list[float]] = {}
         if frames >= self.learning_starts:
             for _ in range(self.updates_per_batch):
@@ -176,6 +183,13 @@ def privileged_dim(env: EnvBase) -> int:
 def critic_in_keys(privileged: bool) -> list:
     """The observation keys a critic reads: ``observation``, then ``("privileged", "state")`` where privileged."""
     return ["observation"] + ([PRIVILEGED_STATE] if privileged else [])
+
+
+def check_n_step(cfg: DictConfig) -> None:
+    """``algo.n_step``: a positive integer; n > 1 needs ``algo.gamma > 0`` (TorchRL's ``MultiStep``)."""
+    C.positive(cfg, "algo.n_step")
+    if cfg.algo.n_step > 1:
+        C.need(cfg.algo.gamma > 0, "algo.gamma", f"a discount > 0 with algo.n_step={cfg.algo.n_step}", cfg.algo.gamma)
 
 
 def check_common(cfg: DictConfig) -> None:

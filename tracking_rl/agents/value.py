@@ -4,7 +4,10 @@ DQN (Mnih et al., 2015: a target network), DDQN (``double: true``: the online ne
 target network values it) and DDDQN (``double: true, dueling: true``: the dueling head,
 ``tracking_rl.agents.networks.DuelingQNet``), all with TorchRL's ``DQNLoss`` and annealed epsilon-greedy
 exploration. On a task with a continuous action the agent acts on a grid of commands
-(``DiscreteVelocityTransform``, ``task.action_levels`` per axis).
+(``DiscreteVelocityTransform``, ``task.action_levels`` per axis). ``algo.n_step``: the target is the n-step
+return ``sum_{i<k} gamma^i r_{t+i} + gamma^k (1 - terminated) max_a Q'(s_{t+k}, a)``, ``k <= n`` cut at a done
+(``tracking_rl.agents.buffers.n_step_transitions``; ``DQNLoss``'s ``TD0Estimator`` reads ``k`` from
+``steps_to_next_obs``).
 """
 from __future__ import annotations
 
@@ -17,7 +20,7 @@ from torchrl.envs import EnvBase
 from torchrl.modules import EGreedyModule, QValueActor
 from torchrl.objectives import DQNLoss
 
-from tracking_rl.agents.base import Agent, check_common, observation_dim
+from tracking_rl.agents.base import Agent, check_common, check_n_step, observation_dim
 from tracking_rl.agents.networks import q_net
 from tracking_rl.core import config as C
 from tracking_rl.transforms.discrete_action import DiscreteVelocityTransform
@@ -54,6 +57,7 @@ class ValueAgent(Agent):
         C.greater_zero(cfg, "algo.lr")
         C.in_unit(cfg, "algo.eps_init", "algo.eps_end", what="a probability in [0, 1]")
         C.at_least_zero(cfg, "algo.eps_anneal_frames")
+        check_n_step(cfg)
         privileged = cfg.algo.get("privileged_critic", False)
         C.need(not privileged, "algo.privileged_critic", f"false for algo={cfg.algo.name} (the DQN family's Q network "
                "is its policy: there is no separate critic to give the privileged state)", privileged)

@@ -545,6 +545,9 @@ class DQNAlgo:
     eps_init: float = 1.0
     eps_end: float = 0.05               # final exploration epsilon
     eps_anneal_frames: int = 20_000
+    # n-step TD target: r_t + ... + gamma^(k-1) r_(t+k-1) + gamma^k (1 - terminated) max Q'(s_(t+k)), k <= n_step,
+    # cut at a done and at the end of a collected batch (tracking_rl/agents/buffers.py, n_step_transitions). 1: one-step
+    n_step: int = 1
     target: TargetNetConfig = field(default_factory=lambda: TargetNetConfig(kind="hard", interval=500))
     privileged_critic: bool = False     # refused (true): the Q network is the policy, no separate critic to give it
 
@@ -559,6 +562,10 @@ class NoiseConfig:
     sigma_end: float = 0.25
     anneal_frames: int = 30_000
     theta: float = 0.15
+    # [low, high]: gaussian only; each env's std is drawn from U[low, high] at the start of each of its episodes and
+    # replaces `scale` (the sigma_init -> sigma_end factor still multiplies; tracking_rl/agents/exploration.py).
+    # null: one std, `scale`, for every env
+    scale_range: Optional[List[float]] = None
 
 
 @dataclass
@@ -587,6 +594,9 @@ class DDPGAlgo:
     critic_warmup: int = 0
     # the critic also reads the simulator's truth, ("privileged", "state") (tracking_rl/transforms/privileged.py)
     privileged_critic: bool = False
+    # n-step TD target with gamma^k on the bootstrap, k <= n_step steps merged (cut at a done and at the end of a
+    # collected batch; tracking_rl/agents/buffers.py, n_step_transitions). 1: the one-step target
+    n_step: int = 1
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     target: TargetNetConfig = field(default_factory=TargetNetConfig)
 
