@@ -1,10 +1,5 @@
 """Exploration for many envs in the DDPG family: per-env noise scales (``algo.noise.scale_range``) and n-step
 returns (``algo.n_step``, also the DQN family's)."""
-import os
-import signal
-import subprocess
-import sys
-import time
 
 import pytest
 import torch
@@ -16,7 +11,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.modules import AdditiveGaussianModule
 
 from tests.test_config_schema import composition_error, rejected
-from tests.test_train import ROOT, TINY, run_app
+from tests.test_train import TINY, assert_resumes_after_sigkill
 from tracking_rl.agents import make_agent
 from tracking_rl.agents.base import check_n_step
 from tracking_rl.agents.buffers import STEPS_KEY, TRANSITION_KEYS, n_step_postproc, n_step_transitions
@@ -245,21 +240,7 @@ def test_the_defaults_keep_one_std_and_one_step_transitions(compose, algo):
 def test_a_run_with_n_step_and_per_env_scales_resumes_to_the_same_result(tmp_path):
     opts = ["algo=td3", "algo.n_step=3", "algo.noise.scale_range=[0.05,0.5]",
             *[o for o in TINY if not o.startswith("collector.total_frames")], "collector.total_frames=1200"]
-    full, killed = tmp_path / "full", tmp_path / "killed"
-    run_app("tracking_rl.train", *opts, f"hydra.run.dir={full}")
-    assert (full / "eval.json").is_file()
-    proc = subprocess.Popen([sys.executable, "-m", "tracking_rl.train", *opts, f"hydra.run.dir={killed}"],
-                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    ckpt = killed / "checkpoints" / "last.pt"
-    deadline = time.time() + 300
-    while not ckpt.is_file() and time.time() < deadline and proc.poll() is None:
-        time.sleep(0.02)
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
-    assert ckpt.is_file() and not (killed / "eval.json").exists(), "the run must die mid-way for this test to mean anything"
-    run_app("tracking_rl.train", *opts, f"hydra.run.dir={killed}", "resume=true")
-    assert (full / "eval.json").read_text() == (killed / "eval.json").read_text()
-    assert (full / "metrics.csv").read_text() == (killed / "metrics.csv").read_text()
+    assert_resumes_after_sigkill(tmp_path, *opts)
 
 
 # ------------------------------------------------------------------ bad values

@@ -1,11 +1,6 @@
 """The on-policy family, ``algo=ppo`` (tracking_rl/agents/ppo.py): its learning step, its known result on
 Pendulum-v1, the ``ideal`` IBVS target at a small budget, resume after SIGKILL, and its meaningless pairs."""
 import json
-import os
-import signal
-import subprocess
-import sys
-import time
 
 import pytest
 import torch
@@ -16,7 +11,7 @@ from tracking_rl.experiment.training import train
 from tracking_rl.experiment.validate import validate
 from tracking_rl.tasks import make_task
 
-from test_train import ROOT, TINY, run_app
+from test_train import TINY, assert_resumes_after_sigkill, run_app
 
 PPO_IDEAL = ["eval.episodes=20", "eval.every_frames=204800",  # experiment=ibvs_ppo: its 409600 frames
              "checkpointing.every_frames=204800", "progress=false"]
@@ -94,20 +89,7 @@ def test_ppo_centres_the_ideal_target_and_evaluate_reproduces_it(tmp_path):
 
 def test_a_killed_ppo_run_resumes_to_the_same_result(tmp_path):
     longer = [o for o in PPO_TINY if not o.startswith("collector.total_frames")] + ["collector.total_frames=1200"]
-    full, killed = tmp_path / "full", tmp_path / "killed"
-    run_app("tracking_rl.train", "algo=ppo", *longer, f"hydra.run.dir={full}")
-    proc = subprocess.Popen([sys.executable, "-m", "tracking_rl.train", "algo=ppo", *longer, f"hydra.run.dir={killed}"],
-                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    ckpt = killed / "checkpoints" / "last.pt"
-    deadline = time.time() + 300
-    while not ckpt.is_file() and time.time() < deadline and proc.poll() is None:
-        time.sleep(0.02)
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
-    assert ckpt.is_file() and not (killed / "eval.json").exists(), "the run must die mid-way for this test to mean anything"
-    run_app("tracking_rl.train", "algo=ppo", *longer, f"hydra.run.dir={killed}", "resume=true")
-    assert (full / "eval.json").read_text() == (killed / "eval.json").read_text()
-    assert (full / "metrics.csv").read_text() == (killed / "metrics.csv").read_text()
+    assert_resumes_after_sigkill(tmp_path, "algo=ppo", *longer)
 
 
 def test_normalize_obs_keeps_running_statistics_of_every_learned_rollout(compose):

@@ -83,11 +83,12 @@ def test_same_config_and_seed_give_identical_eval_json(tmp_path):
     assert (a / "eval.json").read_text() != (c / "eval.json").read_text()
 
 
-def test_a_run_killed_with_sigkill_resumes_to_the_same_result(tmp_path):
-    longer = [o for o in TINY if not o.startswith("collector.total_frames")] + ["collector.total_frames=1200"]
+def assert_resumes_after_sigkill(tmp_path: Path, *args: str) -> None:
+    """``train ARGS`` SIGKILLed once its first checkpoint is written and continued with ``resume=true`` ends with the
+    ``eval.json`` and ``metrics.csv`` of the same run uninterrupted."""
     full, killed = tmp_path / "full", tmp_path / "killed"
-    run_app("tracking_rl.train", "algo=per_ddpg", *longer, f"hydra.run.dir={full}")
-    proc = subprocess.Popen([sys.executable, "-m", "tracking_rl.train", "algo=per_ddpg", *longer, f"hydra.run.dir={killed}"],
+    run_app("tracking_rl.train", *args, f"hydra.run.dir={full}")
+    proc = subprocess.Popen([sys.executable, "-m", "tracking_rl.train", *args, f"hydra.run.dir={killed}"],
                             cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     ckpt = killed / "checkpoints" / "last.pt"
     deadline = time.time() + 300
@@ -96,9 +97,14 @@ def test_a_run_killed_with_sigkill_resumes_to_the_same_result(tmp_path):
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     assert ckpt.is_file() and not (killed / "eval.json").exists(), "the run must die mid-way for this test to mean anything"
-    run_app("tracking_rl.train", "algo=per_ddpg", *longer, f"hydra.run.dir={killed}", "resume=true")
+    run_app("tracking_rl.train", *args, f"hydra.run.dir={killed}", "resume=true")
     assert (full / "eval.json").read_text() == (killed / "eval.json").read_text()
     assert (full / "metrics.csv").read_text() == (killed / "metrics.csv").read_text()
+
+
+def test_a_run_killed_with_sigkill_resumes_to_the_same_result(tmp_path):
+    longer = [o for o in TINY if not o.startswith("collector.total_frames")] + ["collector.total_frames=1200"]
+    assert_resumes_after_sigkill(tmp_path, "algo=per_ddpg", *longer)
 
 
 def test_evaluate_app_on_held_out_seeds(tmp_path):
