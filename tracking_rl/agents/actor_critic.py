@@ -30,7 +30,15 @@ from torchrl.modules import (
 )
 from torchrl.objectives import DDPGLoss, TD3Loss
 
-from tracking_rl.agents.base import PRIVILEGED_STATE, Agent, check_common, check_n_step, critic_in_keys, observation_dim
+from tracking_rl.agents.base import (
+    PRIVILEGED_STATE,
+    Agent,
+    bounded_action_spec,
+    check_common,
+    check_n_step,
+    critic_in_keys,
+    observation_dim,
+)
 from tracking_rl.agents.exploration import PerEnvGaussianModule
 from tracking_rl.agents.networks import QCritic, actor_trunk
 from tracking_rl.core import config as C
@@ -54,9 +62,7 @@ class ActorCriticAgent(Agent):
 
     @classmethod
     def from_env(cls, cfg: DictConfig, env: EnvBase) -> "ActorCriticAgent":
-        action_spec = env.full_action_spec_unbatched["action"]
-        if not isinstance(action_spec, Bounded):
-            raise ValueError(f"algo={cfg.name} needs a bounded continuous action; the task gives {type(action_spec).__name__}")
+        action_spec = bounded_action_spec(cfg, env)
         obs_dim, act_dim, hidden = observation_dim(env), int(action_spec.shape[-1]), list(cfg.hidden)
         trunk = actor_trunk(obs_dim, act_dim, hidden)
         if cfg.zero_init:  # tanh(0) = 0, the middle of the [-1, 1] action (NormalizedActionTransform: 0 m/s)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import torch
 from omegaconf import DictConfig
 from tensordict import TensorDictBase
+from torchrl.data import Bounded
 from torchrl.envs import EnvBase, Transform
 from torchrl.objectives import HardUpdate, SoftUpdate
 
@@ -160,6 +161,14 @@ def target_updater(cfg: DictConfig, loss):
     if target.kind == "hard":
         return HardUpdate(loss, value_network_update_interval=int(target.interval))
     raise C.ConfigError(f"algo.target.kind: expected 'soft' or 'hard', got {target.kind!r}")
+
+
+def bounded_action_spec(cfg: DictConfig, env: EnvBase) -> Bounded:
+    """The env's action spec, which a continuous-action family (``cfg``: its algo node) needs bounded."""
+    spec = env.full_action_spec_unbatched["action"]
+    if not isinstance(spec, Bounded):
+        raise ValueError(f"algo={cfg.name} needs a bounded continuous action; the task gives {type(spec).__name__}")
+    return spec
 
 
 def observation_dim(env: EnvBase, privileged: bool = False) -> int:

@@ -19,13 +19,12 @@ from omegaconf import DictConfig
 from tensordict import TensorDictBase
 from tensordict.nn import AddStateIndependentNormalScale, TensorDictModule
 from torch import nn
-from torchrl.data import Bounded
 from torchrl.envs import EnvBase
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from tracking_rl.agents.base import Agent, critic_in_keys, observation_dim
+from tracking_rl.agents.base import Agent, bounded_action_spec, critic_in_keys, observation_dim
 from tracking_rl.core import config as C
 from tracking_rl.transforms.scale_action import NormalizedActionTransform
 
@@ -97,9 +96,7 @@ class PPOAgent(Agent):
 
     @classmethod
     def from_env(cls, cfg: DictConfig, env: EnvBase) -> "PPOAgent":
-        action_spec = env.full_action_spec_unbatched["action"]
-        if not isinstance(action_spec, Bounded):
-            raise ValueError(f"algo={cfg.name} needs a bounded continuous action; the task gives {type(action_spec).__name__}")
+        action_spec = bounded_action_spec(cfg, env)
         obs_dim, act_dim, hidden = observation_dim(env), int(action_spec.shape[-1]), list(cfg.hidden)
         loc = MLP(in_features=obs_dim, out_features=act_dim, num_cells=hidden, activation_class=nn.Tanh)
         last = [m for m in loc.modules() if isinstance(m, nn.Linear)][-1]
