@@ -12,6 +12,7 @@ defaults:
   - preset: ideal       # the UAV's dynamics, camera mount, wind and sensing: ideal | realistic | hard (conf/preset/)
   - optional tuned: ${algo}_${buffer}_${preset}   # settings tuned for this algorithm, buffer and preset (conf/tuned/)
   - ablate: null        # ablate=wind | latency | ...: one disturbance of the preset switched off (conf/ablate/)
+  - randomize: none     # randomize=realistic: training-time draws around the preset's values (conf/randomize/)
   - logger: csv
   - data: null          # task=mot: a data set on disk instead of the simulator (data=mot17|visdrone|uavdt data.root=PATH)
   - experiment: null
