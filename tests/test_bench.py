@@ -8,6 +8,8 @@ import warnings
 
 import pytest
 
+from tests import apps  # python -m commands from a fork server of pre-imported libraries (tests/apps.py)
+
 with warnings.catch_warnings():
     # torchrl 0.15 warns about its *own* WeightUpdaterBase subclasses (VanillaWeightUpdater, ...) when torchrl.collectors is
     # first imported (tracking_rl.experiment.training imports it); not our code, and it would otherwise fail under
@@ -100,7 +102,7 @@ def test_stdout_is_one_json_object():
     """As a command: the whole of stdout parses as one object, even with training (and TorchRL's log) in it."""
     import subprocess
 
-    proc = subprocess.run([sys.executable, "-m", "tracking_rl.bench", "--quick", "--sizes", "2", "--skip", "render", "perception", "compile"],
+    proc = apps.run([sys.executable, "-m", "tracking_rl.bench", "--quick", "--sizes", "2", "--skip", "render", "perception", "compile"],
                           capture_output=True, text=True, check=True, cwd=Path(__file__).resolve().parents[1])
     printed = json.loads(proc.stdout)
     assert printed["env"].keys() == {"2"} and "render" not in printed and "perception" not in printed and set(printed["train"]) == {"dddqn", "td3", "ppo"}

@@ -3,11 +3,12 @@ out-of-range values end in one error that names the full key, at composition or 
 import glob
 import json
 import os
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+
+from tests import apps  # python -m commands from a fork server of pre-imported libraries (tests/apps.py)
 import torch
 from hydra.errors import ConfigCompositionException
 
@@ -230,7 +231,7 @@ def test_the_defaults_and_the_other_apps_compose(compose):
 ])
 def test_the_train_app_stops_at_start_up_naming_the_key(tmp_path, override, key):
     env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
-    proc = subprocess.run([sys.executable, "-m", "tracking_rl.train", override, f"hydra.run.dir={tmp_path / 'run'}"],
+    proc = apps.run([sys.executable, "-m", "tracking_rl.train", override, f"hydra.run.dir={tmp_path / 'run'}"],
                           cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
     assert proc.returncode != 0
     out = proc.stdout + proc.stderr

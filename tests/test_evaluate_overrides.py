@@ -2,11 +2,12 @@
 the config recorded in the evaluation's ``.hydra/config.yaml``; the agent's own sections cannot change."""
 import json
 import os
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+
+from tests import apps  # python -m commands from a fork server of pre-imported libraries (tests/apps.py)
 import yaml
 
 from tests.test_train import ROOT, TINY, run_app
@@ -70,7 +71,7 @@ def evaluate(run: Path, out: Path, *overrides: str, check=True):
     if check:
         return run_app("tracking_rl.evaluate", *args)
     env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
-    return subprocess.run([sys.executable, "-m", "tracking_rl.evaluate", *args], cwd=ROOT, env=env,
+    return apps.run([sys.executable, "-m", "tracking_rl.evaluate", *args], cwd=ROOT, env=env,
                           capture_output=True, text=True)
 
 

@@ -16,6 +16,8 @@ from pathlib import Path
 
 import pytest
 
+from tests import apps  # python -m commands from a fork server of pre-imported libraries (tests/apps.py)
+
 ROOT = Path(__file__).resolve().parents[1]
 
 TOY_MODULE = '''
@@ -134,7 +136,7 @@ def extension(tmp_path_factory):
 def train(extension: Path, out: Path, *overrides: str) -> subprocess.CompletedProcess:
     env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}  # the one-line errors of a user's run
     env["PYTHONPATH"] = os.pathsep.join([str(extension), os.environ.get("PYTHONPATH", "")])
-    return subprocess.run([sys.executable, "-m", "tracking_rl.train", *overrides, *TINY,
+    return apps.run([sys.executable, "-m", "tracking_rl.train", *overrides, *TINY,
                            f"hydra.searchpath=[file://{extension / 'conf'}]", f"hydra.run.dir={out}"],
                           cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
 

@@ -19,6 +19,8 @@ import sys
 from pathlib import Path
 
 import pytest
+
+from tests import apps  # python -m commands from a fork server of pre-imported libraries (tests/apps.py)
 import yaml
 
 from tracking_rl.core.config import ConfigError
@@ -31,7 +33,7 @@ EVAL = ["eval.episodes=2", "env.max_steps=30"]
 def app(*args: str) -> subprocess.CompletedProcess:
     """An app as a user runs it: without HYDRA_FULL_ERROR, so that a user's mistake is one line and exit 2."""
     env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
-    return subprocess.run([sys.executable, "-m", *args], cwd=ROOT, env=env, capture_output=True, text=True,
+    return apps.run([sys.executable, "-m", *args], cwd=ROOT, env=env, capture_output=True, text=True,
                           timeout=600)
 
 

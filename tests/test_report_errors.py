@@ -3,10 +3,11 @@ error-versus-time figure, and the ``policy|algo.name`` group label over a sweep 
 from __future__ import annotations
 
 import csv
-import subprocess
 import sys
 
 import pytest
+
+from tests import apps  # python -m commands from a fork server of pre-imported libraries (tests/apps.py)
 import torch
 
 from tracking_rl.experiment.report import pooled_errors, write_report
@@ -45,7 +46,7 @@ def test_pooling_run_tables_equals_the_table_of_all_episodes(tmp_path):
 
 def test_a_sweep_of_the_classical_laws_reports_one_row_per_law_and_their_error_curves(tmp_path):
     sweep = tmp_path / "sweep"
-    proc = subprocess.run([sys.executable, "-m", "tracking_rl.evaluate", "-m", "experiment=ibvs_laws",
+    proc = apps.run([sys.executable, "-m", "tracking_rl.evaluate", "-m", "experiment=ibvs_laws",
                            "eval.episodes=3", "env.max_steps=30", f"hydra.sweep.dir={sweep}"],
                           cwd=tmp_path, capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr[-2000:]

@@ -9,6 +9,8 @@ import time
 from pathlib import Path
 
 import pytest
+
+from tests import apps  # python -m commands from a fork server of pre-imported libraries (tests/apps.py)
 import torch
 
 from tracking_rl.core import atomic
@@ -22,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def app(*args, **kw):
     env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
-    return subprocess.run([sys.executable, "-m", *args], cwd=ROOT, env=env, capture_output=True, text=True, **kw)
+    return apps.run([sys.executable, "-m", *args], cwd=ROOT, env=env, capture_output=True, text=True, **kw)
 
 
 def snapshot(directory: Path) -> dict:
@@ -71,7 +73,7 @@ def test_two_trainings_into_one_directory_the_second_stops_and_the_first_keeps_i
     longer = [o for o in TINY if not o.startswith(("collector.total_frames", "eval.every", "checkpointing"))] + [
         "collector.total_frames=4000", "eval.every_frames=2000", "checkpointing.every_frames=2000"]
     shared, alone = tmp_path / "shared", tmp_path / "alone"
-    first = subprocess.Popen([sys.executable, "-m", "tracking_rl.train", "algo=dddqn", *longer, f"hydra.run.dir={shared}"],
+    first = apps.Popen([sys.executable, "-m", "tracking_rl.train", "algo=dddqn", *longer, f"hydra.run.dir={shared}"],
                              cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
     while not (shared / ".hydra" / "config.yaml").is_file() and time.time() < deadline and first.poll() is None:

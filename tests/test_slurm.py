@@ -17,6 +17,8 @@ from pathlib import Path
 
 import pytest
 
+from tests import apps  # python -m commands from a fork server of pre-imported libraries (tests/apps.py)
+
 from tests.slurm_cluster import XDIST_GROUP
 from tests.test_train import IBVS_KEYS, TINY
 
@@ -39,7 +41,7 @@ def _logs(sweep: Path) -> str:
 def _app(cluster, cwd: Path, sweep: Path, module: str, *overrides: str, timeout: float = 600) -> str:
     shown = f"python -m {module} {' '.join(overrides)}"
     try:
-        proc = subprocess.run([sys.executable, "-m", module, *overrides], cwd=cwd, env=dict(cluster.env, HYDRA_FULL_ERROR="1"),
+        proc = apps.run([sys.executable, "-m", module, *overrides], cwd=cwd, env=dict(cluster.env, HYDRA_FULL_ERROR="1"),
                               capture_output=True, text=True, timeout=timeout, check=False)
     except subprocess.TimeoutExpired as e:
         raise AssertionError(f"{shown}\nstill running after {timeout:.0f} s\n{_logs(sweep)}\n{cluster.diagnostics()}") from e

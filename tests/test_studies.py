@@ -11,6 +11,8 @@ from pathlib import Path
 
 import optuna
 import pytest
+
+from tests import apps  # python -m commands from a fork server of pre-imported libraries (tests/apps.py)
 import yaml
 from optuna.trial import TrialState
 
@@ -23,7 +25,7 @@ STUDY = "tune_td3_ideal"
 
 
 def _sweep(cwd: Path, trials: int, *extra: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "tracking_rl.train", "-m", "experiment=tune_td3", *TINY, *extra,
+    return apps.run([sys.executable, "-m", "tracking_rl.train", "-m", "experiment=tune_td3", *TINY, *extra,
                            f"hydra.sweeper.n_trials={trials}", "progress=false"],
                           cwd=cwd, capture_output=True, text=True, timeout=900)
 

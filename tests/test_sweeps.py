@@ -10,6 +10,7 @@ from pathlib import Path
 
 import yaml
 
+from tests import apps  # python -m commands from a fork server of pre-imported libraries (tests/apps.py)
 from tests.test_train import ROOT, TINY, run_app
 
 
@@ -99,7 +100,7 @@ def test_parallel_workers_stop_when_their_sweep_is_killed(tmp_path):
     """tracking_rl/core/orphan.py: joblib's loky workers outlive a killed parent; ours stop within the grace
     period (a KeyboardInterrupt as the parent goes, os._exit at the latest), leaving a checkpoint to resume."""
     long = [o for o in TINY if not o.startswith("collector.total_frames")] + ["collector.total_frames=400000"]
-    proc = subprocess.Popen([sys.executable, "-m", "tracking_rl.train", "-m", "hydra/launcher=parallel", "seed=0,1",
+    proc = apps.Popen([sys.executable, "-m", "tracking_rl.train", "-m", "hydra/launcher=parallel", "seed=0,1",
                              *long, f"hydra.sweep.dir={tmp_path}"], cwd=ROOT, start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:

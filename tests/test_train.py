@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from tests import apps  # python -m commands from a fork server of pre-imported libraries (tests/apps.py)
+
 from tracking_rl.experiment.training import train
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -24,7 +26,7 @@ IBVS_KEYS = ("mean_return", "episodes", "lost_rate", "convergence_time_median_s"
 
 def run_app(module, *overrides, check=True, **kw):
     env = dict(os.environ, HYDRA_FULL_ERROR="1")
-    proc = subprocess.run([sys.executable, "-m", module, *overrides], cwd=ROOT, env=env, capture_output=True, text=True, **kw)
+    proc = apps.run([sys.executable, "-m", module, *overrides], cwd=ROOT, env=env, capture_output=True, text=True, **kw)
     if check and proc.returncode != 0:
         raise AssertionError(f"{module} failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-5000:]}")
     return proc
@@ -88,7 +90,7 @@ def assert_resumes_after_sigkill(tmp_path: Path, *args: str) -> None:
     ``eval.json`` and ``metrics.csv`` of the same run uninterrupted."""
     full, killed = tmp_path / "full", tmp_path / "killed"
     run_app("tracking_rl.train", *args, f"hydra.run.dir={full}")
-    proc = subprocess.Popen([sys.executable, "-m", "tracking_rl.train", *args, f"hydra.run.dir={killed}"],
+    proc = apps.Popen([sys.executable, "-m", "tracking_rl.train", *args, f"hydra.run.dir={killed}"],
                             cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     ckpt = killed / "checkpoints" / "last.pt"
     deadline = time.time() + 300

@@ -14,6 +14,8 @@ import time
 from pathlib import Path
 
 import pytest
+
+from tests import apps  # python -m commands from a fork server of pre-imported libraries (tests/apps.py)
 from omegaconf import DictConfig
 
 from tracking_rl.core.config import ConfigError
@@ -30,12 +32,12 @@ ROOT = Path(__file__).resolve().parents[1]
 def app(*args, **kw):
     """``python -m <args>`` as a user runs it: without HYDRA_FULL_ERROR (conftest sets it for the tests)."""
     env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
-    return subprocess.run([sys.executable, "-m", *args], cwd=ROOT, env=env, capture_output=True, text=True, **kw)
+    return apps.run([sys.executable, "-m", *args], cwd=ROOT, env=env, capture_output=True, text=True, **kw)
 
 
 def popen(*args, **kw):
     env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
-    return subprocess.Popen([sys.executable, "-m", *args], cwd=ROOT, env=env, text=True, **kw)
+    return apps.Popen([sys.executable, "-m", *args], cwd=ROOT, env=env, text=True, **kw)
 
 
 def lines(text: str) -> list[str]:

@@ -2,12 +2,13 @@
 equal to the annotator's, the evaluation unchanged by recording, and bad input named by its key."""
 from __future__ import annotations
 
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+
+from tests import apps  # python -m commands from a fork server of pre-imported libraries (tests/apps.py)
 import torch
 from hydra import compose, initialize_config_dir
 
@@ -171,7 +172,7 @@ def test_the_video_renderer_does_not_touch_the_evaluation(occlusion_rollout):
 
 def _evaluate(tmp_path, name, *overrides):
     out = tmp_path / name
-    proc = subprocess.run([sys.executable, "-m", "tracking_rl.evaluate", f"hydra.run.dir={out}", *overrides],
+    proc = apps.run([sys.executable, "-m", "tracking_rl.evaluate", f"hydra.run.dir={out}", *overrides],
                           cwd=tmp_path, capture_output=True, text=True, timeout=900)
     return proc, out
 
@@ -235,7 +236,7 @@ def test_training_videos_go_to_the_run_and_to_tensorboard_without_changing_train
     for name, extra in (("plain", []), ("video", ["eval.video=1", "logger=tensorboard",
                                                   "logger.video_every_frames=800"])):
         out = tmp_path / name
-        proc = subprocess.run([sys.executable, "-m", "tracking_rl.train", f"hydra.run.dir={out}", *base, *extra],
+        proc = apps.run([sys.executable, "-m", "tracking_rl.train", f"hydra.run.dir={out}", *base, *extra],
                               cwd=tmp_path, capture_output=True, text=True, timeout=900)
         assert proc.returncode == 0, proc.stderr[-2000:]
         runs[name] = out
