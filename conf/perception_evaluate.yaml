@@ -17,7 +17,7 @@ score_threshold: 0.5  # operating point of the TP / FP / FN rows (confidence >= 
 iou_threshold: 0.5    # a detection is a true positive at box IoU >= this with an unmatched ground truth
 fuse:                 # tracking_rl.transforms.fuse.fuse_detections (the chain's perception.fuse)
   mode: weighted      # box | weighted | product: the seed's weighted averaging, with the weight and mask threshold
-  weight: 0.75        # that did best on the training run's validation frames (seed 1000; README, Results)
+  weight: 0.75        # that did best on the training run's validation frames (seed 1000; docs/perception.md)
   mask_threshold: 0.2
 
 sets:                 # named held-out sets: render_dataset arguments (seed = seed + seed_offset)

@@ -10,7 +10,7 @@ daemon already running are left alone (every port is a free one, every socket a 
   ``Bypassing sacct error ...`` and a job that dies without writing its result (cancelled, or killed for memory)
   is waited for forever;
 * ``slurmctld`` and ``slurmd``: one node, ``localhost``, with this machine's cores and memory, in one partition,
-  ``cpu`` (the README's SLURM command names it). No cgroups (``proctrack/linuxproc``, ``task/none``): nothing
+  ``cpu`` (docs/slurm.md's SLURM command names it). No cgroups (``proctrack/linuxproc``, ``task/none``): nothing
   is enforced, which a test of the launcher does not need.
 
 Clients (``sbatch``, ``squeue``, ``sacct`` and the launcher, which calls them) find this cluster through

@@ -1,9 +1,10 @@
-"""Every ``python -m tracking_rl...`` command the README shows runs as written, on a tiny budget.
+"""Every ``python -m tracking_rl...`` command of the README and the docs pages runs as written, on a tiny budget.
 
-The commands are read from README.md itself: every line of a fenced code block that holds ``python -m
-tracking_rl`` (the set-up lines' ``.venv/bin/python -m tracking_rl.train`` after ``&&`` included), and every
-inline code span that is a whole command (an abbreviated one, ending in ``...``, is a reference to the lines
-around it, not a command). Each runs as one case, in a fresh directory, with this interpreter:
+The commands are read from README.md and from every page of docs/ (``PAGES``: each ``*.md`` under it), the same
+rules for each: every line of a fenced code block that holds ``python -m tracking_rl`` (the set-up lines'
+``.venv/bin/python -m tracking_rl.train`` after ``&&`` included), and every inline code span that is a whole
+command (an abbreviated one, ending in ``...``, is a reference to the lines around it, not a command). A command
+shown on several pages is one case. Each runs as one case, in a fresh directory, with this interpreter:
 
 * the command's own words, kept as written (quoting included), with its placeholders (``<run>``, ``<sweep>``,
   ``data.root=PATH``, ...) replaced by artefacts this module makes first (a tiny training run, sweep,
@@ -21,7 +22,7 @@ evaluate / mot.evaluate, one per job run for ``-m``, ``report.md`` for report, `
 ...) and, for train, prints no warning. A command that an artefact already runs as written (with its budget, in a
 fresh directory: ``COMMAND_ARTEFACTS``) is checked on that artefact's run rather than trained a second time. A
 command that cannot run here is an explicit skip in ``SKIPS``, with why. The guard test keeps the parser and the
-tables honest: no README command left out, no table entry unused.
+tables honest: no command of any page left out, no table entry unused.
 
 Under pytest-xdist the artefacts are made once per test run, by the first worker that needs each (a file lock),
 and the SLURM command runs on the worker that has the cluster (``xdist_group``, tests/slurm_cluster.py).
@@ -47,6 +48,9 @@ from tests import slurm_cluster as slurm
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
+DOCS = ROOT / "docs"
+#: the pages whose commands run: the README, then every page of docs/ (tests/test_docs.py builds them)
+PAGES = [README, *sorted(DOCS.rglob("*.md"))]
 CONF = ROOT / "conf"
 APP = re.compile(r"(?:\S*/)?python\s+-m\s+(tracking_rl[\w.]*)")
 MENTION = re.compile(r"python\s+-m\s+tracking_rl")
@@ -149,7 +153,7 @@ PRODUCTS = {
 WARNING = re.compile(r"warning", re.IGNORECASE)
 
 # ---------------------------------------------------------------------------------------------------------------
-# The README's commands
+# The pages' commands (README.md, docs/)
 # ---------------------------------------------------------------------------------------------------------------
 
 FENCE = re.compile(r"^```[^\n]*\n(.*?)^```", re.MULTILINE | re.DOTALL)
@@ -200,11 +204,16 @@ def inline_commands(readme: str) -> tuple[list[str], list[str], int]:
     return cmds, abbreviated, mentions
 
 
-def readme_commands() -> list[str]:
-    text = README.read_text()
+def page_commands(text: str) -> list[str]:
+    """The commands of one page: its fenced ones, then its inline ones."""
     fenced, _ = fenced_commands(text)
     inline, _, _ = inline_commands(text)
-    return list(dict.fromkeys(fenced + inline))  # README order, each command once
+    return fenced + inline
+
+
+def readme_commands() -> list[str]:
+    """The commands of every page (``PAGES``), in page order, each command once."""
+    return list(dict.fromkeys(cmd for page in PAGES for cmd in page_commands(page.read_text())))
 
 
 COMMANDS = readme_commands()
@@ -380,12 +389,12 @@ def _run(args: list[str], cwd: Path, timeout: float = 900) -> subprocess.Complet
 
 
 def command_args(cmd: str) -> list[str]:
-    """What a case runs for the README command ``cmd`` (placeholders resolved), after ``python``: its words, then
+    """What a case runs for the command ``cmd`` (placeholders resolved), after ``python``: its words, then
     its budget."""
     return shlex.split(cmd)[1:] + BUDGETS[budget_key(cmd)] + extra_budget(cmd)
 
 
-#: README commands that make an artefact: the artefact is made by running the command as its case would (its words
+#: commands that make an artefact: the artefact is made by running the command as its case would (its words
 #: and budget, in a fresh directory), and the case checks that run instead of training the same thing again
 COMMAND_ARTEFACTS = {
     "python -m tracking_rl.train experiment=ibvs_td3": "ibvs_td3_run",
@@ -453,7 +462,7 @@ class Artefacts:
         return rel
 
     def command_run(self, cmd: str) -> tuple[dict, Path]:
-        """The run of the README command ``cmd`` that made its artefact: its record, and the directory it ran in."""
+        """The run of the command ``cmd`` that made its artefact: its record, and the directory it ran in."""
         base, _ = self.path(COMMAND_ARTEFACTS[cmd])
         return json.loads((base / RUN_RECORD).read_text()), base
 
@@ -576,13 +585,20 @@ def artefacts(tmp_path_factory):
 
 
 def test_the_readme_command_list_and_its_tables_are_complete():
-    text = README.read_text()
-    fenced, mentions = fenced_commands(text)
-    assert fenced and len(fenced) >= mentions, f"{mentions} mentions of python -m tracking_rl, {len(fenced)} parsed"
-    inline, abbreviated, inline_mentions = inline_commands(text)
-    assert len(inline) + len(abbreviated) >= inline_mentions
+    assert README in PAGES and len(PAGES) > 1 and all(p.is_relative_to(DOCS) for p in PAGES[1:])
+    assert set(PAGES[1:]) == set(DOCS.rglob("*.md")), "a docs page whose commands are not read"
+    every_fenced, every_inline = set(), set()
+    for page in PAGES:  # each page: every mention of python -m tracking_rl parsed as a command (or an abbreviation)
+        text = page.read_text()
+        fenced, mentions = fenced_commands(text)
+        assert len(fenced) >= mentions, f"{page.name}: {mentions} mentions of python -m tracking_rl, {len(fenced)} read"
+        inline, abbreviated, inline_mentions = inline_commands(text)
+        assert len(inline) + len(abbreviated) >= inline_mentions, f"{page.name}: an inline mention not parsed"
+        every_fenced.update(fenced)
+        every_inline.update(inline)
+    assert fenced_commands(README.read_text())[0], "the README shows no command"
     assert all(c.startswith("python -m tracking_rl") and c.split()[2] in {a for a, _ in BUDGETS} for c in COMMANDS)
-    assert set(COMMANDS) == set(fenced) | set(inline) and len(COMMANDS) == len(set(COMMANDS))
+    assert set(COMMANDS) == every_fenced | every_inline and len(COMMANDS) == len(set(COMMANDS))
     # every command's placeholders are in the table, and every table row serves some command
     used_placeholders, used_budgets, used_extra, used_skips = set(), set(), set(), set()
     for cmd in COMMANDS:
@@ -600,7 +616,7 @@ def test_the_readme_command_list_and_its_tables_are_complete():
     assert used_extra == set(EXTRA_BUDGETS), f"unused EXTRA_BUDGETS: {set(EXTRA_BUDGETS) - used_extra}"
     assert used_skips == set(SKIPS), f"unused SKIPS: {set(SKIPS) - used_skips}"
     assert set(PRODUCTS) == {a for a, _ in BUDGETS}
-    assert set(COMMAND_ARTEFACTS) <= set(COMMANDS), f"not README commands: {set(COMMAND_ARTEFACTS) - set(COMMANDS)}"
+    assert set(COMMAND_ARTEFACTS) <= set(COMMANDS), f"not commands of a page: {set(COMMAND_ARTEFACTS) - set(COMMANDS)}"
     assert all(not resolve(cmd)[1] and not skip_reason(cmd) for cmd in COMMAND_ARTEFACTS)
 
 

@@ -3,7 +3,7 @@
 # (the preset's found flag and altimeter) and the last 4 steps (task.history), a critic that also reads the
 # simulator's truth (algo.privileged_critic), running observation statistics (algo.normalize_obs), a Huber value
 # loss and a small initial policy std (exp(-1.5) = 0.22 before tanh). Chosen by hand over six single-seed runs
-# (README: the recipe); about 10 minutes a run with two at a time on 2 cores.
+# (docs/ibvs.md: the recipe); about 10 minutes a run with two at a time on 2 cores.
 # python -m tracking_rl.train experiment=ibvs_ppo_recipe
 defaults:
   - ibvs_ppo
