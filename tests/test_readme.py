@@ -44,6 +44,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from tests import apps  # python -m commands from a fork server of pre-imported libraries (tests/apps.py)
 from tests import slurm_cluster as slurm
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -384,8 +385,8 @@ def check_sweep_jobs(app: str, plan: SweepPlan) -> None:
 
 def _run(args: list[str], cwd: Path, timeout: float = 900) -> subprocess.CompletedProcess:
     env = dict(os.environ, HYDRA_FULL_ERROR="1")
-    return subprocess.run([sys.executable, *args], cwd=cwd, env=env, capture_output=True, text=True,
-                          timeout=timeout, check=False)
+    return apps.run([sys.executable, *args], cwd=cwd, env=env, capture_output=True, text=True,
+                    timeout=timeout, check=False)
 
 
 def command_args(cmd: str) -> list[str]:
