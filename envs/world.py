@@ -56,7 +56,7 @@ from tracking_rl.geometry.camera import (
     project,
     project_boxes,
 )
-from tracking_rl.geometry.occlusion import is_occluded
+from tracking_rl.geometry.shadow import is_occluded
 
 #: footprint sample grid (along length x width) for the occluded fraction of a target
 _SAMPLES = (10, 5)
@@ -212,7 +212,7 @@ class World:
         """Push discs away from the tracked target until no shadow touches its footprint at reset.
 
         The shadow of a disc ``(O, h, r)`` seen from ``C`` is the disc ``S = k O + (1 - k) C_xy``, ``k r`` with
-        ``k = z / (z - h)`` (``tracking_rl.geometry.occlusion``), so ``|p - S| >= k |p - O| - (k - 1) |C_xy - p|``;
+        ``k = z / (z - h)`` (``tracking_rl.geometry.shadow``), so ``|p - S| >= k |p - O| - (k - 1) |C_xy - p|``;
         with the target's footprint within ``rho`` (its half-diagonal) of ``p``, it is clear when
         ``|p - O| >= r + (rho + (k - 1) |C_xy - p|) / k``.
         """
@@ -322,7 +322,7 @@ class World:
         """Fraction ``[B, T]`` of each target's in-view footprint whose line of sight crosses an occluder disc.
 
         Sampled on a ``_SAMPLES`` grid of cell centres over the footprint: among the samples that project inside
-        the image (all of them, when none does), the share hidden by any disc (``geometry.occlusion.is_occluded``).
+        the image (all of them, when none does), the share hidden by any disc (``geometry.shadow.is_occluded``).
         Zeros without occluders.
         """
         b, t = self.tgt_pos.shape[:2]

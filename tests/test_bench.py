@@ -18,6 +18,7 @@ with warnings.catch_warnings():
     import torchrl.collectors  # noqa: F401
 
 from tracking_rl import bench
+from tracking_rl.bench.update import bench_update
 
 
 def _positive(x):
@@ -93,7 +94,7 @@ def test_quick_report_has_every_key(quick_report, capsys):
 @pytest.mark.xdist_group("torch_compile")  # one worker: two compiles at once share inductor's cache dir
 def test_update_section_with_compile():
     """The update section's ``optim.compile=true`` agent: its steps compile (timed) and it is timed beside the others."""
-    row = bench.bench_update("dddqn", min_time=0.01, quick=True, compile=True, rounds=1)
+    row = bench_update("dddqn", min_time=0.01, quick=True, compile=True, rounds=1)
     assert _positive(row["compile_s"]) and _positive(row["compiled_updates_per_s"])
     assert row["compiled_ratio"] == pytest.approx(row["compiled_updates_per_s"] / row["plain_updates_per_s"])
 

@@ -21,11 +21,8 @@ from tracking_rl.geometry.camera import (
     project,
     rotation_xyz,
 )
-from tracking_rl.geometry.occlusion import (
-    thesis_time_to_occlusion_accel,
-    thesis_time_to_occlusion_linear,
-    time_to_exit_fov,
-)
+from tracking_rl.geometry.fov import time_to_exit_fov
+from tracking_rl.geometry.time_to_occlusion import thesis_time_to_occlusion_accel, thesis_time_to_occlusion_linear
 from tracking_rl.transforms.render import RenderTransform
 
 D = torch.float64

@@ -1,7 +1,7 @@
 """The constant-velocity time to occlusion in closed form against a brute-force scan, and the per-element split.
 
 ``time_to_occlusion`` solves ``f(t) = c2 t^2 + c1 t + c0 <= 0`` in closed form where the target's acceleration is
-zero and keeps the bracketing quartic solver (``_first_entry_general``) for the other elements only. Here: the
+zero and keeps the bracketing quartic solver (``first_entry_general``) for the other elements only. Here: the
 closed form against a fine time grid on random cases and on the edge cases (inside at t = 0, on the boundary,
 no root, tangency, w = 0, the horizon cap, NaN), against the bracketing solver (which handled every element
 before), mixed batches, and ``is_occluded``'s broadcasting.
@@ -11,13 +11,9 @@ import math
 import pytest
 import torch
 
-from tracking_rl.geometry.occlusion import (
-    _first_entry_general,
-    _first_entry_quadratic,
-    _first_entry_time,
-    is_occluded,
-    time_to_occlusion,
-)
+from tracking_rl.geometry.roots import first_entry_general, first_entry_quadratic, first_entry_time
+from tracking_rl.geometry.shadow import is_occluded
+from tracking_rl.geometry.time_to_occlusion import time_to_occlusion
 
 D = torch.float64
 HORIZON = 4.0
@@ -52,7 +48,7 @@ def random_quadratics(n, seed):
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_closed_form_matches_a_fine_time_scan(seed):
     c2, c1, c0 = random_quadratics(10000, seed)
-    t = _first_entry_quadratic(c2, c1, c0, HORIZON)
+    t = first_entry_quadratic(c2, c1, c0, HORIZON)
     brute = scan_first(c2, c1, c0)
     fin = torch.isfinite(brute)
     assert 0.2 < fin.double().mean() < 0.9 and (c0 < 0).any() and (c2 == 0).any()  # both outcomes, insiders, w = 0
@@ -100,13 +96,13 @@ def test_closed_form_edge_cases():
         (1.0, -4.0, float("nan"), INF),
     ]
     c2, c1, c0, expected = (torch.tensor(col, dtype=D) for col in zip(*rows))
-    t = _first_entry_quadratic(c2, c1, c0, HORIZON)
+    t = first_entry_quadratic(c2, c1, c0, HORIZON)
     assert torch.allclose(t, expected, rtol=0, atol=1e-12), torch.stack([t, expected], -1)
     assert (t[[0, 1, 2, 3, 5]] == 0).all()
     # the bracketing solver (the quartic path, which handled these before) agrees, the degenerate f(0) = 0 rows aside
     keep = [i for i in range(len(rows)) if i not in (1, 2, 3) and not any(math.isnan(x) for x in rows[i][:3])]
     flat = torch.stack([torch.zeros_like(c2), torch.zeros_like(c2), c2, c1, c0], -1)[keep]
-    general = _first_entry_general(flat, HORIZON)
+    general = first_entry_general(flat, HORIZON)
     general = torch.where(flat[:, 4] < 0, torch.zeros_like(general), general)
     # (to sqrt(eps) at the tangency, where the evaluated f <= 0 in a band of that width around the double root:
     # bisection finds 3 - 3e-8, the closed form 3)
@@ -115,10 +111,10 @@ def test_closed_form_edge_cases():
 
 def test_closed_form_agrees_with_the_bracketing_solver():
     c2, c1, c0 = random_quadratics(50000, 7)
-    t = _first_entry_quadratic(c2, c1, c0, HORIZON)
+    t = first_entry_quadratic(c2, c1, c0, HORIZON)
     out = c0 > 0
     flat = torch.stack([torch.zeros_like(c2), torch.zeros_like(c2), c2, c1, c0], -1)[out]
-    general = _first_entry_general(flat, HORIZON)
+    general = first_entry_general(flat, HORIZON)
     assert torch.equal(torch.isinf(general), torch.isinf(t[out]))
     fin = torch.isfinite(general)
     assert (general[fin] - t[out][fin]).abs().max() < 1e-11
@@ -158,14 +154,14 @@ def test_only_accelerating_elements_take_the_quartic_path():
     c2, c1, c0 = (w * w).sum(-1), 2 * (d0 * w).sum(-1), (d0 * d0).sum(-1) - (r * kk) ** 2
     zero = torch.zeros_like(c2)
     flat = torch.stack([zero, zero, c2, c1, c0], -1).reshape(-1, 5)
-    general = _first_entry_general(flat, HORIZON).reshape(n, k)
+    general = first_entry_general(flat, HORIZON).reshape(n, k)
     general = torch.where(c0 < 0, torch.zeros_like(general), general)
     assert torch.equal(torch.isinf(general), torch.isinf(t0))
     fin = torch.isfinite(general)
     assert (general[fin] - t0[fin]).abs().max() < 1e-9
-    # _first_entry_time broadcasts its coefficients
-    out = _first_entry_time(zero[:, :1], zero[:1, :1], c2, c1, c0, HORIZON)
-    assert torch.equal(out, _first_entry_quadratic(c2, c1, c0, HORIZON))
+    # first_entry_time broadcasts its coefficients
+    out = first_entry_time(zero[:, :1], zero[:1, :1], c2, c1, c0, HORIZON)
+    assert torch.equal(out, first_entry_quadratic(c2, c1, c0, HORIZON))
 
 
 @pytest.mark.parametrize("shapes", [

@@ -5,14 +5,11 @@ import pytest
 import torch
 
 from tracking_rl.geometry.camera import Camera, footprint_corners, project, project_boxes
-from tracking_rl.geometry.occlusion import (
-    depth_from_box_height,
-    disc_shadow,
-    ground_point_from_box,
-    is_occluded,
+from tracking_rl.geometry.fov import depth_from_box_height, ground_point_from_box, time_to_exit_fov
+from tracking_rl.geometry.shadow import disc_shadow, is_occluded
+from tracking_rl.geometry.time_to_occlusion import (
     thesis_time_to_occlusion_accel,
     thesis_time_to_occlusion_linear,
-    time_to_exit_fov,
     time_to_occlusion,
 )
 

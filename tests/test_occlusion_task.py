@@ -9,7 +9,7 @@ from torchrl.envs.utils import check_env_specs
 
 from envs.config import ConfigError
 from tests.test_train import TINY, run_app
-from tracking_rl.geometry.occlusion import is_occluded
+from tracking_rl.geometry.shadow import is_occluded
 from tracking_rl.tasks.metrics import occlusion_intervals, visible_fraction
 from tracking_rl.tasks import make_env
 from tracking_rl.experiment.training import train

@@ -7,7 +7,7 @@ camera so that the line of sight passes beside the discs. They output the ``[-1,
 chain (``NormalizedActionTransform``): ``v_xy = gain (goal - C_xy) + v_target``, clipped to ``v_max_xy``; altitude held.
 
 Dodge offset: a ground point ``p`` is hidden by a disc ``(O, h, r)`` seen from ``C = p + (Delta, z)`` iff
-``|p - O + (h / z) Delta| < r`` (the occlusion test of ``geometry.occlusion`` with ``k = z / (z - h)``, divided by
+``|p - O + (h / z) Delta| < r`` (the occlusion test of ``geometry.shadow`` with ``k = z / (z - h)``, divided by
 ``k``). For each disc the camera moves along ``p - O`` (away from the disc) by ``(r + margin - |p - O|) z / h``
 wherever that is positive, with ``p`` the target ``lookahead`` seconds ahead; the sum is limited to
 ``max_offset * z`` per axis (the image's half-width at hfov 90 degrees is ``z``).

@@ -137,34 +137,13 @@ def _train(cfg: DictConfig, out: Path, resume: bool) -> dict:
     total = int(cfg.collector.total_frames)
     fpb = int(cfg.collector.frames_per_batch)
 
-    state = {"frames": 0, "batches": 0, "next_eval": int(cfg.eval.every_frames), "next_ckpt": int(cfg.checkpointing.every_frames),
-             "episode_frames": [], "episode_returns": [], "losses": {}, "best": None}
+    state = _initial_state(cfg, agent, resumed, last)
     video_every = int(cfg.logger.get("video_every_frames", 0))
-    state["next_video"] = video_every  # older checkpoints have none: the resumed state keeps this
-    if resumed is not None:
-        try:
-            agent.load_state_dict(resumed["agent"])
-            agent.load_storage_state_dict(resumed["buffer"])
-        except (RuntimeError, KeyError, ValueError) as err:
-            raise RunDirError(f"resume=true: {last} does not fit the agent and buffer built from this config "
-                              f"(a checkpoint of another version?): {str(err)[:300]}") from err
-        state.update(resumed["train"])
-        log.info("resumed from %s at %d frames", last, state["frames"])
     last.parent.mkdir(parents=True, exist_ok=True)
     metrics = MetricsLog(out, cfg, start_frames=state["frames"])
 
     remaining = max(total - state["frames"], 0)
-    collector = None
-    if remaining > 0:
-        collector = Collector(
-            env, agent.policy, frames_per_batch=fpb, total_frames=remaining,
-            init_random_frames=0 if agent.on_policy else max(int(cfg.collector.init_random_frames) - state["frames"], 0),
-            trust_policy=True, auto_register_policy_transforms=False,
-        )
-        if resumed is not None:
-            task.load_env_state(env, resumed["env"])
-            ckpt.set_rng_state(resumed["rng"])
-            collector.reset()
+    collector = _make_collector(cfg, task, env, agent, state, resumed, remaining, fpb)
 
     bar = None
     if cfg.progress and collector is not None:
@@ -206,6 +185,49 @@ def _train(cfg: DictConfig, out: Path, resume: bool) -> dict:
         collector.shutdown()
     metrics.close()
 
+    return _final_evaluation(cfg, task, agent, state, out)
+
+
+def _initial_state(cfg: DictConfig, agent, resumed: dict | None, last: Path) -> dict:
+    """The training loop's counters and logs: fresh, or those of the checkpoint ``resumed`` (``last``), whose agent
+    and storage it loads into ``agent`` (a ``RunDirError`` if they do not fit)."""
+    state = {"frames": 0, "batches": 0, "next_eval": int(cfg.eval.every_frames), "next_ckpt": int(cfg.checkpointing.every_frames),
+             "episode_frames": [], "episode_returns": [], "losses": {}, "best": None}
+    video_every = int(cfg.logger.get("video_every_frames", 0))
+    state["next_video"] = video_every  # older checkpoints have none: the resumed state keeps this
+    if resumed is not None:
+        try:
+            agent.load_state_dict(resumed["agent"])
+            agent.load_storage_state_dict(resumed["buffer"])
+        except (RuntimeError, KeyError, ValueError) as err:
+            raise RunDirError(f"resume=true: {last} does not fit the agent and buffer built from this config "
+                              f"(a checkpoint of another version?): {str(err)[:300]}") from err
+        state.update(resumed["train"])
+        log.info("resumed from %s at %d frames", last, state["frames"])
+    return state
+
+
+def _make_collector(cfg: DictConfig, task, env, agent, state: dict, resumed: dict | None, remaining: int, fpb: int):
+    """The ``Collector`` of the ``remaining`` frames (``None`` when none remain); on a resume, the env's state and the
+    random generators of the checkpoint, and fresh episodes."""
+    collector = None
+    if remaining > 0:
+        collector = Collector(
+            env, agent.policy, frames_per_batch=fpb, total_frames=remaining,
+            init_random_frames=0 if agent.on_policy else max(int(cfg.collector.init_random_frames) - state["frames"], 0),
+            trust_policy=True, auto_register_policy_transforms=False,
+        )
+        if resumed is not None:
+            task.load_env_state(env, resumed["env"])
+            ckpt.set_rng_state(resumed["rng"])
+            collector.reset()
+    return collector
+
+
+def _final_evaluation(cfg: DictConfig, task, agent, state: dict, out: Path) -> dict:
+    """The run's end: the selected policy (the last, or the best validated with ``eval.select=best``) saved as
+    ``final.pt`` and evaluated on the held-out episodes; plots, videos, the returns plot and ``eval.json``
+    (written last: a run with ``eval.json`` is complete)."""
     final = policy_weights(cfg, agent)
     selected = state["frames"]
     if cfg.eval.select == "best" and state["best"] is not None:

@@ -199,6 +199,62 @@ def extract_labels(instance_map: torch.Tensor, classes: torch.Tensor, amodal: to
     return (keep.sum(-1), boxes[keep], classes.long()[keep], inst[keep], amodal.float()[keep], visible.float()[keep])
 
 
+def _check_dataset_args(num_frames, batch, targets, occluders, altitude, occluder_height, render_variants):
+    """``(targets, occluders, altitude)`` ranges of :func:`render_dataset`'s arguments, checked (``ValueError``)."""
+    if not (isinstance(num_frames, int) and num_frames >= 1):
+        raise ValueError(f"render_dataset.num_frames: expected an integer >= 1, got {num_frames!r}")
+    if not (isinstance(batch, int) and batch >= 1):
+        raise ValueError(f"render_dataset.batch: expected an integer >= 1, got {batch!r}")
+    t_range = _int_range("targets", targets, 1)
+    if t_range[1] > 254:
+        raise ValueError(f"render_dataset.targets: the uint8 instance map holds at most 254 targets, got {targets!r}")
+    k_range = _int_range("occluders", occluders, 0)
+    alt = _float_range("altitude", altitude, 0.0)
+    if k_range[1] > 0 and alt[0] <= occluder_height[1]:
+        raise ValueError(f"render_dataset.altitude: expected altitudes above the highest occluder "
+                         f"(occluder_height[1] = {occluder_height[1]} m), got {altitude!r}")
+    if not render_variants:
+        raise ValueError("render_dataset.render_variants: expected at least one RenderTransform option dict")
+    return t_range, k_range, alt
+
+
+def _draw_batch(gen, b, t_range, k_range, alt, variants, num_classes, width, height, hfov_deg, occluder_radius,
+                occluder_height, half_tan):
+    """One batch's draws from ``gen`` (targets, occluders, altitude sub-range, variant, env seed, in that order):
+    ``(env config, variant, record)``; the discs spread over about the ground visible from the higher altitude."""
+    n_t = _randint(gen, *t_range)
+    n_k = _randint(gen, *k_range)
+    a1, a2 = sorted((_uniform(gen, *alt), _uniform(gen, *alt)))
+    variant = variants[_randint(gen, 0, len(variants) - 1)]
+    env_seed = int(torch.randint(0, 2**31 - 1, (), generator=gen))
+    cfg = {
+        "num_envs": b,
+        "targets": {"num": n_t, "num_classes": num_classes},
+        "camera": {"width": width, "height": height, "hfov_deg": hfov_deg},
+        "uav": {"z_min": alt[0], "z_max": alt[1] + 1.0, "init_altitude": [a1, a2]},
+        "occluders": {"num": n_k, "placement": "uniform", "clear_at_reset": False,
+                      "radius": list(occluder_radius), "height": list(occluder_height),
+                      "spread": max(1e-3, 0.8 * a2 * half_tan)},
+    }
+    record = {"frames": b, "targets": n_t, "occluders": n_k, "altitude": [a1, a2],
+              "variant": variants.index(variant), "env_seed": env_seed}
+    return cfg, variant, record
+
+
+def _render_batch(cfg: dict, env_seed: int, variant: dict, renderers: dict):
+    """The rendered reset of a ``UAVTrackingEnv(cfg, seed=env_seed)``; the renderer of ``variant`` is built once
+    (``renderers`` caches it: the camera, hence R and K, is the same for every batch) and its noise follows this
+    env's generator."""
+    env = UAVTrackingEnv(cfg, seed=env_seed)
+    td = env.reset()
+    key = tuple(sorted(variant.items()))
+    if key not in renderers:
+        renderers[key] = RenderTransform.from_env(env, **variant)
+    render = renderers[key]
+    render.generator = env.generator
+    return render.forward(td)
+
+
 def render_dataset(
     num_frames: int,
     width: int,
@@ -245,20 +301,8 @@ def render_dataset(
     Returns a ``PerceptionDataset``; its ``meta`` records these arguments and, under ``"batches"``, each batch's
     draws (first frame, frame count, targets, occluders, altitude sub-range, variant index, env seed).
     """
-    if not (isinstance(num_frames, int) and num_frames >= 1):
-        raise ValueError(f"render_dataset.num_frames: expected an integer >= 1, got {num_frames!r}")
-    if not (isinstance(batch, int) and batch >= 1):
-        raise ValueError(f"render_dataset.batch: expected an integer >= 1, got {batch!r}")
-    t_range = _int_range("targets", targets, 1)
-    if t_range[1] > 254:
-        raise ValueError(f"render_dataset.targets: the uint8 instance map holds at most 254 targets, got {targets!r}")
-    k_range = _int_range("occluders", occluders, 0)
-    alt = _float_range("altitude", altitude, 0.0)
-    if k_range[1] > 0 and alt[0] <= occluder_height[1]:
-        raise ValueError(f"render_dataset.altitude: expected altitudes above the highest occluder "
-                         f"(occluder_height[1] = {occluder_height[1]} m), got {altitude!r}")
-    if not render_variants:
-        raise ValueError("render_dataset.render_variants: expected at least one RenderTransform option dict")
+    t_range, k_range, alt = _check_dataset_args(num_frames, batch, targets, occluders, altitude, occluder_height,
+                                                render_variants)
     variants = [dict({"num_textures": num_textures}, **v) for v in render_variants]
 
     gen = torch.Generator().manual_seed(int(seed))
@@ -268,31 +312,10 @@ def render_dataset(
     done, records = 0, []
     while done < num_frames:
         b = min(batch, num_frames - done)
-        n_t = _randint(gen, *t_range)
-        n_k = _randint(gen, *k_range)
-        a1, a2 = sorted((_uniform(gen, *alt), _uniform(gen, *alt)))
-        variant = variants[_randint(gen, 0, len(variants) - 1)]
-        env_seed = int(torch.randint(0, 2**31 - 1, (), generator=gen))
-        cfg = {
-            "num_envs": b,
-            "targets": {"num": n_t, "num_classes": num_classes},
-            "camera": {"width": width, "height": height, "hfov_deg": hfov_deg},
-            "uav": {"z_min": alt[0], "z_max": alt[1] + 1.0, "init_altitude": [a1, a2]},
-            "occluders": {"num": n_k, "placement": "uniform", "clear_at_reset": False,
-                          "radius": list(occluder_radius), "height": list(occluder_height),
-                          "spread": max(1e-3, 0.8 * a2 * half_tan)},
-        }
-        records.append({"first": done, "frames": b, "targets": n_t, "occluders": n_k, "altitude": [a1, a2],
-                        "variant": variants.index(variant), "env_seed": env_seed})
-        env = UAVTrackingEnv(cfg, seed=env_seed)
-        td = env.reset()
-        key = tuple(sorted(variant.items()))
-        if key not in renderers:
-            renderers[key] = RenderTransform.from_env(env, **variant)
-        render = renderers[key]
-        # the camera (hence R, K) is the same for every batch; the renderer's noise follows this env's generator
-        render.generator = env.generator
-        td = render.forward(td)
+        cfg, variant, record = _draw_batch(gen, b, t_range, k_range, alt, variants, num_classes, width, height,
+                                           hfov_deg, occluder_radius, occluder_height, half_tan)
+        records.append({"first": done, **record})
+        td = _render_batch(cfg, record["env_seed"], variant, renderers)
         inst = td.get(("truth", "instance_map"))
         counts, *per_target = extract_labels(inst, td.get(("targets", "class")), td.get(("truth", "boxes")),
                                              td.get(("truth", "visible")), min_visible_px)
@@ -303,8 +326,6 @@ def render_dataset(
             out[k].append(v)
         done += b
 
-    counts = torch.cat(out["counts"])
-    offsets = torch.cat([torch.zeros(1, dtype=torch.long), counts.cumsum(0)])
     meta = {
         "num_frames": num_frames, "width": width, "height": height, "seed": int(seed), "targets": list(t_range),
         "occluders": list(k_range), "altitude": list(alt), "num_classes": num_classes, "batch": batch,
@@ -312,6 +333,14 @@ def render_dataset(
         "occluder_height": list(occluder_height), "render_variants": [dict(v) for v in variants],
         "batches": records,
     }
+    return _assemble(out, meta)
+
+
+def _assemble(out: dict, meta: dict) -> PerceptionDataset:
+    """The ``PerceptionDataset`` of the per-batch lists ``out`` (frames and per-target labels, concatenated in order;
+    the frames' label offsets from their counts)."""
+    counts = torch.cat(out["counts"])
+    offsets = torch.cat([torch.zeros(1, dtype=torch.long), counts.cumsum(0)])
     return PerceptionDataset(
         torch.cat(out["images"]), torch.cat(out["instance_maps"]), offsets,
         boxes=torch.cat(out["boxes"]), labels=torch.cat(out["labels"]), instance_ids=torch.cat(out["instance_ids"]),

@@ -213,16 +213,7 @@ def perception_metrics(predictor, dataset, *, batch: int = 64, fuse_mode: str = 
     segments = bool(getattr(predictor, "segments", False))
     max_det = int(predictor.max_det)
     mask_size = int(predictor.mask_size) if segments else None
-    kw = {"box_format": "xyxy", "backend": "faster_coco_eval"}
-    map_boxes = MeanAveragePrecision(iou_type="bbox", **kw)
-    map_fused = MeanAveragePrecision(iou_type="bbox", **kw)
-    map_segm = MeanAveragePrecision(iou_type="segm", **kw) if segments else None
-    rows = {"boxes": _Counts(), "fused": _Counts()}
-    mask_ious: list[float] = []
-    fused_ranked: list[tuple[torch.Tensor, torch.Tensor]] = []  # (fused confidence, tp at any threshold)
-    frames = objects = 0
-    hidden: list[torch.Tensor] = []
-
+    tally = _Tally(MeanAveragePrecision, segments, score_threshold, iou_threshold)
     n = len(dataset)
     for start in range(0, n, batch):
         items = [dataset[i] for i in range(start, min(n, start + batch))]
@@ -236,47 +227,74 @@ def perception_metrics(predictor, dataset, *, batch: int = 64, fuse_mode: str = 
         h, w = images.shape[-2:]
         for k, (_, tgt) in enumerate(items):
             v = pred["valid"][k]
-            gt_boxes, gt_labels = tgt["boxes"].float(), tgt["labels"].long()
-            boxes, scores, labels = pred["boxes"][k][v], conf[k][v], pred["labels"][k][v]
-            frames += 1
-            objects += int(gt_boxes.shape[0])
-            if "visible" in tgt:
-                hidden.append(1.0 - tgt["visible"].float())
-            map_boxes.update([{"boxes": boxes, "scores": scores, "labels": labels}],
-                             [{"boxes": gt_boxes, "labels": gt_labels}])
-            map_fused.update([{"boxes": fboxes[k][v], "scores": fconf[k][v], "labels": labels}],
-                             [{"boxes": gt_boxes, "labels": gt_labels}])
-            keep, tp, matched = rows["boxes"].add(boxes, scores, labels, gt_boxes, gt_labels, score_threshold,
-                                                  iou_threshold)
-            rows["fused"].add(fboxes[k][v], fconf[k][v], labels, gt_boxes, gt_labels, score_threshold, iou_threshold)
-            # greedy matching by decreasing score is prefix-consistent: the tp flags of every detection hold
-            # for any threshold, so one matching gives the fused row at every operating point
-            tp_any, _ = match_detections(fboxes[k][v], fconf[k][v], gt_boxes, iou_threshold, pred_labels=labels,
-                                         gt_labels=gt_labels)
-            fused_ranked.append((fconf[k][v], tp_any))
-            if segments:
-                pasted = paste_masks(prob[k][v], boxes, h, w) >= 0.5
-                gt_masks = tgt["masks"].bool()
-                map_segm.update([{"masks": pasted, "scores": scores, "labels": labels}],
-                                [{"masks": gt_masks, "labels": gt_labels}])
-                if bool(tp.any()):
-                    mask_ious.extend(mask_iou(pasted[keep][tp], gt_masks[matched[tp]]).tolist())
+            tally.add(tgt, pred["boxes"][k][v], conf[k][v], pred["labels"][k][v], fboxes[k][v], fconf[k][v],
+                      prob[k][v] if segments else None, h, w)
+    fuse = {"mode": fuse_mode, "weight": float(fuse_weight), "mask_threshold": float(mask_threshold)}
+    return tally.summary(fuse)
 
-    out: dict[str, Any] = {
-        "frames": frames, "objects": objects,
-        "occluded_share": float(torch.cat(hidden).mean()) if hidden and objects else None,
-        "score_threshold": float(score_threshold), "iou_threshold": float(iou_threshold),
-        "fuse": {"mode": fuse_mode, "weight": float(fuse_weight), "mask_threshold": float(mask_threshold)},
-    }
-    out["map_50"], out["map_50_95"] = _map(map_boxes, objects)
-    out["segm_map_50"], out["segm_map_50_95"] = _map(map_segm, objects) if segments else (None, None)
-    out["mask_iou"] = _ratio(sum(mask_ious), len(mask_ious)) if segments else None
-    out["mask_iou_count"] = len(mask_ious)
-    out["fused_at_boxes_fp"] = _at_fp(fused_ranked, rows["boxes"].fp, frames, objects)
-    for name, metric in (("boxes", map_boxes), ("fused", map_fused)):
-        out[name] = rows[name].summary(frames, objects)
-        if name == "boxes":
-            out[name]["map_50"], out[name]["map_50_95"] = out["map_50"], out["map_50_95"]
-        else:
-            out[name]["map_50"], out[name]["map_50_95"] = _map(metric, objects)
-    return out
+
+class _Tally:
+    """The running figures of :func:`perception_metrics`: the mAP metrics, the ``"boxes"`` and ``"fused"`` counts,
+    the mask IoUs, the fused ranking and the occluded share, one frame at a time."""
+
+    def __init__(self, mean_ap, segments: bool, score_threshold: float, iou_threshold: float):
+        kw = {"box_format": "xyxy", "backend": "faster_coco_eval"}
+        self.segments, self.score_threshold, self.iou_threshold = segments, score_threshold, iou_threshold
+        self.map_boxes = mean_ap(iou_type="bbox", **kw)
+        self.map_fused = mean_ap(iou_type="bbox", **kw)
+        self.map_segm = mean_ap(iou_type="segm", **kw) if segments else None
+        self.rows = {"boxes": _Counts(), "fused": _Counts()}
+        self.mask_ious: list[float] = []
+        self.fused_ranked: list[tuple[torch.Tensor, torch.Tensor]] = []  # (fused confidence, tp at any threshold)
+        self.frames = self.objects = 0
+        self.hidden: list[torch.Tensor] = []
+
+    def add(self, tgt, boxes, scores, labels, fboxes, fconf, prob, h: int, w: int) -> None:
+        """One frame: its ground truth ``tgt``, its valid raw detections (``boxes``, ``scores``, ``labels``, mask
+        probabilities ``prob`` or ``None``) and their fused boxes and confidences; ``h x w`` the image size."""
+        score_threshold, iou_threshold = self.score_threshold, self.iou_threshold
+        gt_boxes, gt_labels = tgt["boxes"].float(), tgt["labels"].long()
+        self.frames += 1
+        self.objects += int(gt_boxes.shape[0])
+        if "visible" in tgt:
+            self.hidden.append(1.0 - tgt["visible"].float())
+        self.map_boxes.update([{"boxes": boxes, "scores": scores, "labels": labels}],
+                              [{"boxes": gt_boxes, "labels": gt_labels}])
+        self.map_fused.update([{"boxes": fboxes, "scores": fconf, "labels": labels}],
+                              [{"boxes": gt_boxes, "labels": gt_labels}])
+        keep, tp, matched = self.rows["boxes"].add(boxes, scores, labels, gt_boxes, gt_labels, score_threshold,
+                                                   iou_threshold)
+        self.rows["fused"].add(fboxes, fconf, labels, gt_boxes, gt_labels, score_threshold, iou_threshold)
+        # greedy matching by decreasing score is prefix-consistent: the tp flags of every detection hold
+        # for any threshold, so one matching gives the fused row at every operating point
+        tp_any, _ = match_detections(fboxes, fconf, gt_boxes, iou_threshold, pred_labels=labels, gt_labels=gt_labels)
+        self.fused_ranked.append((fconf, tp_any))
+        if self.segments:
+            pasted = paste_masks(prob, boxes, h, w) >= 0.5
+            gt_masks = tgt["masks"].bool()
+            self.map_segm.update([{"masks": pasted, "scores": scores, "labels": labels}],
+                                 [{"masks": gt_masks, "labels": gt_labels}])
+            if bool(tp.any()):
+                self.mask_ious.extend(mask_iou(pasted[keep][tp], gt_masks[matched[tp]]).tolist())
+
+    def summary(self, fuse: dict) -> dict[str, Any]:
+        """The figures of :func:`perception_metrics` over the frames added."""
+        frames, objects, segments, mask_ious = self.frames, self.objects, self.segments, self.mask_ious
+        out: dict[str, Any] = {
+            "frames": frames, "objects": objects,
+            "occluded_share": float(torch.cat(self.hidden).mean()) if self.hidden and objects else None,
+            "score_threshold": float(self.score_threshold), "iou_threshold": float(self.iou_threshold),
+            "fuse": fuse,
+        }
+        out["map_50"], out["map_50_95"] = _map(self.map_boxes, objects)
+        out["segm_map_50"], out["segm_map_50_95"] = _map(self.map_segm, objects) if segments else (None, None)
+        out["mask_iou"] = _ratio(sum(mask_ious), len(mask_ious)) if segments else None
+        out["mask_iou_count"] = len(mask_ious)
+        out["fused_at_boxes_fp"] = _at_fp(self.fused_ranked, self.rows["boxes"].fp, frames, objects)
+        for name, metric in (("boxes", self.map_boxes), ("fused", self.map_fused)):
+            out[name] = self.rows[name].summary(frames, objects)
+            if name == "boxes":
+                out[name]["map_50"], out[name]["map_50_95"] = out["map_50"], out["map_50_95"]
+            else:
+                out[name]["map_50"], out[name]["map_50_95"] = _map(metric, objects)
+        return out

@@ -48,8 +48,8 @@ class IBVSTask(Task):
     uses_sensing = True  # sensing.* (latency, burst dropouts) between perception and the state
     writes_privileged = True  # ("privileged", "state") for algo.privileged_critic (tracking_rl/transforms/privileged.py)
     randomizes = True  # env.randomize: the training env draws attitude lag, wind, latency and dropout rates per episode
-    # issue 14's controller table: its columns, in this order
     writes_videos = True
+    # the controller table's columns, in this order
     report_metrics = ("convergence_time_median_s", "converged_rate", "lost_rate", "final_error_median", "mean_error",
                       "control_effort", "mean_return")
 

@@ -380,6 +380,8 @@ class Tracker:
         return self._frame(*self._check_inputs(boxes_xyxy, scores, masks))
 
     def _frame(self, boxes: np.ndarray, scores: np.ndarray, masks: np.ndarray | None) -> FrameGenerator:
+        """One frame: (a) predict, (b) associate, (c, d) features and the three decisions (yielded), (e) apply
+        them (update, coast / terminate, start), commit, (f) the :class:`FrameResult`; see the module docstring."""
         cfg, motion, W, H = self.config, self.motion, self.width, self.height
         version, frame = self._version, self.frame_id + 1
         tr = self._tracks
@@ -391,28 +393,15 @@ class Tracker:
         pred_boxes = motion.boxes_xyxy(mean)
         unc = motion.uncertainty(mean, cov)
 
-        # (b) association; one IoU call gives the predicted boxes' and the detections' own IoU with the detections
-        iou_with_dets = box_iou(np.concatenate([pred_boxes, boxes]), boxes)
-        iou, det_iou = iou_with_dets[:t], iou_with_dets[t:]
-        have_masks = masks is not None and tr.mask is not None and bool(tr.has_mask.any())
-        sim_base = iou
-        if have_masks and cfg.mask_weight > 0:
-            miou = mask_iou(pred_boxes, tr.mask, boxes, masks, cfg.mask_iou_resolution)
-            sim_base = np.where(tr.has_mask[:, None], (1 - cfg.mask_weight) * iou + cfg.mask_weight * miou, iou)
+        # (b) association
+        iou, det_iou, have_masks, sim_base = self._similarity(tr, pred_boxes, boxes, masks)
         ti, di, stage = self._associate(sim_base, scores, tr.state)
 
         # (c, d) features (per-track and per-detection columns once, see features) and decisions
         track_rows = F.track_rows(age, tsu, tr.hit_streak, tr.hits, unc, tr.state)
         det_rows = F.detection_rows(boxes, scores, W, H, det_iou)
-        # matched pairs
-        feat_m = F.set_defaults(track_rows[ti] + det_rows[di])              # disjoint columns
-        feat_m[:, F.BOX_IOU] = iou[ti, di]
-        feat_m[:, F.STAGE] = stage
-        if have_masks and ti.size:
-            valid = tr.has_mask[ti]
-            pm = paired_mask_iou(pred_boxes[ti], tr.mask[ti], boxes[di], masks[di], cfg.mask_iou_resolution)
-            feat_m[:, F.MASK_IOU] = np.where(valid, pm, -1.0)
-            feat_m[:, F.HAS_MASK] = valid
+        feat_m = self._matched_features(tr, track_rows, det_rows, ti, di, stage, iou, pred_boxes, boxes, masks,
+                                        have_masks)
         ask_m, a_m = yield from self._ask(MATCHED, feat_m, tr.id[ti], di, pred_boxes[ti])
         accepted = a_m == UPDATE
 
@@ -420,12 +409,7 @@ class Tracker:
         free_t = np.ones(t, bool)
         free_t[ti[accepted]] = False
         ut = np.flatnonzero(free_t)
-        feat_u = F.set_defaults(track_rows[ut])
-        iou_u = iou[ut]
-        feat_u[:, F.BOX_IOU] = iou_u.max(1) if n else 0.0
-        feat_u[:, F.BORDER_DIST] = F.border_distance(pred_boxes[ut], W, H)
-        feat_u[:, F.CROWDING] = F.crowding(iou_u)
-        feat_u[:, F.BOX_SIZE] = F.box_size(pred_boxes[ut], W, H)
+        feat_u = self._unmatched_track_features(track_rows, ut, iou, pred_boxes, n)
         ask_u, a_u = yield from self._ask(UNMATCHED_TRACK, feat_u, tr.id[ut], np.full(ut.size, -1, np.int64),
                                           pred_boxes[ut])
 
@@ -438,57 +422,12 @@ class Tracker:
         ask_d, a_d = yield from self._ask(UNMATCHED_DETECTION, feat_d, np.full(ud.size, -1, np.int64), ud,
                                           np.full((ud.size, 4), np.nan))
 
-        # (e) apply: update
-        up_t, up_d = ti[accepted], di[accepted]
-        mean[up_t], cov[up_t] = motion.update(mean[up_t], cov[up_t], xyxy_to_cxcywh(boxes[up_d]))
-        hits, streak, score, state = tr.hits.copy(), tr.hit_streak.copy(), tr.score.copy(), tr.state.copy()
-        hits[up_t] += 1
-        streak[up_t] += 1
-        tsu[up_t] = 0
-        score[up_t] = scores[up_d]
-        st = state[up_t]
-        state[up_t[(st == LOST) | ((st == TENTATIVE) & (hits[up_t] >= cfg.min_hits))]] = TRACKED
-        has_mask, track_mask = tr.has_mask, tr.mask
-        if masks is not None and up_t.size:
-            track_mask = np.zeros((t, *masks.shape[1:]), bool) if track_mask is None else track_mask.copy()
-            track_mask[up_t] = masks[up_d]
-            has_mask = has_mask.copy()
-            has_mask[up_t] = True
-        last_det = np.full(t, -1, np.int64)
-        last_det[up_t] = up_d
-        # coast / terminate
-        coast = ut[a_u == COAST]
-        streak[coast] = 0
-        state[coast] = np.where(state[coast] == TRACKED, LOST, state[coast])
-        keep = np.ones(t, bool)
-        keep[ut[a_u == TERMINATE]] = False
-        new = TrackArrays(id=tr.id, state=state, mean=mean, cov=cov, age=age, hits=hits, hit_streak=streak,
-                          time_since_update=tsu, score=score, start_frame=tr.start_frame, has_mask=has_mask,
-                          mask=track_mask)
-        if not keep.all():
-            new, last_det = new.select(keep), last_det[keep]
-        # start
+        # (e) apply: update, coast / terminate, start; commit
+        new, last_det = self._updated(tr, mean, cov, age, tsu, ti[accepted], di[accepted], boxes, scores, masks,
+                                      ut[a_u == COAST], ut[a_u == TERMINATE])
         start_d = ud[a_d == START]
-        k = start_d.size
-        new_ids = np.arange(self.next_id, self.next_id + k, dtype=np.int64)
-        if k:
-            confirmed = cfg.min_hits <= 1 or (cfg.activate_first_frame and frame == 1)
-            m0, c0 = motion.initiate(xyxy_to_cxcywh(boxes[start_d]))
-            zeros = np.zeros(k, np.int64)
-            born = TrackArrays(
-                id=new_ids, state=np.full(k, TRACKED if confirmed else TENTATIVE, np.int64), mean=m0, cov=c0,
-                age=zeros, hits=zeros + 1, hit_streak=zeros + 1, time_since_update=zeros, score=scores[start_d],
-                start_frame=zeros + frame, has_mask=np.full(k, masks is not None),
-                mask=masks[start_d] if masks is not None else None)
-            new, last_det = new.cat(born), np.concatenate([last_det, start_d])
-
-        # commit
-        if self._version != version:
-            raise RuntimeError(f"Tracker.decisions (frame {frame}): the tracker was reset or moved on to "
-                               "another frame while this one waited for its decisions")
-        self._tracks, self._snapshot = new, None
-        self.frame_id, self.next_id = frame, self.next_id + k
-        self._version += 1
+        new, last_det, new_ids = self._started(new, last_det, start_d, boxes, scores, masks, frame)
+        self._commit(version, frame, new, start_d.size)
 
         # (f) outputs and record
         d_ids = np.full(ud.size, -1, np.int64)
@@ -506,3 +445,105 @@ class Tracker:
         out = np.flatnonzero(reported)
         return FrameResult(frame=frame, ids=new.id[out], boxes=motion.boxes_xyxy(new.mean[out]),
                            scores=new.score[out], det_index=last_det[out], record=record)
+
+    def _similarity(self, tr: TrackArrays, pred_boxes: np.ndarray, boxes: np.ndarray, masks: np.ndarray | None):
+        """``(iou [T, N], det_iou [N, N], have_masks, sim_base [T, N])``: the predicted boxes' and the detections'
+        own IoU with the detections (one IoU call) and the association similarity, ``(1 - w) IoU + w maskIoU``
+        (``w = config.mask_weight``) for the tracks that have a mask, else the IoU."""
+        cfg, t = self.config, len(tr)
+        iou_with_dets = box_iou(np.concatenate([pred_boxes, boxes]), boxes)
+        iou, det_iou = iou_with_dets[:t], iou_with_dets[t:]
+        have_masks = masks is not None and tr.mask is not None and bool(tr.has_mask.any())
+        sim_base = iou
+        if have_masks and cfg.mask_weight > 0:
+            miou = mask_iou(pred_boxes, tr.mask, boxes, masks, cfg.mask_iou_resolution)
+            sim_base = np.where(tr.has_mask[:, None], (1 - cfg.mask_weight) * iou + cfg.mask_weight * miou, iou)
+        return iou, det_iou, have_masks, sim_base
+
+    def _matched_features(self, tr: TrackArrays, track_rows, det_rows, ti, di, stage, iou, pred_boxes, boxes, masks, have_masks):
+        """Features of the candidate pairs ``(ti, di)``: the track's and the detection's columns, their IoU, the
+        association stage and, with masks, the pair's mask IoU (-1 for a track without a mask)."""
+        feat_m = F.set_defaults(track_rows[ti] + det_rows[di])              # disjoint columns
+        feat_m[:, F.BOX_IOU] = iou[ti, di]
+        feat_m[:, F.STAGE] = stage
+        if have_masks and ti.size:
+            valid = tr.has_mask[ti]
+            pm = paired_mask_iou(pred_boxes[ti], tr.mask[ti], boxes[di], masks[di], self.config.mask_iou_resolution)
+            feat_m[:, F.MASK_IOU] = np.where(valid, pm, -1.0)
+            feat_m[:, F.HAS_MASK] = valid
+        return feat_m
+
+    def _unmatched_track_features(self, track_rows, ut, iou, pred_boxes, n: int):
+        """Features of the unmatched tracks ``ut``: the track's columns and, of its predicted box, the best IoU with
+        a detection, the distance to the image border, the crowding and the size."""
+        W, H = self.width, self.height
+        feat_u = F.set_defaults(track_rows[ut])
+        iou_u = iou[ut]
+        feat_u[:, F.BOX_IOU] = iou_u.max(1) if n else 0.0
+        feat_u[:, F.BORDER_DIST] = F.border_distance(pred_boxes[ut], W, H)
+        feat_u[:, F.CROWDING] = F.crowding(iou_u)
+        feat_u[:, F.BOX_SIZE] = F.box_size(pred_boxes[ut], W, H)
+        return feat_u
+
+    def _updated(self, tr: TrackArrays, mean, cov, age, tsu, up_t, up_d, boxes, scores, masks, coast, terminate):
+        """``(tracks, last_det)`` after the decisions on the frame's tracks ``tr``: tracks ``up_t`` updated with detections
+        ``up_d`` (Kalman update, hits, streak, score, mask; TENTATIVE -> TRACKED at ``config.min_hits``, LOST ->
+        TRACKED), tracks ``coast`` coasting (streak 0, TRACKED -> LOST), tracks ``terminate`` dropped. ``mean``,
+        ``cov``, ``age``, ``tsu``: the predicted ones (updated in place); ``last_det``: each track's detection or -1."""
+        cfg, motion, t = self.config, self.motion, len(tr)
+        mean[up_t], cov[up_t] = motion.update(mean[up_t], cov[up_t], xyxy_to_cxcywh(boxes[up_d]))
+        hits, streak, score, state = tr.hits.copy(), tr.hit_streak.copy(), tr.score.copy(), tr.state.copy()
+        hits[up_t] += 1
+        streak[up_t] += 1
+        tsu[up_t] = 0
+        score[up_t] = scores[up_d]
+        st = state[up_t]
+        state[up_t[(st == LOST) | ((st == TENTATIVE) & (hits[up_t] >= cfg.min_hits))]] = TRACKED
+        has_mask, track_mask = tr.has_mask, tr.mask
+        if masks is not None and up_t.size:
+            track_mask = np.zeros((t, *masks.shape[1:]), bool) if track_mask is None else track_mask.copy()
+            track_mask[up_t] = masks[up_d]
+            has_mask = has_mask.copy()
+            has_mask[up_t] = True
+        last_det = np.full(t, -1, np.int64)
+        last_det[up_t] = up_d
+        # coast / terminate
+        streak[coast] = 0
+        state[coast] = np.where(state[coast] == TRACKED, LOST, state[coast])
+        keep = np.ones(t, bool)
+        keep[terminate] = False
+        new = TrackArrays(id=tr.id, state=state, mean=mean, cov=cov, age=age, hits=hits, hit_streak=streak,
+                          time_since_update=tsu, score=score, start_frame=tr.start_frame, has_mask=has_mask,
+                          mask=track_mask)
+        if not keep.all():
+            new, last_det = new.select(keep), last_det[keep]
+        return new, last_det
+
+    def _started(self, new: TrackArrays, last_det, start_d, boxes, scores, masks, frame: int):
+        """``(tracks, last_det, new_ids)``: ``new`` with a track started on each detection ``start_d`` (ids from
+        ``next_id`` on; TRACKED at once when ``config.min_hits <= 1`` or on frame 1 with
+        ``config.activate_first_frame``, else TENTATIVE)."""
+        cfg = self.config
+        k = start_d.size
+        new_ids = np.arange(self.next_id, self.next_id + k, dtype=np.int64)
+        if k:
+            confirmed = cfg.min_hits <= 1 or (cfg.activate_first_frame and frame == 1)
+            m0, c0 = self.motion.initiate(xyxy_to_cxcywh(boxes[start_d]))
+            zeros = np.zeros(k, np.int64)
+            born = TrackArrays(
+                id=new_ids, state=np.full(k, TRACKED if confirmed else TENTATIVE, np.int64), mean=m0, cov=c0,
+                age=zeros, hits=zeros + 1, hit_streak=zeros + 1, time_since_update=zeros, score=scores[start_d],
+                start_frame=zeros + frame, has_mask=np.full(k, masks is not None),
+                mask=masks[start_d] if masks is not None else None)
+            new, last_det = new.cat(born), np.concatenate([last_det, start_d])
+        return new, last_det, new_ids
+
+    def _commit(self, version: int, frame: int, new: TrackArrays, started: int) -> None:
+        """Store ``new`` as the tracks of ``frame`` (``started`` of them new); a ``RuntimeError`` if the tracker was
+        reset or moved on since ``version`` (the frame's decisions were answered too late)."""
+        if self._version != version:
+            raise RuntimeError(f"Tracker.decisions (frame {frame}): the tracker was reset or moved on to "
+                               "another frame while this one waited for its decisions")
+        self._tracks, self._snapshot = new, None
+        self.frame_id, self.next_id = frame, self.next_id + started
+        self._version += 1

@@ -8,18 +8,18 @@ task.state_found, +1 with task.state_altitude: tracking_rl.transforms.ibvs_state
   projected into the image, normalised as eq. 8) and ``1`` while the target is not detected (0 otherwise): what
   keeps a policy on the target while it is hidden;
 * ``"t_occ"`` (3): the urgency ``1 - min(t_occ, H) / H`` of the exact time to occlusion (thesis sec. 3.4-3.5,
-  :func:`tracking_rl.geometry.occlusion.time_to_occlusion`, from the Kalman position, velocity and acceleration
+  :func:`tracking_rl.geometry.time_to_occlusion.time_to_occlusion`, from the Kalman position, velocity and acceleration
   and the UAV's own position and velocity) over the horizon ``H``, and the target's position relative to the
   shadow of the disc it meets first (nearest shadow if none), in shadow radii, clipped to ``+-REL_CLIP`` and
   scaled to ``[-1, 1]``: which way to move so that the shadow misses it. ``formula="thesis"`` takes ``t_occ``
   from the thesis's own formulas instead (eq. 3.5 for the constant-velocity filter, eq. 3.10 for the
-  constant-acceleration one; :func:`~tracking_rl.geometry.occlusion.thesis_time_to_occlusion_linear` and
+  constant-acceleration one; :func:`~tracking_rl.geometry.time_to_occlusion.thesis_time_to_occlusion_linear` and
   ``..._accel``, chosen by ``accel_case``: the Kalman model is ``ca``), which ignore the UAV's motion and treat the shadow's border as a point or a straight line);
 * ``"t_exit"`` (1): the urgency of the time until the target leaves the field of view
-  (:func:`~tracking_rl.geometry.occlusion.time_to_exit_fov`; for a camera with mounting angles or a body-fixed one,
+  (:func:`~tracking_rl.geometry.fov.time_to_exit_fov`; for a camera with mounting angles or a body-fixed one,
   its tilted form with the current rotation, held over the horizon);
 * ``"depth"`` (1): ``log(D / depth_ref)`` with ``D = H_t F / P`` by triangle similarity (thesis ch. 5, Eq. 2;
-  :func:`~tracking_rl.geometry.occlusion.depth_from_box_height`), ``P`` the detection's box height in pixels and
+  :func:`~tracking_rl.geometry.fov.depth_from_box_height`), ``P`` the detection's box height in pixels and
   ``H_t`` an assumed target extent (``target_extent_m``): the thesis's known-size assumption, so it is biased
   by the target's heading; 0 without a detection.
 
@@ -38,11 +38,10 @@ from tensordict import TensorDictBase
 from torchrl.data import Unbounded
 
 from tracking_rl.geometry.camera import Camera, camera_rotation, project
-from tracking_rl.geometry.occlusion import (
-    depth_from_box_height,
+from tracking_rl.geometry.fov import depth_from_box_height, time_to_exit_fov
+from tracking_rl.geometry.time_to_occlusion import (
     thesis_time_to_occlusion_accel,
     thesis_time_to_occlusion_linear,
-    time_to_exit_fov,
     time_to_occlusion,
 )
 from tracking_rl.transforms.base import ChainTransform

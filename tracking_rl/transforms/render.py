@@ -15,7 +15,7 @@ bodies and stripes, discs, noise, the instance map, the pixel counts) is one ``m
 batch, run in C (no Python bytecode per OpenCV call, each frame's drawing order kept); all geometry (projection of
 footprints, stripes and discs, colours) is batched beforehand (numpy / torch, the float32 arithmetic of
 ``tracking_rl.geometry.camera`` and of ``polygon_area`` / ``inset_polygon`` bit for bit; see the note at
-``_corners_rel``). The output is pixel-identical to the per-frame loop this replaced (tests/test_render_exact.py).
+``_corners_rel``). The output is pixel-identical to drawing each frame on its own (tests/test_render_exact.py).
 A continuous image coordinate ``u`` (the image spans ``[0, W]``, pixel ``i`` covers ``[i, i + 1)``) is drawn
 at OpenCV coordinate ``u - 0.5`` (OpenCV's integer coordinates are pixel centres).
 
@@ -47,7 +47,6 @@ from __future__ import annotations
 
 import functools
 import operator
-import time
 from collections import deque
 from itertools import repeat
 
@@ -58,7 +57,6 @@ from numpy.lib.stride_tricks import as_strided
 from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite, Unbounded
 
-from envs.uav_env import UAVTrackingEnv
 from tracking_rl.geometry.camera import Camera, camera_rotation
 from tracking_rl.transforms.base import ChainTransform
 
@@ -216,7 +214,7 @@ def _polygons(x: np.ndarray, y: np.ndarray, shape) -> np.ndarray:
 
 @functools.lru_cache(maxsize=4)
 def _unit_circle(device) -> tuple[np.ndarray, np.ndarray]:
-    """cos and sin of the ``_RIM`` rim angles (as ``_occluder_polygons`` computed them per call)."""
+    """cos and sin of the ``_RIM`` rim angles ``k 2 pi / _RIM``, per device, read-only."""
     ang = torch.arange(_RIM, device=device) * (2 * torch.pi / _RIM)
     out = torch.cos(ang).cpu().numpy(), torch.sin(ang).cpu().numpy()
     for a in out:
@@ -550,28 +548,3 @@ def _meet(lo_a: np.ndarray, hi_a: np.ndarray, lo_b: np.ndarray, hi_b: np.ndarray
 def _run(calls) -> None:
     """Exhaust an iterator (of OpenCV calls) in C."""
     deque(calls, maxlen=0)
-
-
-def bench_render(width: int = 128, height: int = 128, num_targets: int = 10, num_frames: int = 4096, batch: int = 256,
-                 num_discs: int = 0) -> float:
-    """Frames per second of ``RenderTransform`` (defaults: texture, noise, stripes) on a ``UAVTrackingEnv`` scene.
-
-    The scene is ``batch`` envs with ``num_targets`` targets at ``width x height`` and ``num_discs`` occluder discs
-    (the env's defaults: on the tracked target's path), at reset; the transform is timed over ``num_frames``
-    frames (whole batches, after one warm-up), including geometry and the tensordict writes.
-    Run: ``python -c "from tracking_rl.transforms.render import bench_render as b; print(b(128, 128, 10, 8192))"``.
-    """
-    batch = max(1, min(batch, num_frames))
-    cfg = {"num_envs": batch, "targets": {"num": num_targets}, "camera": {"width": width, "height": height}}
-    if num_discs:
-        cfg["occluders"] = {"num": num_discs}
-    env = UAVTrackingEnv(cfg, seed=0)
-    td = env.reset()
-    render = RenderTransform.from_env(env)
-    render.generator = env.generator
-    render.forward(td.clone())
-    reps = max(1, num_frames // batch)
-    start = time.perf_counter()
-    for _ in range(reps):
-        render.forward(td.clone())
-    return reps * batch / (time.perf_counter() - start)

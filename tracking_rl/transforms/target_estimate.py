@@ -1,7 +1,7 @@
 """``TargetEstimateTransform``: a batched Kalman filter over the tracked target's back-projected detections.
 
 Each step the tracked target's detection (``("ibvs", "box" | "found")``, as the IBVS state picks it) is
-back-projected to the ground from the camera pose (``geometry.occlusion.ground_point_from_box``)
+back-projected to the ground from the camera pose (``geometry.fov.ground_point_from_box``)
 and fed to a constant-velocity or constant-acceleration Kalman filter (``tracking_rl.estimation.kalman``); with
 no detection (missed, hidden by an occluder) the filter only predicts. The measurement noise is
 ``meas_std_px`` pixels at the target's depth: ``sigma = meas_std_px * z_c / f``.
@@ -19,7 +19,7 @@ from torchrl.data import Categorical, Unbounded
 
 from tracking_rl.geometry.camera import Camera, camera_rotation
 from tracking_rl.estimation import kalman
-from tracking_rl.geometry.occlusion import ground_point_from_box
+from tracking_rl.geometry.fov import ground_point_from_box
 from tracking_rl.transforms.base import ChainTransform
 from tracking_rl.transforms.detections import ensure_group
 

@@ -203,7 +203,29 @@ def annotate_servo(img: np.ndarray, step: TensorDictBase | dict, view: ServoView
     geo = step["geometry"]
     cx, cy = w / 2.0, h / 2.0
 
-    # detections and their masks
+    _draw_detections(img, step, w, h)
+
+    # desired size, image centre
+    side = math.sqrt(view.desired_area)
+    draw.box(img, (cx - side / 2, cy - side / 2, cx + side / 2, cy + side / 2), draw.GREY, 1)
+    draw.cross(img, (cx, cy), draw.WHITE, 8)
+
+    # occluder discs (their rims at their heights, as the camera sees them)
+    for rim in geo.get("rims", ()):
+        draw.polyline(img, rim, draw.ORANGE, True, 1)
+
+    found = _draw_target(img, step, geo, cx, cy, w, h)
+    _draw_head_up(img, step, view, index, ret, found)
+
+    draw.legend(img, LEGEND, (4, h - 14 * len(LEGEND) - 8))
+    if view.inset and "footprint" in geo:
+        inset(img, step, view, trail)
+    return img
+
+
+def _draw_detections(img: np.ndarray, step, w: int, h: int) -> None:
+    """The valid detections: their masks (cyan, blended), then their boxes (yellow, the fused ones when present)
+    with their confidences."""
     boxes = _get(step, ("detections", "fused_boxes"))
     if boxes is None:
         boxes = _get(step, ("detections", "boxes"))
@@ -225,15 +247,10 @@ def annotate_servo(img: np.ndarray, step: TensorDictBase | dict, view: ServoView
             draw.box(img, b, draw.YELLOW, 1)
             draw.text(img, f"{float(conf[d]):.2f}", (b[0], max(0.0, b[1] - 13)), draw.YELLOW, 0.35)
 
-    # desired size, image centre
-    side = math.sqrt(view.desired_area)
-    draw.box(img, (cx - side / 2, cy - side / 2, cx + side / 2, cy + side / 2), draw.GREY, 1)
-    draw.cross(img, (cx, cy), draw.WHITE, 8)
 
-    # occluder discs (their rims at their heights, as the camera sees them)
-    for rim in geo.get("rims", ()):
-        draw.polyline(img, rim, draw.ORANGE, True, 1)
-
+def _draw_target(img: np.ndarray, step, geo: dict, cx: float, cy: float, w: int, h: int) -> bool:
+    """The tracked target's box (green), the state's error vector from the image centre (red), the Kalman estimate
+    (magenta cross) and, while the target is not detected, its covariance ellipse; returns whether it is found."""
     # the tracked target and the state's error vector
     found = step.get(("ibvs", "found"), None)
     found = bool(found.reshape(-1)[0]) if found is not None else False
@@ -253,8 +270,11 @@ def annotate_servo(img: np.ndarray, step: TensorDictBase | dict, view: ServoView
             draw.cross(img, geo["estimate"], draw.MAGENTA, 6, 2)
         if not found and "ellipse" in geo:
             draw.polyline(img, geo["ellipse"], draw.MAGENTA, True, 1)
+    return found
 
-    # head-up lines
+
+def _draw_head_up(img: np.ndarray, step, view: ServoView, index: int, ret: float, found: bool) -> None:
+    """The head-up lines: frame, time, return and status; ``t_occ`` and ``t_exit`` bars; "target hidden"."""
     lost = step.get(("next", "ibvs", "lost"), None)
     status = "LOST" if lost is not None and bool(lost.reshape(-1)[0]) else ("tracking" if found else "no detection")
     _, y = draw.text(img, f"frame {index:4d}  t {index * view.dt:5.1f} s  return {ret:+8.2f}  {status}", (4, 4))
@@ -269,11 +289,6 @@ def annotate_servo(img: np.ndarray, step: TensorDictBase | dict, view: ServoView
         y += 16
     if hidden is not None and bool(hidden.reshape(-1)[0]):
         draw.text(img, "target hidden", (4, y + 4), draw.MAGENTA, 0.4)
-
-    draw.legend(img, LEGEND, (4, h - 14 * len(LEGEND) - 8))
-    if view.inset and "footprint" in geo:
-        inset(img, step, view, trail)
-    return img
 
 
 def inset(img: np.ndarray, step: dict, view: ServoView, trail: np.ndarray | None) -> None:

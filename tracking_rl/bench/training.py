@@ -1,0 +1,78 @@
+"""The ``train`` section: one short ``train()`` run per algorithm, its frames/s and its time split."""
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+import tracking_rl.experiment.training as train_mod
+from tracking_rl.agents import agent_class
+from tracking_rl.bench.timing import _timed, compose
+
+TRAIN_ALGOS = ("dddqn", "td3", "ppo")
+#: ppo's section: the on-policy family at many envs on preset=realistic (rollouts of num_envs x T frames)
+PPO_TRAIN = {"num_envs": 1024, "steps": 16, "batches": 4, "quick_num_envs": 64}
+
+
+def train_overrides(algo: str, quick: bool, threads: int) -> list[str]:
+    common = [f"algo={algo}", "progress=false", "logger=none", f"threads={threads}",
+              "eval.every_frames=100000", "checkpointing.every_frames=100000"]
+    if algo == "ppo":
+        n = PPO_TRAIN["quick_num_envs"] if quick else PPO_TRAIN["num_envs"]
+        fpb = n * PPO_TRAIN["steps"]
+        return common + ["preset=realistic", f"env.num_envs={n}", f"collector.frames_per_batch={fpb}",
+                         f"collector.total_frames={fpb * PPO_TRAIN['batches']}", "algo.epochs=5",
+                         "algo.minibatches=4", "eval.episodes=2", "log.every_batches=1"]
+    if quick:
+        return common + ["collector.total_frames=400", "collector.frames_per_batch=200",
+                         "collector.init_random_frames=200", "collector.learning_starts=200",
+                         "optim.updates_per_batch=5", "optim.batch_size=32", "eval.episodes=1", "env.max_steps=50"]
+    return common + ["collector.total_frames=4000", "eval.episodes=2"]
+
+
+def bench_train(algo: str, quick: bool, threads: int) -> dict:
+    """Wall-clock throughput of one short ``train()`` run (collection + learning: ``frames_per_s``) and its time
+    split: ``learn_s`` inside the family's learning step (``agent.learn``: a replay buffer's extend and samples, or
+    PPO's GAE and epochs; ``update_s`` of it in the gradient steps), ``eval_s`` in the validation and held-out
+    evaluations, ``collect_s`` the rest (the env, the policy's forward passes, logging and checkpoints)."""
+    cfg = compose(train_overrides(algo, quick, threads))
+    timers = {"update_s": 0.0, "updates": 0, "eval_s": 0.0, "learn_s": 0.0}
+    make_agent, make_task = train_mod.make_agent, train_mod.make_task
+
+    def timed_make_agent(*args, **kwargs):
+        agent = make_agent(*args, **kwargs)
+        agent.update = _timed(agent.update, timers, "update_s", count="updates")
+        agent.learn = _timed(agent.learn, timers, "learn_s")
+        return agent
+
+    def timed_make_task(*args, **kwargs):
+        task = make_task(*args, **kwargs)
+        task.evaluate = _timed(task.evaluate, timers, "eval_s")
+        return task
+
+    train_mod.make_agent, train_mod.make_task = timed_make_agent, timed_make_task
+    try:
+        with tempfile.TemporaryDirectory(prefix="tracking_rl_bench_") as tmp:
+            t0 = time.perf_counter()
+            results = train_mod.train(cfg, Path(tmp))
+            run_s = time.perf_counter() - t0
+    finally:
+        train_mod.make_agent, train_mod.make_task = make_agent, make_task
+    frames = int(results["train_frames"])
+    return {
+        "frames": frames,
+        "run_s": run_s,
+        "frames_per_s": frames / run_s,
+        "updates": timers["updates"],
+        "update_s": timers["update_s"],
+        "updates_per_s": timers["updates"] / timers["update_s"] if timers["update_s"] > 0 else None,
+        "learn_s": timers["learn_s"],
+        "eval_s": timers["eval_s"],
+        "collect_s": run_s - timers["learn_s"] - timers["eval_s"],
+        "train_frames_per_s": frames / (run_s - timers["eval_s"]),
+        "num_envs": int(cfg.env.num_envs),
+        "preset": str(cfg.preset),
+        "batch_size": (int(cfg.collector.frames_per_batch) // int(cfg.algo.minibatches) if cfg.algo.name == "ppo"
+                       else int(cfg.optim.batch_size)),  # ppo: its minibatch
+        "agent": agent_class(cfg.algo).__name__,
+    }
