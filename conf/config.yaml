@@ -28,16 +28,3 @@ hydra:
     dir: outputs/sweeps/${now:%Y-%m-%d_%H-%M-%S}
     # the job's overrides: <subdir>/.hydra/overrides.yaml; runner: policy=pid|ibvs|... when set, else algo.name
     subdir: ${hydra.job.num}_${task.name}_${runner:${policy},${algo.name}}_seed${seed}
-
-# policy=pid | ibvs (tracking_rl/agents/classical.py): the shipped gains, tuned on the validation episodes
-# (eval.val_seed, 20 episodes, objective mean_return) with 12 Optuna TPE trials; the schema holds the derived ones.
-controller:  # preset=ideal's tuned gains (the other presets bring their own: conf/preset/)
-  ibvs:
-    # python -m tracking_rl.evaluate -m experiment=tune_ibvs  -> best of 12: validation mean_return 137.59
-    gain: 6.00
-  pid:
-    # python -m tracking_rl.evaluate -m experiment=tune_pid  -> best of 12: validation mean_return 137.91 (y follows x)
-    x: {kp: 6.39, ki: 1.97, kd: 0.153}
-    'y': {kp: 6.39, ki: 1.97, kd: 0.153}
-    z: {kp: 0.974, ki: 0.0, kd: 0.0}
-    i_limit: 0.270

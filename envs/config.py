@@ -28,37 +28,23 @@ def requirement(prefix: str):
     return need
 
 
-#: the UAV's and the targets' keys and defaults are the config schema's (one source; the occluders' below are an
-#: empty scene's, while the schema's are scene=occluders'); pairs arrive as tuples (``_sim_value``)
+#: the UAV's, the targets' and the occluders' keys and defaults are the config schema's (one source); pairs arrive as
+#: tuples (``_sim_value``). Occluders: horizontal discs (table tops) between the ground and the camera. With
+#: ``placement="path"`` disc ``k`` lies on the tracked target's initial motion (``p0 + v t_k + a t_k^2 / 2``, ``t_k``
+#: drawn in ``path_time`` seconds) shifted sideways by up to ``lateral`` radii, so that the target meets it;
+#: ``"uniform"`` draws centres in a square of half-size ``spread`` metres around the target's start. With
+#: ``clear_at_reset`` a disc whose shadow would cover the tracked target at reset is pushed away from it along the
+#: line joining them, just far enough; without it a target may start hidden. A scene without an ``occluders``
+#: section has none (``num = 0``).
 UAVConfig = S.UAVConfig
 TargetConfig = S.TargetsConfig
+OccluderConfig = S.OccludersConfig
 WindConfig = S.WindConfig
 RandomizeConfig = S.RandomizeConfig
 DropoutRanges = S.DropoutRanges
 
 
 OCCLUDER_PLACEMENTS = ("path", "uniform")
-
-
-@dataclass
-class OccluderConfig:
-    """Horizontal discs (table tops) between the ground and the camera; ``num = 0``: none.
-
-    ``placement="path"`` puts disc ``k`` on the tracked target's initial motion (``p0 + v t_k + a t_k^2 / 2``, with
-    ``t_k`` drawn in ``path_time`` seconds) shifted sideways by up to ``lateral`` radii, so that the target meets
-    it; ``"uniform"`` draws centres in a square of half-size ``spread`` metres around the target's start.
-    With ``clear_at_reset`` a disc whose shadow would cover the tracked target at reset is pushed away from it
-    along the line joining them, just far enough; without it a target may start hidden.
-    """
-
-    num: int = 0
-    radius: tuple[float, float] = (1.0, 2.0)
-    height: tuple[float, float] = (1.0, 2.5)
-    placement: str = "path"
-    path_time: tuple[float, float] = (2.0, 12.0)
-    lateral: float = 1.0
-    spread: float = 10.0
-    clear_at_reset: bool = True
 
 
 @dataclass
@@ -71,7 +57,7 @@ class SimConfig:
     wind: WindConfig = field(default_factory=WindConfig)
     camera: Camera = field(default_factory=Camera)
     targets: TargetConfig = field(default_factory=TargetConfig)
-    occluders: OccluderConfig = field(default_factory=OccluderConfig)
+    occluders: OccluderConfig = field(default_factory=lambda: OccluderConfig(num=0))
     randomize: RandomizeConfig = field(default_factory=RandomizeConfig)
 
     @property
@@ -175,7 +161,8 @@ def _is_int(x) -> bool:
 def build_dataclass(cls, node: Mapping[str, Any] | None, prefix: str, convert=None):
     """``cls(**node)`` for a (nested) mapping, with ``ConfigError`` naming ``<prefix>.<key>``: a key ``cls`` has
     no field for, a non-mapping node, or a ``ValueError`` of ``cls``. A field whose default is a dataclass
-    (``field(default_factory=SubConfig)``) is built from its sub-mapping the same way; every other value goes
+    (``field(default_factory=SubConfig)``, or any factory of a ``SubConfig``) is built from its sub-mapping the same
+    way; every other value goes
     through ``convert(cls, key, value, full_key)`` when given (the caller's parsing of pairs, types ...).
     ``None`` gives ``cls()``; a ``cls`` instance is returned as it is."""
     if node is None:
@@ -190,9 +177,10 @@ def build_dataclass(cls, node: Mapping[str, Any] | None, prefix: str, convert=No
         full = f"{prefix}.{key}"
         if key not in fields:
             raise ConfigError(f"{full}: unknown key; expected one of {sorted(fields)}")
-        sub = fields[key].default_factory
-        if sub is not dataclasses.MISSING and dataclasses.is_dataclass(sub):
-            value = build_dataclass(sub, value, full, convert)
+        factory = fields[key].default_factory
+        sub = factory() if factory is not dataclasses.MISSING else None
+        if dataclasses.is_dataclass(sub):
+            value = build_dataclass(type(sub), value, full, convert)
         elif convert is not None:
             value = convert(cls, key, value, full)
         kwargs[key] = value

@@ -192,7 +192,7 @@ def attitude_update(att: torch.Tensor, att_d: torch.Tensor, dt: float, tau: floa
 
 def quadrotor_step(v: torch.Tensor, att: torch.Tensor, v_cmd: torch.Tensor, wind_xy: torch.Tensor, yaw_sp: torch.Tensor,
                    dt: float, *, vel_gain: float, drag: float, attitude_tau: float | torch.Tensor, tilt_max: float,
-                   thrust_max: float, yaw_rate_max: float, a_max_xy: float = 0.0, a_max_z: float = 0.0,
+                   thrust_max: float, yaw_rate_max: float, a_max_xy: float, a_max_z: float,
                    g: float = GRAVITY) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """One step of the quadrotor (module docstring, (Q1)-(Q3)): returns ``(v', att', T)`` (``T`` the thrust applied).
 

@@ -27,43 +27,35 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import torch
 
 from envs.config import ConfigError, as_container, build_dataclass, requirement
+from tracking_rl.core import schema as S
 from tracking_rl.data.sequence import Sequence
 from tracking_rl.data.tracks import Tracks
 
 PREFIX = "scene.mot"
 
 
-@dataclass
-class MOTOccluderConfig:
-    """Static axis-aligned rectangles: ``count`` per sequence, width in ``size_px[0]``, height in ``size_px[1]``."""
-
-    count: int = 4
-    size_px: tuple[tuple[float, float], tuple[float, float]] = ((100.0, 200.0), (100.0, 200.0))
+#: scene.mot.occluders: the schema's (its keys and defaults)
+MOTOccluderConfig = S.MOTOccluders
 
 
 @dataclass
-class MOTSceneConfig:
-    """The image-plane MOT scene. The defaults are the ``table4`` preset (:data:`PRESETS`)."""
+class MOTSceneConfig(S.MOTSceneParams):
+    """The image-plane MOT scene: the schema's ``scene.mot`` (its keys and defaults, the ``table4`` preset of
+    :data:`PRESETS`), built from a mapping and checked. Its pairs are tuples."""
 
-    width: int = 1280
-    height: int = 720
-    frames: int = 100
-    num_targets: int = 10
-    size_px: tuple[float, float] = (100.0, 100.0)
-    size_jitter: float = 0.0
-    speed_px: float = 10.0
-    turn_std_deg: float = 3.0
-    entry_spread_deg: float = 60.0
-    gt_min_visible: float = 0.1
-    visibility_grid: int = 8
-    occluders: MOTOccluderConfig = field(default_factory=MOTOccluderConfig)
+    def __post_init__(self):
+        if isinstance(self.size_px, list):
+            self.size_px = tuple(self.size_px)
+        o = self.occluders
+        if isinstance(o.size_px, list):
+            o.size_px = tuple(tuple(r) if isinstance(r, list) else r for r in o.size_px)
 
     @classmethod
     def from_dict(cls, node: Mapping[str, Any] | MOTSceneConfig | None = None, prefix: str = PREFIX) -> MOTSceneConfig:

@@ -12,6 +12,7 @@ import torch
 
 from envs.config import ConfigError, sim_config
 from envs.uav_env import UAVTrackingEnv
+from tracking_rl.core.schema import KalmanConfig
 from tracking_rl.geometry.camera import (
     Camera,
     attitude_rotation,
@@ -170,7 +171,8 @@ def test_gimbal_and_body_are_bit_equal_at_zero_attitude():
     outs = {}
     for mount in ("gimbal", "body"):
         env = UAVTrackingEnv({"num_envs": 6, "targets": {"num": 3}, "camera": {"mount": mount, "width": 128, "height": 96},
-                              "occluders": {"num": 3}}, seed=5)
+                              "occluders": {"num": 3, "radius": [1.0, 2.0], "height": [1.0, 2.5],
+                                            "path_time": [2.0, 12.0], "lateral": 1.0}}, seed=5)
         render = RenderTransform.from_env(env)
         render.generator = torch.Generator().manual_seed(1)
         g = torch.Generator().manual_seed(2)
@@ -259,7 +261,8 @@ def test_rendered_instance_map_of_a_tilted_body_camera_is_where_the_truth_box_sa
 
 
 # ---------------------------------------------------------------------------------------------- occlusion
-OCC = {"num": 3, "radius": [0.8, 1.5], "height": [1.0, 2.5], "placement": "path", "path_time": [2.0, 13.0]}
+OCC = {"num": 3, "radius": [0.8, 1.5], "height": [1.0, 2.5], "placement": "path", "path_time": [2.0, 13.0],
+       "lateral": 1.0}
 
 
 def brute_force_occluded_in_image(env, n=(40, 20)) -> torch.Tensor:
@@ -407,7 +410,7 @@ def test_occlusion_chain_runs_with_a_tilted_body_camera(compose):
     truth = td["targets", "position"][:, 0]
     full = td["ibvs", "found"].squeeze(-1) & (td["truth", "in_view"][:, 0] == 1)
     assert full.sum() >= 2
-    body_z, _, _ = TargetEstimateTransform(base.camera, 0.1).measurement(td)
-    gimbal_z, _, _ = TargetEstimateTransform(Camera(), 0.1).measurement(td)
+    body_z, _, _ = TargetEstimateTransform(base.camera, 0.1, **vars(KalmanConfig())).measurement(td)
+    gimbal_z, _, _ = TargetEstimateTransform(Camera(), 0.1, **vars(KalmanConfig())).measurement(td)
     assert ((body_z - truth).norm(dim=-1)[full] < 0.15).all()
     assert ((gimbal_z - truth).norm(dim=-1)[full] > 0.3).all()

@@ -230,7 +230,7 @@ def test_the_evaluate_app_runs_them_and_the_same_seed_gives_the_same_eval_json(t
     ("controller.pid.i_limit=-0.5", "controller.pid.i_limit: expected a value >= 0, got -0.5"),
     ("controller.ibvs.gain=-2", "controller.ibvs.gain: expected a value > 0, got -2.0"),
     ("controller.ibvs.gain=0", "controller.ibvs.gain: expected a value > 0, got 0.0"),
-    ("policy=pd", "policy: expected one of follow | dodge | pid | ibvs, got 'pd'"),
+    ("policy=pd", "policy: expected one of follow | dodge | pid | ibvs | dodge_kf, got 'pd'"),
 ])
 def test_bad_values_are_rejected_naming_the_key(compose, override, message):
     with pytest.raises(ConfigError) as err:

@@ -258,22 +258,25 @@ def _defaults(cls) -> dict:
 
 
 def _runtime_pairs():
-    from envs.config import TargetConfig, UAVConfig, WindConfig
+    from envs.config import OccluderConfig, TargetConfig, UAVConfig, WindConfig
+    from envs.mot_scene import MOTOccluderConfig, MOTSceneConfig
     from tracking_rl.core import schema as S
     from tracking_rl.geometry.camera import Camera
     from tracking_rl.mot.detections import ClutterConfig, NoisyDetectorConfig
+    from tracking_rl.mot.rewards import RewardConfig
 
-    # the simulator uses the schema's own
+    # the simulator and the MOT stack use the schema's own dataclasses, or derive from them
     assert UAVConfig is S.UAVConfig and TargetConfig is S.TargetsConfig and WindConfig is S.WindConfig
-    return [(S.CameraConfig, Camera), (S.MOTDetector, NoisyDetectorConfig), (S.MOTClutter, ClutterConfig)]
+    assert OccluderConfig is S.OccludersConfig and MOTOccluderConfig is S.MOTOccluders
+    for runtime, schema in ((NoisyDetectorConfig, S.MOTDetector), (ClutterConfig, S.MOTClutter),
+                            (RewardConfig, S.MOTReward), (MOTSceneConfig, S.MOTSceneParams)):
+        assert issubclass(runtime, schema), runtime
+    return [(S.CameraConfig, Camera)]
 
 
 def test_the_schema_and_the_runtime_dataclasses_agree_on_every_default():
-    """The simulator's and the MOT stack's own dataclasses (built from the config at run time, usable without Hydra)
-    repeat the schema's defaults; this pins them together so that neither can drift. (The occluder section is not
-    a pair: its schema holds scene=occluders' values, the runtime class an empty scene's; nor is the association,
-    whose runtime ``TrackerConfig`` defaults to a plain single-stage tracker, nor the MOT reward, whose runtime
-    ``RewardConfig`` keeps ``horizon=30, coast_iou=0`` for its unit tests while the task uses 0 and 0.5.)"""
+    """The runtime dataclasses (built from the config at run time, usable without Hydra) are the schema's or derive
+    from it; the frozen ``Camera`` repeats ``CameraConfig``'s defaults, pinned here so that neither can drift."""
     for schema_cls, runtime_cls in _runtime_pairs():
         ours, theirs = _defaults(schema_cls), _defaults(runtime_cls)
         assert set(ours) <= set(theirs), f"{schema_cls.__name__}: keys the runtime {runtime_cls.__name__} lacks"
@@ -310,7 +313,7 @@ def test_every_upgraded_key_gets_the_schema_default():
 
     groups = {"": S.Config, "task": S.IBVSTask, "optim": S.OptimConfig, "logger": S.LoggerConfig,
               "eval": S.EvalConfig, "scene.targets": S.TargetsConfig, "algo": S.DDPGAlgo, "algo.noise": S.NoiseConfig,
-              "env": S.EnvConfig}
+              "env": S.EnvConfig, "controller": S.ControllerConfig}
     algos = {a._target_: a for a in (S.DQNAlgo, S.DDPGAlgo, S.PPOAlgo)}  # an algo key: each family it is for
     for section, key, value, *only in ADDED_KEYS:
         agents = (list(only) + [None, None])[1] if section == "algo" else None

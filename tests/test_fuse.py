@@ -28,6 +28,6 @@ def test_mask_tight_boxes_against_brute_force():
 
 def test_fuse_transform_without_masks_keeps_the_boxes():
     td = TensorDict({"detections": {"boxes": torch.rand(2, 3, 4), "obj_prob": torch.rand(2, 3), "cls_prob": torch.rand(2, 3)}}, [2])
-    out = FuseTransform()(td.clone())
+    out = FuseTransform("box", 0.5, 0.2)(td.clone())
     assert torch.equal(out["detections", "fused_boxes"], td["detections", "boxes"])
     assert torch.allclose(out["detections", "confidence"], td["detections", "obj_prob"] * td["detections", "cls_prob"])

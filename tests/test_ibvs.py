@@ -3,10 +3,13 @@ import torch
 from torchrl.envs import Compose, TransformedEnv
 
 from envs.uav_env import UAVTrackingEnv
+from tracking_rl.core.schema import IBVSReward
 from tracking_rl.transforms.fuse import FuseTransform
 from tracking_rl.transforms.ibvs_reward import IBVSRewardTransform, ibvs_reward, target_lost
 from tracking_rl.transforms.ibvs_state import IBVSStateTransform, backward_rate, ibvs_errors, select_target
 from tracking_rl.transforms.oracle_detect import OracleDetectTransform
+
+from tests.test_oracle_detect import IDEAL
 
 
 def test_errors_are_normalised_by_half_the_image():
@@ -20,8 +23,9 @@ def test_errors_are_normalised_by_half_the_image():
 
 def _chain(n=1, **kw):
     base = UAVTrackingEnv({"num_envs": n, "targets": {"speed": [0.0, 0.0]}}, seed=0)
-    env = TransformedEnv(base, Compose(OracleDetectTransform(640, 480), FuseTransform(),
-                                       IBVSStateTransform(640, 480, base.cfg.dt, **kw), IBVSRewardTransform(640, 480, 3.0)))
+    reward = IBVSRewardTransform(640, 480, 3.0, **vars(IBVSReward()), lost_reward=-100.0)
+    env = TransformedEnv(base, Compose(OracleDetectTransform(640, 480, **IDEAL), FuseTransform("box", 0.5, 0.2),
+                                       IBVSStateTransform(640, 480, base.cfg.dt, **kw), reward))
     return base, env
 
 

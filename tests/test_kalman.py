@@ -18,6 +18,8 @@ from tracking_rl.estimation.kalman import (
 )
 
 DT = 0.1
+#: a filter's every argument (the tests vary one at a time)
+KF = dict(model="cv", dt=DT, accel_std=1.0, meas_std=0.5, init_vel_std=2.0, init_acc_std=1.0)
 
 
 def _noise_gain(model, dt, dtype=torch.float64):
@@ -226,7 +228,7 @@ def test_step_initialises_at_measurement_and_leaves_idle_rows():
 
 
 def test_gap_in_measurements():
-    kf = KalmanFilter("cv", dt=DT, accel_std=0.5, meas_std=0.3)
+    kf = KalmanFilter("cv", dt=DT, accel_std=0.5, meas_std=0.3, init_vel_std=2.0, init_acc_std=1.0)
     gen = torch.Generator().manual_seed(3)
     B = 16
     v = torch.randn(B, 2, generator=gen)
@@ -263,7 +265,7 @@ def test_gap_in_measurements():
 def test_cv_accuracy_beats_finite_difference():
     gen = torch.Generator().manual_seed(4)
     B, steps, meas_std = 2000, 100, 0.5
-    kf = KalmanFilter("cv", dt=DT, accel_std=0.3, meas_std=meas_std, init_vel_std=2.0)
+    kf = KalmanFilter("cv", dt=DT, accel_std=0.3, meas_std=meas_std, init_vel_std=2.0, init_acc_std=1.0)
     truth0 = torch.zeros(B, 4)
     truth0[:, :2] = 20 * torch.rand(B, 2, generator=gen) - 10
     truth0[:, 2:] = 2.0 * torch.randn(B, 2, generator=gen)
@@ -283,7 +285,7 @@ def test_cv_accuracy_beats_finite_difference():
 def test_zero_velocity_target_converges():
     gen = torch.Generator().manual_seed(5)
     B = 500
-    kf = KalmanFilter("cv", dt=DT, accel_std=0.3, meas_std=0.5, init_vel_std=2.0)
+    kf = KalmanFilter("cv", dt=DT, accel_std=0.3, meas_std=0.5, init_vel_std=2.0, init_acc_std=1.0)
     truth0 = torch.zeros(B, 4, dtype=torch.float64)
     truth0[:, :2] = torch.randn(B, 2, generator=gen, dtype=torch.float64) * 5
     out = _simulate(kf, truth0, 100, gen)
@@ -334,7 +336,7 @@ def test_ca_estimates_acceleration_and_beats_cv_lag():
     truth_ca[:, 4] = a_mag * torch.cos(ang)
     truth_ca[:, 5] = a_mag * torch.sin(ang)
     ca = KalmanFilter("ca", dt=DT, accel_std=0.2, meas_std=0.5, init_vel_std=2.0, init_acc_std=2.0)
-    cv = KalmanFilter("cv", dt=DT, accel_std=0.3, meas_std=0.5, init_vel_std=2.0)
+    cv = KalmanFilter("cv", dt=DT, accel_std=0.3, meas_std=0.5, init_vel_std=2.0, init_acc_std=1.0)
 
     gen_ca = torch.Generator().manual_seed(8)
     out_ca = _simulate(ca, truth_ca, steps, gen_ca, burn_in=70)
@@ -367,7 +369,7 @@ def test_ca_estimates_acceleration_and_beats_cv_lag():
 def test_dtypes_and_devices(dtype):
     devices = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])
     for device in devices:
-        kf = KalmanFilter("ca")
+        kf = KalmanFilter(**dict(KF, model="ca"))
         x, P, init = kf.empty(3, dtype=dtype, device=device)
         z = torch.ones(3, 2, dtype=dtype, device=device)
         for _ in range(3):
@@ -393,7 +395,7 @@ def test_dtypes_and_devices(dtype):
 ])
 def test_bad_parameters_raise(kwargs, name):
     with pytest.raises(ValueError, match=rf"^{name} must be"):
-        KalmanFilter(**kwargs)
+        KalmanFilter(**dict(KF, **kwargs))
 
 
 def test_bad_parameters_raise_in_functions():

@@ -99,18 +99,18 @@ def test_qpolicy_greedy_fusion_and_alpha_one_is_a_confidence_threshold():
     greedy = QPolicy(_FixedQ(q))
     assert greedy.decide(UNMATCHED_DETECTION, feats).tolist() == [1, 0, 1]
     # alpha = 1: accept (START = 0) iff C > threshold, whatever Q says
-    conf = QPolicy(_FixedQ(q), Fusion(alpha=1.0, threshold=0.5))
+    conf = QPolicy(_FixedQ(q), Fusion(alpha=1.0, threshold=0.5, kinds=(MATCHED, UNMATCHED_DETECTION)))
     assert conf.decide(UNMATCHED_DETECTION, feats).tolist() == [0, 1, 0]
     # alpha = 0, threshold 0.9: accept iff Q(accept)/max Q > 0.9: rows 2 (ratio 1) and 3 (1.5/1.6 = 0.94)
-    near = QPolicy(_FixedQ(q), Fusion(alpha=0.0, threshold=0.9))
+    near = QPolicy(_FixedQ(q), Fusion(alpha=0.0, threshold=0.9, kinds=(MATCHED, UNMATCHED_DETECTION)))
     assert near.decide(MATCHED, feats).tolist() == [1, 0, 0]
     # a kind the fusion does not rule stays greedy
     assert near.decide(UNMATCHED_TRACK, feats).tolist() == [1, 0, 1]
     assert ACCEPT[UNMATCHED_TRACK] == 0
     with pytest.raises(ValueError, match="task.fusion.alpha"):
-        Fusion(alpha=1.5)
+        Fusion(alpha=1.5, threshold=0.5, kinds=(MATCHED,))
     with pytest.raises(ValueError, match="task.fusion.kinds"):
-        Fusion(kinds=("births",))
+        Fusion(alpha=0.5, threshold=0.5, kinds=("births",))
 
 
 # ---------------------------------------------------------------------------------------------- labels
@@ -142,7 +142,8 @@ def test_label_detections_is_the_best_one_to_one_assignment_brute_force():
 
 # ---------------------------------------------------------------------------------------------- rewards
 CFG = RewardConfig(correct=1.0, false_update=-1.0, id_switch=-2.0, missed_update=-1.5, premature_termination=-3.0,
-                   dead_coast=-0.5, false_birth=-0.75, missed_birth=-1.25)
+                   dead_coast=-0.5, false_birth=-0.75, missed_birth=-1.25, horizon=30,
+                   iou_threshold=0.5, coast_iou=0.0)
 
 
 def test_matched_rewards_table():
@@ -179,16 +180,16 @@ def _gt(rows):
 def test_reward_book_alive_horizon_and_identity_carry():
     # target 1 in frames 1-2, hidden 3-5, back in 6; target 2 in frame 1 only
     gt = _gt([[1, 1, 0, 0, 10, 10], [2, 1, 1, 0, 10, 10], [6, 1, 5, 0, 10, 10], [1, 2, 50, 50, 10, 10]])
-    book = RewardBook(gt, 6, RewardConfig(horizon=3))
+    book = RewardBook(gt, 6, RewardConfig(horizon=3, coast_iou=0.0))
     book.begin_frame(3, np.zeros((0, 4)))
     assert book.alive(1) and not book.alive(2) and not book.alive(99)   # frame 6 is within 3 frames of frame 3
     book.begin_frame(2, np.zeros((0, 4)))
     assert not book.alive(2)
-    book = RewardBook(gt, 6, RewardConfig(horizon=2))
+    book = RewardBook(gt, 6, RewardConfig(horizon=2, coast_iou=0.0))
     book.begin_frame(3, np.zeros((0, 4)))
     assert not book.alive(1)                                            # frame 6 is 3 frames after frame 3
     # a detection on target 1 in frame 1 labels it; an unmatched track carrying label 1 is alive
-    book = RewardBook(gt, 6, RewardConfig(horizon=30))
+    book = RewardBook(gt, 6, RewardConfig(horizon=30, coast_iou=0.0))
     labels = book.begin_frame(1, np.array([[0.5, 0, 10.5, 10], [200, 200, 210, 210]]))
     assert labels.tolist() == [1, -1]
     book.track_label[42] = 1

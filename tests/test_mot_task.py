@@ -96,7 +96,8 @@ def test_every_dqn_family_algorithm_trains_on_mot(compose, tmp_path, overrides):
 def test_mot_evaluate_app_writes_results_and_reloads_the_agent(compose, tmp_path):
     run = tmp_path / "run"
     results = train(compose(*MOT), run)
-    cfg = compose(*MOT, "+tracker=[rl,bytetrack,supervision]", f"+checkpoint={run / 'checkpoints' / 'final.pt'}")
+    cfg = compose(*MOT, "+tracker=[rl,bytetrack,supervision]", "+motmetrics=true",
+                  f"+checkpoint={run / 'checkpoints' / 'final.pt'}")
     out = tmp_path / "eval"
     flat = evaluate(cfg, out, overrides=[])
     # the reloaded agent scores what the training run's own final evaluation scored, on the same sequences

@@ -129,7 +129,7 @@ def test_loss_falls_when_overfitting_a_few_frames():
     first = None
     for _ in range(40):
         head, protos = m(images.float() / 255)
-        loss, parts = detection_loss(m, head, protos, targets)
+        loss, parts = detection_loss(m, head, protos, targets, box_gain=5.0, mask_gain=2.0, radius=2.5)
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -189,23 +189,23 @@ def test_fused_confidence_modes():
     prob[0] = torch.tensor([[1.0, 0.8], [0.2, 0.0]])  # object cells: 1.0 and 0.8 -> mean 0.9
     prob[1] = 0.3                                     # no object cell
     prob[2] = torch.tensor([[0.6, 0.6], [0.6, 0.6]])
-    w = fused_confidence(conf, prob, "weighted", weight=0.25)
+    w = fused_confidence(conf, prob, "weighted", weight=0.25, mask_threshold=0.5)
     assert torch.allclose(w, torch.tensor([0.25 * 0.4 + 0.75 * 0.9, 0.0, 0.25 * 0.9 + 0.75 * 0.6]))
-    p = fused_confidence(conf, prob, "product")
+    p = fused_confidence(conf, prob, "product", 0.5, 0.5)
     assert torch.allclose(p, torch.tensor([0.4 * 0.9, 0.0, 0.9 * 0.6]))
-    assert torch.equal(fused_confidence(conf, prob, "box"), conf)
+    assert torch.equal(fused_confidence(conf, prob, "box", 0.5, 0.5), conf)
     with pytest.raises(ValueError, match="perception.fuse.mode"):
-        fused_confidence(conf, prob, "max")
+        fused_confidence(conf, prob, "max", 0.5, 0.5)
 
 
 def test_fuse_detections_tightens_boxes_to_the_mask():
     boxes = torch.tensor([[10.0, 20.0, 30.0, 40.0]])
     prob = torch.zeros(1, 4, 4)
     prob[0, 1:3, 2] = 0.9  # rows 1-2, column 2 of a 4x4 grid over a 20x20 box (5 px cells)
-    fused, c = fuse_detections(boxes, torch.tensor([0.5]), prob, "product")
+    fused, c = fuse_detections(boxes, torch.tensor([0.5]), prob, "product", 0.5, 0.5)
     assert torch.allclose(fused, torch.tensor([[20.0, 25.0, 25.0, 35.0]]))
     assert torch.allclose(c, torch.tensor([0.45]))
-    same, c2 = fuse_detections(boxes, torch.tensor([0.5]), None, "product")
+    same, c2 = fuse_detections(boxes, torch.tensor([0.5]), None, "product", 0.5, 0.5)
     assert torch.equal(same, boxes) and torch.equal(c2, torch.tensor([0.5]))
 
 
@@ -215,9 +215,10 @@ def test_fuse_transform_reads_soft_masks_and_validates():
         "cls_prob": torch.tensor([[0.5]]), "mask_prob": torch.full((1, 1, 2, 2), 0.7),
         "masks": torch.ones(1, 1, 2, 2, dtype=torch.bool),
     }, batch_size=[1])
-    td = FuseTransform("weighted", weight=0.5).forward(TensorDict({"detections": det}, batch_size=[1]))
+    fuse = FuseTransform("weighted", weight=0.5, mask_threshold=0.5)
+    td = fuse.forward(TensorDict({"detections": det}, batch_size=[1]))
     assert td["detections", "confidence"].item() == pytest.approx(0.5 * 0.4 + 0.5 * 0.7)
     with pytest.raises(ValueError, match="perception.fuse.weight"):
-        FuseTransform("weighted", weight=2.0)
+        FuseTransform("weighted", weight=2.0, mask_threshold=0.5)
     with pytest.raises(ValueError, match="perception.fuse.mode"):
-        FuseTransform("sum")
+        FuseTransform("sum", 0.5, 0.5)

@@ -8,7 +8,10 @@ from envs.world import World
 from tracking_rl.transforms.oracle_detect import OracleDetectTransform
 from tracking_rl.transforms.render import RenderTransform
 
-OCC = {"num": 3, "radius": [0.8, 1.5], "height": [1.0, 2.5], "placement": "path", "path_time": [2.0, 13.0]}
+from tests.test_oracle_detect import IDEAL
+
+OCC = {"num": 3, "radius": [0.8, 1.5], "height": [1.0, 2.5], "placement": "path", "path_time": [2.0, 13.0],
+       "lateral": 1.0}
 
 
 def env_with(num_envs=64, occluders=OCC, seed=0, **kw):
@@ -107,7 +110,7 @@ def test_target_is_clear_at_reset_and_can_start_hidden_when_asked():
     hidden = td["truth", "visible"][:, 0] < 0.3
     assert hidden.sum() > 20
     # defined behaviour: the oracle does not detect a hidden target, and the episode goes on
-    det = OracleDetectTransform(640, 480, max_det=4)
+    det = OracleDetectTransform(640, 480, **dict(IDEAL, max_det=4))
     det.generator = raw.generator
     out = det.forward(td.clone())
     assert not out["detections", "valid"][hidden, 0].any()
@@ -121,8 +124,8 @@ def test_oracle_partial_occlusion_modes():
     vis = td["truth", "visible"][:, 0]
     partial = (vis > 0.35) & (vis < 0.75)
     assert partial.sum() > 30
-    thr = OracleDetectTransform(640, 480, max_det=2, min_visible=0.3)
-    prop = OracleDetectTransform(640, 480, max_det=2, min_visible=0.3, partial="proportional")
+    thr = OracleDetectTransform(640, 480, **dict(IDEAL, max_det=2))
+    prop = OracleDetectTransform(640, 480, **dict(IDEAL, max_det=2), partial="proportional")
     thr.generator = prop.generator = torch.Generator().manual_seed(0)
     a, b = thr.forward(td.clone()), prop.forward(td.clone())
     assert a["detections", "valid"][partial, 0].all()
@@ -131,7 +134,7 @@ def test_oracle_partial_occlusion_modes():
     kept = partial & b["detections", "valid"][:, 0]
     assert (b["detections", "obj_prob"][kept, 0] <= vis[kept] + 1e-6).all()
     with pytest.raises(ValueError, match="perception.partial"):
-        OracleDetectTransform(640, 480, partial="sometimes")
+        OracleDetectTransform(640, 480, **IDEAL, partial="sometimes")
 
 
 @pytest.mark.parametrize("key, value, needle", [

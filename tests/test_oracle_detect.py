@@ -5,10 +5,14 @@ from torchrl.envs import TransformedEnv
 from envs.uav_env import UAVTrackingEnv
 from tracking_rl.transforms.oracle_detect import OracleDetectTransform
 
+#: an ideal oracle (no misses, jitter or false positives): the unit tests' keywords (perception=oracle's: the schema's)
+IDEAL = dict(max_det=8, miss_prob=0.0, min_visible=0.3, box_jitter=0.0, false_positives=0.0, fp_size=(0.05, 0.2),
+             tp_score=(0.8, 1.0), fp_score=(0.2, 0.6), cls_score=(0.9, 1.0))
+
 
 def _detect(n=2000, **kw):
     env = TransformedEnv(UAVTrackingEnv({"num_envs": n, "targets": {"num": 2}, "uav": {"init_offset": 0.3}}, seed=0),
-                         OracleDetectTransform(640, 480, max_det=8, **kw))
+                         OracleDetectTransform(640, 480, **dict(IDEAL, **kw)))
     return env.reset()
 
 
@@ -36,9 +40,9 @@ def test_miss_rate_jitter_and_false_positive_rate_match_the_config():
 
 
 def test_targets_mostly_out_of_view_are_never_detected():
-    env = TransformedEnv(UAVTrackingEnv({"num_envs": 1}, seed=0), OracleDetectTransform(640, 480, min_visible=0.3))
+    env = TransformedEnv(UAVTrackingEnv({"num_envs": 1}, seed=0), OracleDetectTransform(640, 480, **IDEAL))
     td = env.reset()
     td.set(("truth", "visible"), torch.tensor([[0.2]]))
     assert not env.transform(td)["detections", "valid"].any()
     with pytest.raises(ValueError, match="perception.miss_prob"):
-        OracleDetectTransform(640, 480, miss_prob=1.5)
+        OracleDetectTransform(640, 480, **dict(IDEAL, miss_prob=1.5))

@@ -22,7 +22,8 @@ from envs.uav_env import UAVTrackingEnv
 from envs.world import World
 
 G = GRAVITY
-QUAD = dict(vel_gain=2.0, drag=0.0, attitude_tau=0.1, tilt_max=math.radians(40), thrust_max=2 * G, yaw_rate_max=1.0)
+QUAD = dict(vel_gain=2.0, drag=0.0, attitude_tau=0.1, tilt_max=math.radians(40), thrust_max=2 * G, yaw_rate_max=1.0,
+            a_max_xy=0.0, a_max_z=0.0)  # 0: no acceleration limit
 
 
 def world(n=4, seed=0, **sections):
@@ -247,7 +248,9 @@ def test_wind_on_the_point_mass_leaks_through_its_lag(tau):
 PM_ROLLOUTS = [
     ({"num_envs": 8, "targets": {"num": 3, "motion": "mixed"}}, 7, 40, "b612e04d18862e6f"),
     ({"num_envs": 4, "max_steps": 15, "uav": {"tau": 0.3, "a_max_xy": 2.0, "a_max_z": 1.0},
-      "targets": {"motion": "random_turns"}, "occluders": {"num": 2, "height": [1.0, 2.0]}}, 3, 40, "5d141c5731cb50ee"),
+      "targets": {"motion": "random_turns"},
+      "occluders": {"num": 2, "height": [1.0, 2.0], "radius": [1.0, 2.0], "path_time": [2.0, 12.0], "lateral": 1.0}},
+     3, 40, "5d141c5731cb50ee"),
 ]
 _OLD_STATE = ("uav_pos", "uav_vel", "tgt_pos", "tgt_vel", "tgt_acc", "tgt_heading", "tgt_yaw_rate", "tgt_size",
               "tgt_model", "tgt_class", "tgt_id", "appearance", "scene_seed", "step_count", "occ_centre",

@@ -36,7 +36,8 @@ SCENES = Path(__file__).parent / "fixtures" / "render_exact_scenes.pt"
 CONFIGS = [{"background": bg, "noise_std": ns, "target_texture": tt}
            for bg, ns, tt in itertools.product(["texture", "flat"], [0.0, 4.0], [True, False])]
 CONFIGS += [{"brightness_jitter": 0.0}, {"num_textures": 3, "brightness_jitter": 0.35, "noise_std": 9.0}]
-OCC = {"num": 3, "radius": [0.8, 1.5], "height": [1.0, 2.5], "placement": "path", "path_time": [2.0, 13.0]}
+OCC = {"num": 3, "radius": [0.8, 1.5], "height": [1.0, 2.5], "placement": "path", "path_time": [2.0, 13.0],
+       "lateral": 1.0}
 
 DIGESTS = {
     "128x128_occ0_t1/c0": ('d81fd0cbb31a2952', '83c73ceed4a503ac', 'f2cfe6df4ad997a7'),

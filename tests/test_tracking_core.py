@@ -1,5 +1,6 @@
 """Tracker core: IoU / assignment, Kalman box motion, the policy-driven tracker and its ByteTrack policy."""
 
+import dataclasses
 import math
 import warnings
 
@@ -35,6 +36,9 @@ from tracking_rl.tracking import features as F
 from tracking_rl.tracking.policy import check_actions
 
 W, H = 1280, 720
+#: a plain single-stage tracker: one assignment at IoU >= 0.3, no score fusion, lost tracks not reported
+PLAIN = TrackerConfig(match_iou=0.3, two_stage=False, high_score=0.5, low_score=0.1, second_match_iou=0.5,
+                      tentative_match_iou=0.3, fuse_score=False, mask_weight=0.0, min_hits=2, report_lost=False)
 f64 = lambda x: np.array(x, dtype=np.float64)
 
 
@@ -377,22 +381,22 @@ def test_custom_policy_rejecting_detections_starts_nothing():
 
     gt, dets = grid_scene(n_targets=5, n_frames=10)
     policy = RejectAll()
-    trk = Tracker(W, H, policy)
+    trk = Tracker(W, H, policy, config=PLAIN)
     out = run_tracker(trk, [(b, np.full(5, 0.9)) for b in dets])
     assert len(out) == 0 and len(trk.tracks) == 0 and set(policy.calls) == {UNMATCHED_DETECTION}
     # keep-everything policy in the same tracker class: tracks start and persist
-    out = run_tracker(Tracker(W, H, ConstantPolicy()), [(b, np.full(5, 0.9)) for b in dets])
+    out = run_tracker(Tracker(W, H, ConstantPolicy(), config=PLAIN), [(b, np.full(5, 0.9)) for b in dets])
     assert out.ids.tolist() == [1, 2, 3, 4, 5] and len(out) == 50
 
 
 def test_policy_that_terminates_on_first_miss_and_ignores():
     box = linear_boxes((300, 300), (2, 0), (50, 50), 10)
     policy = ByteTrackPolicy(max_time_lost=0)
-    trk = Tracker(W, H, policy)
+    trk = Tracker(W, H, policy, config=PLAIN)
     ids = [step(trk, box[k:k + 1] if k != 4 else []).ids.tolist() for k in range(10)]
     assert ids[:4] == [[1]] * 4 and ids[4] == [] and ids[5] == [] and ids[6:] == [[2]] * 4
     # IGNORE_DETECTION on every pair: the track coasts (asked about as unmatched) and the detection is dropped
-    trk = Tracker(W, H, ConstantPolicy(matched=MatchedAction.IGNORE_DETECTION))
+    trk = Tracker(W, H, ConstantPolicy(matched=MatchedAction.IGNORE_DETECTION), config=PLAIN)
     step(trk, box[:1])
     res = step(trk, box[1:2])
     assert len(res) == 0 and res.record[MATCHED].actions.tolist() == [MatchedAction.IGNORE_DETECTION]
@@ -406,7 +410,7 @@ def test_bad_policy_and_inputs_raise():
             return np.full(features.shape[0], 7)
 
     with pytest.raises(ValueError, match="unmatched_detection"):
-        step(Tracker(W, H, Bad()), [[0, 0, 10, 10]])
+        step(Tracker(W, H, Bad(), config=PLAIN), [[0, 0, 10, 10]])
     trk = ByteTrackTracker(W, H)
     with pytest.raises(ValueError, match="NaN"):
         trk.step([[0, 0, np.nan, 10]], [0.9])
@@ -458,8 +462,8 @@ def test_decision_record_features():
 def test_masks_feature_and_mask_cost():
     box = linear_boxes((300, 300), (2, 0), (40, 40), 6)
     full = np.ones((1, 16, 16), bool)
-    trk = Tracker(W, H, ByteTrackPolicy(), config=TrackerConfig(two_stage=True, match_iou=0.2, mask_weight=0.5,
-                                                                 fuse_score=True))
+    trk = Tracker(W, H, ByteTrackPolicy(), config=dataclasses.replace(PLAIN, two_stage=True, match_iou=0.2,
+                                                                 mask_weight=0.5, fuse_score=True))
     for k in range(6):
         res = step(trk, box[k:k + 1], masks=full)
         assert res.ids.tolist() == [1]
@@ -484,7 +488,7 @@ def test_detections_from_tracks_round_trip():
     assert len(frames) == 3 and frames[1][0].shape == (0, 4)
     assert frames[0][0].tolist() == [[0, 0, 10, 10], [50, 50, 60, 70]] and frames[2][1].tolist() == [0.7]
     records = []
-    out = run_tracker(Tracker(W, H, ConstantPolicy()), frames, records=records)
+    out = run_tracker(Tracker(W, H, ConstantPolicy(), config=PLAIN), frames, records=records)
     assert len(records) == 3 and [r.frame for r in records] == [1, 2, 3]
     assert out.frame.tolist() == [1, 1, 3] and out.id.tolist() == [1, 2, 1]
     assert np.allclose(out.xywh[:2], dets.xywh[:2])
@@ -582,7 +586,7 @@ def assert_same_result(a, b):
 
 def test_decisions_generator_gives_the_same_frames_as_step():
     policy = MixedPolicy()
-    by_step, by_gen = Tracker(W, H, policy), Tracker(W, H, policy)
+    by_step, by_gen = Tracker(W, H, policy, config=PLAIN), Tracker(W, H, policy, config=PLAIN)
     seen = {kind: 0 for kind in (MATCHED, UNMATCHED_TRACK, UNMATCHED_DETECTION)}
     for boxes, scores in noisy_frames():
         expected = by_step.step(boxes, scores)
@@ -758,7 +762,7 @@ def test_box_wholly_outside_the_image_is_tracked_as_given():
 def test_degenerate_boxes_do_not_break_the_filter():
     """Zero-width / zero-height boxes are accepted; with match_iou 0 they are even matched (IoU 0 is then
     enough) and the Kalman update stays finite (the noise model floors the size at MIN_NOISE_SIZE)."""
-    trk = Tracker(W, H, ConstantPolicy(), config=TrackerConfig(match_iou=0.0, min_hits=1))
+    trk = Tracker(W, H, ConstantPolicy(), config=dataclasses.replace(PLAIN, match_iou=0.0, min_hits=1))
     for k in range(5):
         res = step(trk, [[100 + k, 100, 100 + k, 140], [300, 200 + k, 340, 200 + k]])
         assert res.ids.tolist() == [1, 2] and np.isfinite(res.boxes).all()
@@ -791,7 +795,7 @@ def test_malformed_inputs_name_the_problem():
 
 def test_outputs_are_numpy_and_the_tracks_a_snapshot():
     frames = noisy_frames(n_frames=15)
-    a = Tracker(W, H, MixedPolicy())
+    a = Tracker(W, H, MixedPolicy(), config=PLAIN)
     for boxes, scores in frames:
         res = a.step(boxes, scores)
         assert res.ids.dtype == res.det_index.dtype == np.int64

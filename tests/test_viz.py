@@ -164,7 +164,7 @@ def test_annotated_frames_show_the_target_box_and_the_hud(occlusion_rollout):
 def test_the_video_renderer_does_not_touch_the_evaluation(occlusion_rollout):
     cfg, task, metrics, traces = occlusion_rollout
     again, _ = task.evaluate(classical_policy(cfg, task))
-    view = ServoView.from_env(traces["env"], cfg.task.desired_area_frac)
+    view = ServoView.from_env(traces["env"], cfg.task.desired_area_frac, horizon_s=cfg.task.horizon_s)
     list(annotated_frames(traces["rollout"][0], view, video_renderer(traces["env"], 0)))
     after, _ = task.evaluate(classical_policy(cfg, task))
     assert metrics == again == after
@@ -194,7 +194,7 @@ def test_evaluate_writes_videos_equal_to_the_annotators_frames_and_byte_stable(t
     t = make_task(cfg, action_adapter=classical.action_adapter)
     _, traces = t.evaluate(classical_policy(cfg, t))
     view = ServoView.from_env(traces["env"], cfg.task.desired_area_frac,
-                              horizon_s=float(cfg.task.get("horizon_s", 5.0)))
+                              horizon_s=cfg.task.horizon_s if "horizon_s" in cfg.task else None)
     for k, v in enumerate(videos):
         frames = np.stack(list(annotated_frames(traces["rollout"][k], view,
                                                 video_renderer(traces["env"], cfg.eval.seed))))

@@ -5,7 +5,9 @@ replaces that part of it (``perception=classical`` swaps the whole perception gr
 one key), so a policy trained with one perception backend can be evaluated with another.
 ``python -m tracking_rl.evaluate policy=follow|dodge [overrides]`` evaluates a scripted, privileged reference
 (``tracking_rl.agents.scripted``) on the configured task instead, ``policy=pid|ibvs`` a classical controller that
-reads only the IBVS state and the altitude (``tracking_rl.agents.classical``; gains ``controller.*``). Returns
+reads only the IBVS state and the altitude (``tracking_rl.agents.classical``; gains ``controller.*``),
+``policy=dodge_kf`` the classical dodger of the occlusion task, which reads the Kalman estimate of the target and the
+occluder discs (``tracking_rl.agents.dodge_kf``; gains ``controller.dodge_kf.*``). Returns
 ``objective`` of the results to a sweeper (``-m experiment=tune_pid``). Writes
 ``eval.json`` and ``errors.png`` to the Hydra run directory, and with ``eval.video=N`` the first N held-out
 episodes as annotated videos in its ``videos/`` (``video.*``; ``tracking_rl.viz``).
@@ -21,7 +23,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 import tracking_rl.core.schema  # noqa: F401  (registers the config schema)
-from tracking_rl.agents import classical, scripted
+from tracking_rl.agents import classical, dodge_kf, scripted
 from tracking_rl.core import atomic
 from tracking_rl.core.config import run_dir
 from tracking_rl.core.errors import user_errors
@@ -57,7 +59,8 @@ def evaluate_scripted(cfg: DictConfig, out: Path) -> dict:
 
 
 def evaluate_classical(cfg: DictConfig, out: Path) -> dict:
-    """``policy=pid|ibvs``: a classical, non-privileged controller (``tracking_rl.agents.classical``)."""
+    """``policy=pid|ibvs|dodge_kf``: a classical, non-privileged controller (``tracking_rl.agents.classical``,
+    ``tracking_rl.agents.dodge_kf``)."""
     task = make_task(cfg, action_adapter=classical.action_adapter)
     results, traces = task.evaluate(classical_policy(cfg, task))
     return write_results(task, results, traces, out, f"classical {cfg.policy}")
@@ -85,7 +88,7 @@ def evaluate_checkpoint(cfg: DictConfig, payload: dict, out: Path) -> dict:
 @hydra.main(config_path="../conf", config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> float:
     end_with_parent()  # a parallel sweep's worker stops with its sweep (tracking_rl/core/orphan.py)
-    payload, overwrite = None, bool(cfg.get("overwrite", False))
+    payload, overwrite = None, bool(cfg.overwrite)
     with user_errors():
         if cfg.get("policy") and cfg.get("checkpoint"):
             raise ValueError(f"policy={cfg.policy} and checkpoint=...: pass one of them")
@@ -94,9 +97,9 @@ def main(cfg: DictConfig) -> float:
         else:  # the config evaluated (and recorded in .hydra/) is the checkpoint's with the command line's merged in
             payload, cfg = checkpoint_config(cfg, list(HydraConfig.get().overrides.task))
             validate(cfg, typed=False)  # its keys and types were checked when it was trained and composed
-    with user_errors(), open_run(run_dir(), cfg, outputs=EVAL_OUTPUTS, overwrite=overwrite,
+    with user_errors(), open_run(run_dir(), cfg, outputs=EVAL_OUTPUTS, resume=False, overwrite=overwrite,
                                  resumable=False) as out:
-        if cfg.get("policy") in classical.POLICIES:
+        if cfg.get("policy") in classical.POLICIES + dodge_kf.POLICIES:
             results = evaluate_classical(cfg, out)
         elif cfg.get("policy"):
             results = evaluate_scripted(cfg, out)

@@ -104,7 +104,7 @@ def evaluate(cfg: DictConfig, out: Path, overrides: list[str] | None = None) -> 
         agent, rl_cfg = load_agent(cfg.checkpoint, rl_cfg, payload)
         actor = agent.actor
     sequences = eval_sequences(cfg, int(cfg.eval.episodes), int(cfg.eval.seed))
-    videos = check_video_count(cfg.eval.get("video", 0), len(sequences))
+    videos = check_video_count(cfg.eval.video, len(sequences))
     if data_config(cfg) is None:
         write_sequences(sequences, out / "sequences")
     results = {}
@@ -115,7 +115,7 @@ def evaluate(cfg: DictConfig, out: Path, overrides: list[str] | None = None) -> 
         for seq_name, tracks in preds.items():
             write_mot_results(out / name / f"{seq_name}.txt", tracks)
         results[name] = score(sequences, preds, stats)
-        if cfg.get("motmetrics", True):
+        if cfg.motmetrics:
             results[name].update(motmetrics_overall(sequences, preds))
         log.info("%s: %s", name, {k: results[name].get(k) for k in HEADLINE})
         if videos:
@@ -132,7 +132,7 @@ def evaluate(cfg: DictConfig, out: Path, overrides: list[str] | None = None) -> 
 def main(cfg: DictConfig) -> float:
     with user_errors():
         validate(cfg)
-    with user_errors(), open_run(run_dir(), cfg, outputs=EVAL_OUTPUTS, overwrite=bool(cfg.get("overwrite", False)),
+    with user_errors(), open_run(run_dir(), cfg, outputs=EVAL_OUTPUTS, resume=False, overwrite=bool(cfg.overwrite),
                                  resumable=False) as out:
         flat = evaluate(cfg, out, list(HydraConfig.get().overrides.task))
     key = cfg.objective if cfg.objective in flat else next((k for k in flat if k.endswith(f"/{cfg.objective}")), None)

@@ -173,7 +173,7 @@ def evaluate(cfg: DictConfig, out: Path) -> dict[str, dict]:
 
 @hydra.main(config_path="../conf", config_name="perception_evaluate", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    with user_errors(), open_run(run_dir(), cfg, outputs=("eval.json",), overwrite=bool(cfg.get("overwrite", False)),
+    with user_errors(), open_run(run_dir(), cfg, outputs=("eval.json",), resume=False, overwrite=bool(cfg.overwrite),
                                  resumable=False) as out:
         evaluate(cfg, out)
 

@@ -106,7 +106,7 @@ def batches(datasets, batch_size: int, gen: torch.Generator):
 def train(cfg: DictConfig, run_dir: Path) -> dict:
     logging.getLogger("faster_coco_eval").setLevel(logging.WARNING)  # its per-call COCO summary tables
     run_dir.mkdir(parents=True, exist_ok=True)
-    if cfg.out and Path(cfg.out).exists() and not cfg.get("overwrite", False):  # before hours of training
+    if cfg.out and Path(cfg.out).exists() and not cfg.overwrite:  # before hours of training
         raise FileExistsError(f"out: {cfg.out} already exists; choose another path, or overwrite=true to replace it")
     torch.set_num_threads(int(cfg.threads))
     torch.manual_seed(int(cfg.seed))
@@ -203,9 +203,9 @@ def plot_curves(rows: list[dict], path: Path) -> None:
 
 @hydra.main(config_path="../conf", config_name="perception_train", version_base="1.3")
 def main(cfg: DictConfig) -> float:
-    overwrite = bool(cfg.get("overwrite", False))
+    overwrite = bool(cfg.overwrite)
     with user_errors(), open_run(hydra_run_dir(), cfg, outputs=(".hydra/config.yaml", "metrics.csv", "nano.pt"),
-                                 overwrite=overwrite, resumable=False) as out:
+                                 resume=False, overwrite=overwrite, resumable=False) as out:
         last = train(cfg, out)
     return float(last.get(next(k for k in last if k.endswith("map_50")), 0.0))
 

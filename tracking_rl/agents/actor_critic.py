@@ -73,7 +73,7 @@ class ActorCriticAgent(Agent):
             TensorDictModule(trunk, in_keys=["observation"], out_keys=["param"]),
             TanhModule(in_keys=["param"], out_keys=["action"], spec=action_spec),
         )
-        privileged = bool(cfg.get("privileged_critic", False))  # the critic also reads ("privileged", "state")
+        privileged = bool(cfg.privileged_critic)  # the critic also reads ("privileged", "state")
         critic = TensorDictModule(QCritic(observation_dim(env, privileged), act_dim, hidden),
                                   in_keys=critic_in_keys(privileged) + ["action"], out_keys=["state_action_value"])
         actor, critic = actor.to(env.device), critic.to(env.device)  # before the loss copies them into targets

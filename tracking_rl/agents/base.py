@@ -57,8 +57,8 @@ class Agent:
 
     @property
     def privileged(self) -> bool:
-        """``algo.privileged_critic``: whether the critic also reads ``("privileged", "state")`` (false where absent)."""
-        return bool(self.cfg.get("privileged_critic", False))
+        """``algo.privileged_critic``: whether the critic also reads ``("privileged", "state")``."""
+        return bool(self.cfg.privileged_critic)
 
     # ------------------------------------------------------------------ the family's data
     #: whether the family learns from its own fresh rollouts only (no random warm-up frames, no replay)
@@ -69,7 +69,7 @@ class Agent:
         ``optim.updates_per_batch`` times a batch of ``optim.batch_size`` once ``collector.learning_starts``
         frames are in. With ``algo.n_step`` = n > 1 each collected batch enters it as n-step transitions
         (TorchRL's ``MultiStep``, :func:`~tracking_rl.agents.buffers.n_step_transitions`)."""
-        n_step = int(self.cfg.get("n_step", 1))
+        n_step = int(self.cfg.n_step)
         self.multi_step = n_step_postproc(float(self.cfg.gamma), n_step) if n_step > 1 else None
         self.buffer = make_buffer(cfg.buffer, int(cfg.optim.batch_size), device=device)
         self.prioritized = cfg.buffer.kind == "prioritized"

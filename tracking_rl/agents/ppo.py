@@ -112,7 +112,7 @@ class PPOAgent(Agent):
             distribution_kwargs={"low": action_spec.space.low, "high": action_spec.space.high},
             return_log_prob=True,
         )
-        privileged = bool(cfg.get("privileged_critic", False))  # the value net also reads ("privileged", "state")
+        privileged = bool(cfg.privileged_critic)  # the value net also reads ("privileged", "state")
         value = MLP(in_features=observation_dim(env, privileged), out_features=1, num_cells=hidden,
                     activation_class=nn.Tanh)  # MLP concatenates its inputs
         critic = ValueOperator(NormalizedInput(norm, value), in_keys=critic_in_keys(privileged))

@@ -21,11 +21,13 @@ from torch import nn
 from tracking_rl.transforms.scale_action import NormalizedActionTransform
 
 POLICIES = ("follow", "dodge")
+#: the privileged references' fixed gains (not config keys: a reference does not move; controller.dodge_kf, its
+#: onboard counterpart, starts from the same values and is tuned)
+REFERENCE_GAINS = {"gain": 1.0, "margin": 1.0, "lookahead": 1.0, "max_offset": 0.6}
 
 
 class ScriptedPolicy(nn.Module):
-    def __init__(self, v_max_xy: float, dodge: bool, gain: float = 1.0, margin: float = 1.0, lookahead: float = 1.0,
-                 max_offset: float = 0.6):
+    def __init__(self, v_max_xy: float, dodge: bool, gain: float, margin: float, lookahead: float, max_offset: float):
         super().__init__()
         self.v_max, self.dodge, self.gain = float(v_max_xy), bool(dodge), float(gain)
         self.margin, self.lookahead, self.max_offset = float(margin), float(lookahead), float(max_offset)
@@ -54,7 +56,7 @@ def scripted_policy(name: str, cfg) -> TensorDictModule:
     (``make_task(cfg, action_adapter)``), whatever ``cfg.algo`` says."""
     if name not in POLICIES:
         raise ValueError(f"policy: expected one of {POLICIES} (or a checkpoint=...), got {name!r}")
-    module = ScriptedPolicy(cfg.env.uav.v_max_xy, dodge=name == "dodge")
+    module = ScriptedPolicy(cfg.env.uav.v_max_xy, dodge=name == "dodge", **REFERENCE_GAINS)
     keys = [("targets", "position"), ("targets", "velocity"), ("uav", "position"),
             ("occluders", "centre"), ("occluders", "height"), ("occluders", "radius")]
     return TensorDictModule(module, in_keys=keys, out_keys=["action"])

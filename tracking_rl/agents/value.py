@@ -58,7 +58,7 @@ class ValueAgent(Agent):
         C.in_unit(cfg, "algo.eps_init", "algo.eps_end", what="a probability in [0, 1]")
         C.at_least_zero(cfg, "algo.eps_anneal_frames")
         check_n_step(cfg)
-        privileged = cfg.algo.get("privileged_critic", False)
+        privileged = cfg.algo.privileged_critic
         C.need(not privileged, "algo.privileged_critic", f"false for algo={cfg.algo.name} (the DQN family's Q network "
                "is its policy: there is no separate critic to give the privileged state)", privileged)
 

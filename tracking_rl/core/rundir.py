@@ -42,7 +42,7 @@ log = logging.getLogger("tracking_rl.core.rundir")
 LOCK = ".lock"
 REPORT_LOCK = ".report.lock"  # tracking_rl.report writing into a run or sweep directory
 #: what marks a directory as holding a training run (finished or started)
-TRAIN_OUTPUTS = (".hydra/config.yaml", "checkpoints", "metrics.csv", "eval.json")
+TRAIN_OUTPUTS = (".hydra/config.yaml", "checkpoints", "metrics.csv", "timing.json", "eval.json")
 #: what a training run leaves that is worth keeping: a checkpoint to resume, a result. A directory with neither
 #: holds a run that stopped before its first checkpoint, and the same command may start it again
 TRAIN_RESULTS = ("checkpoints/last.pt", "eval.json")
@@ -220,8 +220,8 @@ def clear_failed_start(directory: Path, outputs: Iterable[str], results: Iterabl
 
 
 @contextlib.contextmanager
-def open_run(out: str | Path, cfg: DictConfig, *, outputs: Iterable[str] = TRAIN_OUTPUTS, resume: bool = False,
-             overwrite: bool = False, write_config: bool = True, resumable: bool = True,
+def open_run(out: str | Path, cfg: DictConfig, *, outputs: Iterable[str] = TRAIN_OUTPUTS, resume: bool,
+             overwrite: bool, write_config: bool = True, resumable: bool = True,
              results: Iterable[str] | None = None) -> Iterator[Path]:
     """Hold ``out`` for this process while the block runs (see the module docstring); yields ``out``.
 

@@ -38,7 +38,8 @@ T_OCC_FORMULAS = ("exact", "thesis")
 KALMAN_MODELS = ("cv", "ca")
 DATA_FORMATS = ("mot", "visdrone", "uavdt")
 SCRIPTED_POLICIES = ("follow", "dodge")     # privileged references (tracking_rl.agents.scripted)
-CLASSICAL_POLICIES = ("pid", "ibvs")        # onboard classical controllers (tracking_rl.agents.classical)
+CLASSICAL_POLICIES = ("pid", "ibvs", "dodge_kf")  # onboard classical controllers (tracking_rl.agents.classical;
+#                                                    dodge_kf: tracking_rl.agents.dodge_kf, task=occlusion only)
 
 
 def _list(*values):
@@ -434,12 +435,41 @@ class OccludersScene:
 
 
 @dataclass
+class MOTOccluders:
+    """scene.mot.occluders (envs.mot_scene.MOTOccluderConfig): static axis-aligned rectangles, ``count`` per
+    sequence, width in ``size_px[0]``, height in ``size_px[1]`` (pixels)."""
+
+    count: int = 4
+    # [[w_lo, w_hi], [h_lo, h_hi]]: a List[Any] (OmegaConf's nested float lists refuse integers; the ranges are
+    # MOTSceneConfig.validate's)
+    size_px: List[Any] = field(default_factory=lambda: [[100.0, 200.0], [100.0, 200.0]])
+
+
+@dataclass
+class MOTSceneParams:
+    """scene.mot (envs.mot_scene.MOTSceneConfig, which checks the ranges): the image-plane MOT scene; the defaults
+    are scene=table4's, the seed's Table 4 (10 objects of 100 x 100 px at 10 px/frame, 100 frames)."""
+
+    width: int = 1280                   # the image (pixels)
+    height: int = 720
+    frames: int = 100                   # per sequence
+    num_targets: int = 10               # in view on every frame (a target that leaves is replaced at the border)
+    size_px: List[float] = _list(100.0, 100.0)  # [w, h] of a box
+    size_jitter: float = 0.0            # each box side times 1 + size_jitter * U(-1, 1)
+    speed_px: float = 10.0              # pixels per frame along the heading
+    turn_std_deg: float = 3.0           # heading random walk, std per frame
+    entry_spread_deg: float = 60.0      # an entering target heads inwards within this of the border's normal
+    gt_min_visible: float = 0.1         # ground-truth rows less visible than this score 0 (not evaluated)
+    visibility_grid: int = 8            # sample points per box side of the visible fraction
+    occluders: MOTOccluders = field(default_factory=MOTOccluders)
+
+
+@dataclass
 class MOTScene:
-    """scene=table4 | mot_crowd: an image-plane scene (envs/mot_scene.py) for task=mot. ``mot`` holds the
-    ``envs.mot_scene.MOTSceneConfig`` keys, whose defaults and checks are there (``validate`` runs them)."""
+    """scene=table4 | mot_crowd: an image-plane scene (envs/mot_scene.py) for task=mot."""
 
     name: str = MISSING
-    mot: Dict[str, Any] = field(default_factory=dict)
+    mot: MOTSceneParams = field(default_factory=MOTSceneParams)
 
 
 # ---------------------------------------------------------------------------------------------------- perception=
@@ -682,38 +712,59 @@ class ClassesDataConfig(DataConfig):
 class PIDAxis:
     """One axis of policy=pid: u = Z (kp e + ki I + kd de/dt), Z the depth from the altimeter (gains in 1/s)."""
 
-    kp: float = 3.0
-    ki: float = 0.3
-    kd: float = 0.05
+    kp: float = MISSING
+    ki: float = MISSING
+    kd: float = MISSING
 
 
 @dataclass
 class PIDController:
     """policy=pid (tracking_rl.agents.classical.PIDPolicy): x, y on the normalised image coordinates of the box
-    centre, z on the area error e_a; conditional integration and |I| <= i_limit (anti-windup)."""
+    centre, z on the area error e_a; conditional integration and |I| <= i_limit (anti-windup).
 
-    x: PIDAxis = field(default_factory=PIDAxis)
-    y: PIDAxis = field(default_factory=PIDAxis)
-    z: PIDAxis = field(default_factory=lambda: PIDAxis(kp=1.0, ki=0.0, kd=0.0))
-    i_limit: float = 0.5                # bound of each axis' integral (normalised error x s)
+    The defaults are preset=ideal's gains, tuned on the validation episodes (eval.val_seed, 20 episodes, objective
+    mean_return) with 12 Optuna TPE trials: python -m tracking_rl.evaluate -m experiment=tune_pid -> best of 12:
+    validation mean_return 137.91 (y follows x). The other presets bring their own (conf/preset/)."""
+
+    x: PIDAxis = field(default_factory=lambda: PIDAxis(kp=6.39, ki=1.97, kd=0.153))
+    y: PIDAxis = field(default_factory=lambda: PIDAxis(kp=6.39, ki=1.97, kd=0.153))
+    z: PIDAxis = field(default_factory=lambda: PIDAxis(kp=0.974, ki=0.0, kd=0.0))
+    i_limit: float = 0.270              # bound of each axis' integral (normalised error x s)
 
 
 @dataclass
 class IBVSController:
     """policy=ibvs (tracking_rl.agents.classical.IBVSPolicy): v_c = -gain L^+ e (Chaumette & Hutchinson 2006)."""
 
-    gain: float = 3.0                   # lambda (1/s): the ideal error decays as exp(-lambda t)
+    # lambda (1/s): the ideal error decays as exp(-lambda t). preset=ideal's gain, tuned as PIDController's:
+    # python -m tracking_rl.evaluate -m experiment=tune_ibvs -> best of 12: validation mean_return 137.59
+    gain: float = 6.00
     derotate: bool = False              # body-fixed camera: re-project the features by the attitude estimate
     #                                     ("sensing", "attitude") into a level camera (no effect on a gimbal)
 
 
 @dataclass
+class DodgeKFController:
+    """policy=dodge_kf (tracking_rl.agents.dodge_kf.DodgeKFPolicy, task=occlusion): the scripted dodge law on the
+    Kalman estimate of the target and the occluder discs (what the t_occ features use), never the ground truth:
+    v_xy = gain (p + Delta - C_xy) + v, Delta the offset that puts p + lookahead v margin metres outside each shadow.
+    The gains are the privileged dodge's: experiment=tune_dodge_kf's best trial (validation mean_return 61.1) scored
+    below them (66.8) on the same validation episodes (docs/occlusion.md)."""
+
+    gain: float = 1.0                   # > 0 (1/s): the pull of the camera towards the estimated target plus offset
+    margin: float = 1.0                 # >= 0 (m): how far outside a disc's shadow the predicted target is kept
+    lookahead: float = 1.0              # >= 0 (s): the target is predicted this far ahead on its estimated velocity
+    max_offset: float = 0.6             # >= 0: the offset's bound per axis, in altitudes (image half-widths at hfov 90)
+
+
+@dataclass
 class ControllerConfig:
-    """tracking_rl.evaluate policy=pid | ibvs: the classical controllers' gains and limits (the action limits are
-    env.uav.v_max_xy / v_max_z)."""
+    """tracking_rl.evaluate policy=pid | ibvs | dodge_kf: the classical controllers' gains and limits (the action
+    limits are env.uav.v_max_xy / v_max_z)."""
 
     pid: PIDController = field(default_factory=PIDController)
     ibvs: IBVSController = field(default_factory=IBVSController)
+    dodge_kf: DodgeKFController = field(default_factory=DodgeKFController)
 
 
 # ---------------------------------------------------------------------------------------------------- the apps
@@ -753,7 +804,7 @@ class Config:
     ablation: Optional[str] = None      # the preset's disturbance switched off (set by ablate=NAME: conf/ablate/)
     checkpoint: Optional[str] = None    # tracking_rl.evaluate: the checkpoint to evaluate
     policy: Optional[str] = None        # tracking_rl.evaluate: or a scripted reference instead, follow | dodge, or a
-    #                                     classical controller, pid | ibvs (its gains: controller)
+    #                                     classical controller, pid | ibvs | dodge_kf (its gains: controller)
     env: EnvConfig = field(default_factory=EnvConfig)
     video: VideoConfig = field(default_factory=VideoConfig)
     collector: CollectorConfig = field(default_factory=CollectorConfig)
@@ -795,6 +846,82 @@ MOTEvaluateConfig = dataclasses.make_dataclass(
 MOTEvaluateConfig.__module__ = __name__  # the annotations are resolved in this module
 
 
+# ---------------------------------------------------------------------------------------------------- perception_train
+@dataclass
+class PerceptionTrainData:
+    """perception_train's data: rendered, labelled frames (tracking_rl.perception.dataset.render_dataset)."""
+
+    train_frames: int = 10_000          # per image size
+    val_frames: int = 256
+    sizes: List[List[int]] = field(default_factory=lambda: [[128, 128], [128, 96]])  # width x height; the first
+    #                                     width is the model's scale (input_width)
+    targets: List[int] = _list(1, 10)
+    occluders: List[int] = _list(0, 3)
+    altitude: List[float] = _list(5.0, 25.0)
+    min_visible_px: int = 20
+
+
+@dataclass
+class NanoModelConfig:
+    """perception_train's model: tracking_rl.perception.nano.NanoDetSeg."""
+
+    num_classes: int = 1
+    width: int = 16
+    num_protos: int = 8
+
+
+@dataclass
+class BlurConfig:
+    """Gaussian blur of a share of the frames (defocus, motion), which the renderer does not draw."""
+
+    prob: float = 0.3
+    sigma: List[float] = _list(0.5, 1.5)   # std range, pixels
+
+
+@dataclass
+class PerceptionTrainOptim:
+    """perception_train's optimisation and loss."""
+
+    epochs: int = 14                    # passes over the training frames
+    batch_size: int = 32
+    lr: float = 0.004                   # AdamW: a linear warm-up over warmup_steps, then a cosine decay
+    weight_decay: float = 0.0005
+    warmup_steps: int = 200
+    grad_clip: float = 10.0             # gradient norm bound
+    flip: bool = True                   # random horizontal and vertical flips
+    blur: BlurConfig = field(default_factory=BlurConfig)
+    log_every: int = 100                # steps between progress lines
+    # tracking_rl.perception.loss.detection_loss: the box and mask terms' weights, the centre sampling radius
+    box_gain: float = 5.0
+    mask_gain: float = 2.0
+    radius: float = 2.5
+
+
+@dataclass
+class PerceptionTrainEval:
+    """perception_train's validation after each epoch."""
+
+    iou: float = 0.6                    # the validation predictor's NMS IoU (its score threshold: 0.001, for mAP)
+    max_det: int = 32                   # detections per frame
+    score_threshold: float = 0.5        # operating point of the TP / FP / FN counts
+
+
+@dataclass
+class PerceptionTrainConfig:
+    """conf/perception_train.yaml: python -m tracking_rl.perception_train, the nano detector + masks on rendered,
+    labelled frames."""
+
+    seed: int = 0
+    threads: int = 2
+    out: Optional[str] = None           # the weights file; null: <run dir>/nano.pt
+    overwrite: bool = False             # replace the outputs of a finished or started run directory; without it a
+    #                                     run refuses to write into one
+    data: PerceptionTrainData = field(default_factory=PerceptionTrainData)
+    model: NanoModelConfig = field(default_factory=NanoModelConfig)
+    train: PerceptionTrainOptim = field(default_factory=PerceptionTrainOptim)
+    eval: PerceptionTrainEval = field(default_factory=PerceptionTrainEval)
+
+
 #: (group, name, node): the option schemas, stored as ``schema/<group>/<name>``; an option names its schema first in
 #: its defaults list: ``defaults: [/schema/algo/ddpg@_here_, _self_]``
 GROUP_SCHEMAS = (
@@ -822,10 +949,12 @@ GROUP_SCHEMAS = (
 
 def register() -> None:
     """Store the schema in Hydra's ConfigStore (idempotent; done on import): ``base_config`` and
-    ``base_mot_evaluate`` for the primary configs, ``schema/<group>/<name>`` for the group options."""
+    ``base_mot_evaluate`` and ``base_perception_train`` for the primary configs, ``schema/<group>/<name>`` for the
+    group options."""
     cs = ConfigStore.instance()
     cs.store(name="base_config", node=Config)
     cs.store(name="base_mot_evaluate", node=MOTEvaluateConfig)
+    cs.store(name="base_perception_train", node=PerceptionTrainConfig)
     for group, name, node in GROUP_SCHEMAS:
         cs.store(group=f"schema/{group}", name=name, node=node)
     # ${runner:${policy},${algo.name}} in the run and job directory names (conf/config.yaml): what runs, the

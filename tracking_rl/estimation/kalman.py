@@ -217,8 +217,8 @@ class KalmanFilter:
     to the state's dtype/device by ``matrices``).
     """
 
-    def __init__(self, model: str = "cv", dt: float = 0.1, accel_std: float = 1.0,
-                 meas_std: float = 0.5, init_vel_std: float = 2.0, init_acc_std: float = 1.0):
+    def __init__(self, model: str, dt: float, accel_std: float, meas_std: float, init_vel_std: float,
+                 init_acc_std: float):
         self.model = _check_model(model)
         self.dt = _check_positive("dt", dt)
         self.accel_std = _check_positive("accel_std", accel_std)

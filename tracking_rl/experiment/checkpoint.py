@@ -6,6 +6,7 @@ good checkpoint.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import random
 from pathlib import Path
 
@@ -13,6 +14,7 @@ import numpy as np
 import torch
 
 from tracking_rl.core import atomic
+from tracking_rl.core import schema as S
 
 
 def rng_state() -> dict:
@@ -110,10 +112,12 @@ ADDED_KEYS = (
                                  "tracking_rl.agents.actor_critic.ActorCriticAgent")),  # an older run: one-step TD
     ("algo.noise", "scale_range", None, None, ("tracking_rl.agents.actor_critic.ActorCriticAgent",)),  # one std
     ("eval", "video", 0),
+    ("eval", "visible_threshold", 0.5),  # an older run had no occlusion task; its visible fraction counted at 0.5
     ("", "video", {"codec": "vp8", "fps": None, "inset": True}),
     ("logger", "video_every_frames", 0),
     ("scene.targets", "stop_prob", 0.0),  # an older run's targets never stopped
     ("scene.targets", "stop_mean_s", 2.0),
     ("env", "randomize", {"attitude_tau": None, "wind_speed": None, "gust_std": None, "latency": None,
                           "dropout": {"p_enter": None, "p_exit": None, "miss_bad": None}}),  # an older run: fixed values
+    ("controller", "dodge_kf", dataclasses.asdict(S.DodgeKFController())),  # no older run used it: the schema's
 )

@@ -13,7 +13,7 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.initialize import get_gh_backup, initialize_config_dir, restore_gh_from_backup
 from omegaconf import DictConfig, ListConfig, OmegaConf, open_dict
 
-from tracking_rl.agents import classical, make_agent
+from tracking_rl.agents import classical, dodge_kf, make_agent
 from tracking_rl.core.config import ConfigError
 from tracking_rl.experiment import checkpoint as ckpt
 from tracking_rl.tasks import make_env
@@ -194,9 +194,13 @@ def load_agent(path: str | Path, cfg: DictConfig | None = None, payload: dict | 
 
 
 def classical_policy(cfg: DictConfig, task):
-    """``policy=pid | ibvs`` for ``task`` (built with ``classical.action_adapter``): hands a one-env copy of its
-    simulator to ``tracking_rl.agents.classical.classical_policy``, which reads what the law needs from it."""
+    """``policy=pid | ibvs | dodge_kf`` for ``task`` (built with ``classical.action_adapter``): hands a one-env copy
+    of its simulator to ``tracking_rl.agents.classical.classical_policy`` (``dodge_kf``:
+    ``tracking_rl.agents.dodge_kf.dodge_kf_policy``), which reads what the law needs from it."""
     env = task.make_env(num_envs=1)
-    policy = classical.classical_policy(cfg.policy, cfg, env.base_env)
+    if cfg.policy in dodge_kf.POLICIES:
+        policy = dodge_kf.dodge_kf_policy(cfg, env.base_env)
+    else:
+        policy = classical.classical_policy(cfg.policy, cfg, env.base_env)
     env.close()
     return policy

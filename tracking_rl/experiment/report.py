@@ -169,6 +169,9 @@ def collect(root: Path) -> list[tuple[dict, dict, Path]]:
         results = atomic.read_json(ev, who="report")
         if not isinstance(results, dict):
             raise ValueError(f"report: {ev}: expected a JSON object of metrics, got {type(results).__name__}")
+        timed = ev.parent / "timing.json"  # a training run's wall-clock seconds: report.metrics=[train_seconds, ...]
+        if timed.is_file():
+            results = {**atomic.read_json(timed, who="report"), **results}
         # a key added to the schema since the run: the default it ran with (a group label, not None)
         runs.append((upgrade_config(cfg) if isinstance(cfg, dict) else {}, results, ev.parent))
     return runs

@@ -5,8 +5,8 @@ for the off-policy families, the epochs over the rollout for ``ppo``) -> log / v
 ``eval.select=best`` (default) the final evaluation uses the policy that scored best (``objective``) on the
 periodic validation episodes (``eval.val_seed``), which are disjoint from the held-out test episodes
 (``eval.seed``); ``eval.select=last`` takes the policy as it is at the end. The run directory
-holds Hydra's resolved config (``.hydra/``), ``metrics.csv``, ``checkpoints/``, ``eval.json`` and PNG plots,
-and with ``eval.video`` / ``logger.video_every_frames`` episode videos (``tracking_rl.experiment.videos``).
+holds Hydra's resolved config (``.hydra/``), ``metrics.csv``, ``checkpoints/``, ``eval.json``, ``timing.json`` (the
+wall-clock seconds the loop spent, ``TIMING``: summed over the sessions of a resumed run) and PNG plots, and with ``eval.video`` / ``logger.video_every_frames`` episode videos (``tracking_rl.experiment.videos``).
 """
 from __future__ import annotations
 
@@ -16,6 +16,7 @@ import logging
 import math
 import os
 import shutil
+import time
 from pathlib import Path
 
 import torch
@@ -46,6 +47,11 @@ from tracking_rl.tasks.plots import plot_returns
 log = logging.getLogger("tracking_rl.train")
 
 
+#: the parts of the training loop's wall-clock time in ``timing.json`` (seconds, summed over the sessions of a run):
+#: waiting for the collector's next batch, the family's learning step, the periodic validation, the rest (log rows,
+#: checkpoints, videos)
+TIMING = ("collect", "learn", "validate", "other")
+
 #: keys that may differ between a run and its resumption (they change how it is shown, or extend it)
 RESUMABLE = ("resume", "overwrite", "progress", "logger", "report", "collector.total_frames")
 
@@ -57,7 +63,7 @@ def train(cfg: DictConfig, out: Path) -> dict:
     check_logger(cfg)
     out = Path(out)
     resume = bool(cfg.resume)
-    with open_run(out, cfg, resume=resume, overwrite=bool(cfg.get("overwrite", False)), write_config=False,
+    with open_run(out, cfg, resume=resume, overwrite=bool(cfg.overwrite), write_config=False,
                   results=TRAIN_RESULTS):  # a directory without a checkpoint or a result is taken again
         if resume and in_sweep() and not existing_outputs(out, TRAIN_RESULTS):
             # a sweep continued with resume=true: its jobs that never started, or stopped before their first
@@ -138,7 +144,7 @@ def _train(cfg: DictConfig, out: Path, resume: bool) -> dict:
     fpb = int(cfg.collector.frames_per_batch)
 
     state = _initial_state(cfg, agent, resumed, last)
-    video_every = int(cfg.logger.get("video_every_frames", 0))
+    video_every = int(cfg.logger.video_every_frames)
     last.parent.mkdir(parents=True, exist_ok=True)
     metrics = MetricsLog(out, cfg, start_frames=state["frames"])
 
@@ -149,7 +155,10 @@ def _train(cfg: DictConfig, out: Path, resume: bool) -> dict:
     if cfg.progress and collector is not None:
         bar = tqdm(total=total, initial=state["frames"], unit="frames", dynamic_ncols=True, desc=f"{cfg.task.name}/{cfg.algo.name}")
     losses: dict[str, list[float]] = state["losses"]  # since the last log row (kept in checkpoints)
+    seconds = state["seconds"]
+    tick = time.perf_counter()
     for batch in collector or ():
+        tick = _lap(seconds, "collect", tick)
         n = batch.numel()
         state["frames"] += n
         state["batches"] += 1
@@ -160,11 +169,14 @@ def _train(cfg: DictConfig, out: Path, resume: bool) -> dict:
             state["episode_frames"] += [state["frames"]] * int(done.sum())
         for k, v in agent.learn(batch, state["frames"], total).items():  # the family's learning step
             losses.setdefault(k, []).extend(v)
+        tick = _lap(seconds, "learn", tick)
         if bar is not None:
             bar.update(n)
         row = training_row(state, agent, losses) if state["batches"] % int(cfg.log.every_batches) == 0 else None
         if state["frames"] >= state["next_eval"]:
+            tick = _lap(seconds, "other", tick)
             ev = validate_and_keep_best(cfg, task, agent, state, out)
+            tick = _lap(seconds, "validate", tick)
             row = row or {"frames": state["frames"], "updates": agent.num_updates}
             row.update({f"eval_{k}": v for k, v in ev.items()})
             if bar is not None:
@@ -178,6 +190,7 @@ def _train(cfg: DictConfig, out: Path, resume: bool) -> dict:
             state["next_ckpt"] += int(cfg.checkpointing.every_frames)
             save_checkpoint(last, cfg, agent, task.env_state(env), state)
             collector.reset()  # start fresh episodes, exactly as a resumed run does
+        tick = _lap(seconds, "other", tick)
     if bar is not None:
         bar.close()
     if collector is not None:
@@ -192,8 +205,9 @@ def _initial_state(cfg: DictConfig, agent, resumed: dict | None, last: Path) -> 
     """The training loop's counters and logs: fresh, or those of the checkpoint ``resumed`` (``last``), whose agent
     and storage it loads into ``agent`` (a ``RunDirError`` if they do not fit)."""
     state = {"frames": 0, "batches": 0, "next_eval": int(cfg.eval.every_frames), "next_ckpt": int(cfg.checkpointing.every_frames),
-             "episode_frames": [], "episode_returns": [], "losses": {}, "best": None}
-    video_every = int(cfg.logger.get("video_every_frames", 0))
+             "episode_frames": [], "episode_returns": [], "losses": {}, "best": None,
+             "seconds": dict.fromkeys(TIMING, 0.0)}  # a checkpoint older than timing.json: counted from its resume
+    video_every = int(cfg.logger.video_every_frames)
     state["next_video"] = video_every  # older checkpoints have none: the resumed state keeps this
     if resumed is not None:
         try:
@@ -242,9 +256,26 @@ def _final_evaluation(cfg: DictConfig, task, agent, state: dict, out: Path) -> d
     write_videos(task, traces, out)
     plot_returns(state["episode_frames"], state["episode_returns"], out / "returns.png",
                  title=f"{cfg.task.name} / {cfg.algo.name}: return per training episode")
+    atomic.write_json(out / "timing.json", timing(state))
     atomic.write_json(out / "eval.json", results)  # last: a run with eval.json is complete (resume=true skips it)
     log.info("eval: %s", json.dumps(results))
     return results
+
+
+def _lap(seconds: dict, part: str, since: float) -> float:
+    """Add the time since ``since`` to ``seconds[part]``; the time now."""
+    now = time.perf_counter()
+    seconds[part] += now - since
+    return now
+
+
+def timing(state: dict) -> dict:
+    """``timing.json``: the loop's wall-clock seconds (``train_seconds``, and each part of ``TIMING`` as
+    ``<part>_seconds``), its frames and the training frames/s (collection and learning, the validation left out)."""
+    seconds = state["seconds"]
+    busy = seconds["collect"] + seconds["learn"]
+    return {"train_seconds": sum(seconds.values()), **{f"{k}_seconds": v for k, v in seconds.items()},
+            "train_frames": state["frames"], "train_frames_per_s": state["frames"] / busy if busy > 0 else None}
 
 
 def training_row(state: dict, agent, losses: dict[str, list[float]]) -> dict:

@@ -219,14 +219,14 @@ def _sensing_task(cfg, task) -> None:
 
 def _privileged_task(cfg, task) -> None:
     """``algo.privileged_critic=true`` needs a task that writes the privileged state (``Task.writes_privileged``)."""
-    if cfg.algo.get("privileged_critic", False) and not task().writes_privileged:
+    if cfg.algo.privileged_critic and not task().writes_privileged:
         C.need(False, "algo.privileged_critic", f"false (task={cfg.task.name} writes no privileged state; the UAV "
                "tasks ibvs and occlusion do)", True)
 
 
 def _randomize_task(cfg, task) -> None:
     """``env.randomize``'s ranges stay null for a task whose training env does not draw them (``Task.randomizes``)."""
-    given = OmegaConf.to_container(OmegaConf.select(cfg, "env.randomize", default={}) or {}, resolve=True)
+    given = OmegaConf.to_container(cfg.env.randomize, resolve=True)
     ranges = {**{k: v for k, v in given.items() if k != "dropout"},
               **{f"dropout.{k}": v for k, v in (given.get("dropout") or {}).items()}}
     for key, value in ranges.items():
@@ -250,14 +250,14 @@ def _optim(cfg) -> None:
 
 def _video(cfg, task) -> None:
     """``eval.video`` (the first N held-out episodes) and the ``video.*`` keys."""
-    n = cfg.eval.get("video", 0)
+    n = cfg.eval.video
     if OmegaConf.select(cfg, "data", default=None) is None:
         C.need(isinstance(n, int) and not isinstance(n, bool) and 0 <= n <= cfg.eval.episodes, "eval.video",
                f"an integer in [0, eval.episodes={cfg.eval.episodes}] (the first N held-out episodes)", n)
     else:  # a data set's evaluation split is played whole: its size bounds eval.video once it is read
         C.need(isinstance(n, int) and not isinstance(n, bool) and n >= 0, "eval.video",
                "an integer >= 0 (the first N sequences of the evaluation split)", n)
-    every = cfg.logger.get("video_every_frames", 0)
+    every = cfg.logger.video_every_frames
     C.need(isinstance(every, int) and not isinstance(every, bool) and every >= 0, "logger.video_every_frames",
            "an integer >= 0 (frames between recorded validation episodes; 0: none)", every)
     if "video" not in cfg:
@@ -284,6 +284,8 @@ def _controller_gains(cfg) -> None:
         C.at_least_zero(cfg, *(f"controller.pid.{axis}.{k}" for k in ("kp", "ki", "kd")))
     C.at_least_zero(cfg, "controller.pid.i_limit")
     C.greater_zero(cfg, "controller.ibvs.gain")
+    C.greater_zero(cfg, "controller.dodge_kf.gain")
+    C.at_least_zero(cfg, "controller.dodge_kf.margin", "controller.dodge_kf.lookahead", "controller.dodge_kf.max_offset")
 
 
 def _controller_task(cfg) -> None:
@@ -293,6 +295,11 @@ def _controller_task(cfg) -> None:
     if cfg.policy in S.CLASSICAL_POLICIES:
         C.need(issubclass(task_class(cfg), IBVSTask), "task",
                f"a task with the IBVS state (task=ibvs | occlusion) for policy={cfg.policy}", cfg.task.name)
+    if cfg.policy == "dodge_kf":  # it reads the Kalman estimate, ("estimate", ...), which only the occlusion task writes
+        from tracking_rl.tasks.occlusion import OcclusionTask  # lazy: as above
+
+        C.need(issubclass(task_class(cfg), OcclusionTask), "task",
+               "a task with the Kalman estimate of the target (task=occlusion) for policy=dodge_kf", cfg.task.name)
 
 
 def _buffer(cfg) -> None:

@@ -35,7 +35,7 @@ def video_dir(out: Path, key: str = "eval.video") -> Path:
 
 def write_videos(task, traces: dict, out: Path) -> list[Path]:
     """``eval.video`` > 0: the first N held-out episodes of ``traces`` as videos in ``out/videos``."""
-    n = int(task.cfg.eval.get("video", 0))
+    n = int(task.cfg.eval.video)
     if not n:
         return []
     paths = task.videos(traces, video_dir(Path(out) / "videos"), n)

@@ -67,7 +67,7 @@ def _detections(data, name: str, own: Tracks | None, root: Path, frame_dir: Path
                 info_path: Path | None = None) -> tuple[Tracks, float]:
     """The sequence's detections and the detector's seconds (0 unless the detector ran here); ``info``: the
     sequence's ``seqinfo.ini`` (read from ``info_path``), whose ``seqLength`` bounds the frames."""
-    src = data.get("detections", "det")
+    src = data.detections
     if src == "detector":
         if predictor is None:
             raise ConfigError("data.detections=detector: needs a learned perception backend (perception=nano | "

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from envs.config import ConfigError, as_container, build_dataclass, requirement
+from tracking_rl.core import schema as S
 from tracking_rl.data.table import MISSING
 from tracking_rl.data.tracks import Tracks
 from tracking_rl.data.sequence import Sequence
@@ -47,27 +48,22 @@ TRUE, DUPLICATE, FALSE_POSITIVE, CLUTTER = 0, 1, 2, 3
 
 
 @dataclass
-class ClutterConfig:
-    """Persistent false alarms: ``count`` spots per sequence, each firing with probability ``rate`` per frame."""
+class ClutterConfig(S.MOTClutter):
+    """Persistent false alarms: ``count`` spots per sequence, each firing with probability ``rate`` per frame
+    (the schema's ``task.detector.clutter``), at score ``score``."""
 
-    count: int = 1
-    rate: float = 0.3
     score: float = 0.6
 
 
 @dataclass
-class NoisyDetectorConfig:
-    """Parameters of the noisy oracle detector (module docstring for the formulas)."""
+class NoisyDetectorConfig(S.MOTDetector):
+    """Parameters of the noisy oracle detector (module docstring for the formulas): the schema's
+    ``task.detector`` (its keys and defaults) and the model's constants below."""
 
-    p_detect: float = 0.9
-    min_visible: float = 0.3
-    jitter: float = 0.05
     score_base: float = 0.45
     score_slope: float = 0.5
     score_std: float = 0.1
-    p_duplicate: float = 0.02
     duplicate_shift: float = 0.2
-    fp_rate: float = 1.0
     fp_score_beta: tuple[float, float] = (2.0, 5.0)
     fp_size_px: tuple[float, float] | None = None
     fp_size_jitter: float = 0.3

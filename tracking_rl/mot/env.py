@@ -67,12 +67,12 @@ class MOTDecisionEnv(EnvBase):
     counter shared by the copies, so the run is a function of the seed); ``tracker_config`` the association."""
 
     def __init__(self, next_sequence: Callable[[int], Sequence], num_envs: int = 1,
-                 tracker_config: TrackerConfig | None = None, reward: RewardConfig | None = None,
+                 *, tracker_config: TrackerConfig, reward: RewardConfig,
                  max_empty_sequences: int = 100, device="cpu"):
         super().__init__(batch_size=torch.Size([int(num_envs)]), device=device)
         self.next_sequence = next_sequence
-        self.tracker_config = tracker_config or TrackerConfig()
-        self.reward_cfg = reward or RewardConfig()
+        self.tracker_config = tracker_config
+        self.reward_cfg = reward
         self.max_empty_sequences = int(max_empty_sequences)
         self._counter = 0
         self._plays: list[_Play | None] = [None] * int(num_envs)

@@ -44,7 +44,7 @@ def reward_config(task) -> RewardConfig:
 
 def fusion_config(task) -> Fusion | None:
     node = section(task, "fusion")
-    if not node.pop("enabled", True):
+    if not node.pop("enabled"):
         return None
     try:
         return Fusion(**{k: tuple(v) if k == "kinds" else v for k, v in node.items()})

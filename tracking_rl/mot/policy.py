@@ -82,9 +82,9 @@ class Fusion:
     decision ``kinds`` it rules (the others stay greedy). C is the row's ``DET_SCORE`` feature (0 for an
     unmatched track, which carries no detection)."""
 
-    alpha: float = 0.0
-    threshold: float = 0.5
-    kinds: tuple[str, ...] = (MATCHED, UNMATCHED_DETECTION)
+    alpha: float
+    threshold: float
+    kinds: tuple[str, ...]
 
     def __post_init__(self):
         for name in ("alpha",):

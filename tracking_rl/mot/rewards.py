@@ -35,6 +35,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from tracking_rl.core.schema import MOTReward
+
 from tracking_rl.tracking.association import box_iou
 from tracking_rl.tracking.policy import (
     MATCHED,
@@ -46,21 +48,10 @@ from tracking_rl.tracking.policy import (
 )
 
 
-@dataclass(frozen=True)
-class RewardConfig:
-    """Reward of a right decision and the penalty of each error (``task.reward.<name>``)."""
-
-    correct: float = 1.0
-    false_update: float = -1.0
-    id_switch: float = -2.0
-    missed_update: float = -1.0
-    premature_termination: float = -1.0
-    dead_coast: float = -0.5
-    false_birth: float = -1.0
-    missed_birth: float = -1.0
-    horizon: int = 30
-    iou_threshold: float = 0.5
-    coast_iou: float = 0.0
+@dataclass
+class RewardConfig(MOTReward):
+    """Reward of a right decision and the penalty of each error (``task.reward.<name>``): the schema's
+    :class:`~tracking_rl.core.schema.MOTReward` (its fields and defaults), checked."""
 
     def __post_init__(self):
         for f in fields(self):

@@ -21,7 +21,7 @@ def predictor_options(cfg: DictConfig, drop=CHAIN_KEYS) -> dict:
 def make_predictor(cfg: DictConfig):
     """The predictor of ``perception=classical|nano|ultralytics`` (``tracking_rl.perception.predictor``)."""
     opts = predictor_options(cfg)
-    segment = bool(cfg.get("segment", True))
+    segment = bool(cfg.segment)
     try:
         if cfg.backend == "classical":
             return ClassicalPredictor(segment=segment, **opts)

@@ -68,8 +68,8 @@ def pad_targets(targets: list[dict], device=None) -> tuple[torch.Tensor, torch.T
 
 
 def detection_loss(model: NanoDetSeg, head: torch.Tensor, protos: torch.Tensor, targets: list[dict], *,
-                   box_gain: float = 5.0, mask_gain: float = 2.0, max_mask: int = 1024,
-                   radius: float = 2.5) -> tuple[torch.Tensor, dict[str, float]]:
+                   box_gain: float, mask_gain: float, radius: float,
+                   max_mask: int = 1024) -> tuple[torch.Tensor, dict[str, float]]:
     """The total loss and its parts (module doc). ``targets``: per-image dicts with ``boxes``, ``labels`` and
     ``masks`` ``bool [n, H, W]`` at the network input's resolution (``PerceptionDataset`` labels)."""
     b, _, gh, gw = head.shape

@@ -53,8 +53,8 @@ class Task:
 
     @property
     def privileged(self) -> bool:
-        """Whether the env is to write ``("privileged", "state")``: ``algo.privileged_critic`` (false where absent)."""
-        return bool(self.cfg.algo.get("privileged_critic", False))
+        """Whether the env is to write ``("privileged", "state")``: ``algo.privileged_critic``."""
+        return bool(self.cfg.algo.privileged_critic)
 
     # ------------------------------------------------------------------ what each task defines
     def check(self) -> None:

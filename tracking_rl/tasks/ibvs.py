@@ -167,8 +167,7 @@ class IBVSTask(Task):
             # the velocity command each step applied (m/s, ("uav", "command")), its norm averaged over alive steps
             control_effort=float((td.get(("next", "uav", "command")).norm(dim=-1) * alive).sum() / alive.sum()),
         )
-        # checkpoints from before the occlusion task have no eval.visible_threshold: its default applies
-        threshold = float(OmegaConf.select(self.cfg, "eval.visible_threshold", default=0.5))
+        threshold = float(self.cfg.eval.visible_threshold)
         metrics.update(visibility_metrics(td, alive, dt, threshold))
         traces.update(time=torch.arange(norm.shape[1]) * dt, error=err, alive=alive, convergence=conv,
                       rollout=td, env=env, seed=seed)  # the last three for videos()
@@ -179,7 +178,8 @@ class IBVSTask(Task):
         v = self.cfg.video
         env = traces["env"]
         view = ServoView.from_env(env, self.cfg.task.desired_area_frac,
-                                  horizon_s=float(self.cfg.task.get("horizon_s", 5.0)), inset=bool(v.inset))
+                                  horizon_s=self.cfg.task.horizon_s if "horizon_s" in self.cfg.task else None,
+                                  inset=bool(v.inset))
         return write_servo_videos(traces["rollout"], view, out, episodes, fps=v.fps, codec=str(v.codec),
                                   renderer=None if "pixels" in traces["rollout"].keys() else
                                   video_renderer(env, traces["seed"]))

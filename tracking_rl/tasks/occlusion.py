@@ -42,7 +42,7 @@ class OcclusionTask(IBVSTask):
                 TargetEstimateTransform(base.camera, base.cfg.dt, **kf),
                 OcclusionStateTransform(base.camera, features=list(task.features), horizon_s=task.horizon_s,
                                         target_extent_m=task.target_extent_m, depth_ref=task.depth_ref,
-                                        formula=task.t_occ_formula, accel_case=kf.get("model") == "ca",
+                                        formula=task.t_occ_formula, accel_case=kf["model"] == "ca",
                                         base_dim=state_dim(command=bool(task.state_command), **state_switches(task))),
                 OcclusionRewardTransform(penalty=task.hidden_penalty, visible_threshold=task.visible_threshold),
             ]

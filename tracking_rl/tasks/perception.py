@@ -40,7 +40,7 @@ def perception_transforms(cfg: DictConfig, base_env) -> list:
         except TypeError as err:
             raise ValueError(f"perception (oracle): {err}") from err
     elif backend in ("classical", "nano", "ultralytics"):
-        stages = [_render(cfg, base_env), DetectTransform(make_predictor(cfg), segment=cfg.get("segment", True))]
+        stages = [_render(cfg, base_env), DetectTransform(make_predictor(cfg), segment=cfg.segment)]
     else:
         raise ValueError(f"perception.backend: expected one of {BACKENDS}, got {backend!r}")
     try:

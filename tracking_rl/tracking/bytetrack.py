@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from tracking_rl.core.schema import MOTBaseline
 from tracking_rl.tracking import features as F
 from tracking_rl.tracking.policy import (
     MATCHED,
@@ -48,9 +49,13 @@ class ByteTrackPolicy:
 
     two_stage = True
 
-    def __init__(self, *, high_thresh: float = 0.5, low_thresh: float = 0.1, match_iou: float = 0.2,
-                 second_match_iou: float = 0.5, tentative_match_iou: float = 0.3, new_track_thresh: float = 0.6,
-                 max_time_lost: int = 30, min_hits: int = 2, fuse_score: bool = True, report_lost: bool = False):
+    def __init__(self, **thresholds):
+        # the keywords and their defaults: the schema's task.baseline (MOTBaseline), ByteTrack's MOT17 settings
+        b = MOTBaseline(**thresholds)
+        high_thresh, low_thresh, match_iou = b.high_thresh, b.low_thresh, b.match_iou
+        second_match_iou, tentative_match_iou, new_track_thresh = b.second_match_iou, b.tentative_match_iou, \
+            b.new_track_thresh
+        max_time_lost, min_hits, fuse_score, report_lost = b.max_time_lost, b.min_hits, b.fuse_score, b.report_lost
         if int(max_time_lost) != max_time_lost or max_time_lost < 0:
             raise ValueError(f"ByteTrackPolicy.max_time_lost: expected an integer >= 0, got {max_time_lost!r}")
         if not 0.0 <= float(new_track_thresh) <= 1.0:
@@ -63,7 +68,7 @@ class ByteTrackPolicy:
         self.tracker_config = TrackerConfig(
             match_iou=self.match_iou, two_stage=True, high_score=self.high_thresh, low_score=self.low_thresh,
             second_match_iou=self.second_match_iou, tentative_match_iou=self.tentative_match_iou,
-            fuse_score=self.fuse_score, min_hits=self.min_hits, activate_first_frame=True,
+            fuse_score=self.fuse_score, mask_weight=0.0, min_hits=self.min_hits, activate_first_frame=True,
             report_lost=bool(report_lost))
 
     def decide(self, kind: str, features: np.ndarray) -> np.ndarray:

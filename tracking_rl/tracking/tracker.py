@@ -68,6 +68,9 @@ TERMINATE, START = int(UnmatchedTrackAction.TERMINATE), int(UnmatchedDetectionAc
 class TrackerConfig:
     """How candidate decisions are formed, and the confirmation rule.
 
+    The fields named in the schema's ``task.association`` (:class:`~tracking_rl.core.schema.MOTAssociation`) have
+    no default here: a caller passes them (``TrackerConfig(**task.association)``).
+
     Similarity of a (track, detection) pair: box IoU with the predicted box; with ``mask_weight > 0`` and
     masks on both sides, ``(1 - mask_weight) IoU + mask_weight maskIoU``; with ``fuse_score``, times the
     detection score (ByteTrack's ``fuse_score``; first and tentative stages only). A pair is a candidate only
@@ -87,18 +90,18 @@ class TrackerConfig:
     coasted on it, at their predicted box ("coast on the prediction"; ByteTrack never reports a lost track).
     """
 
-    match_iou: float = 0.3
-    two_stage: bool = False
-    high_score: float = 0.5
-    low_score: float = 0.1
-    second_match_iou: float = 0.5
-    tentative_match_iou: float = 0.3
-    fuse_score: bool = False
-    mask_weight: float = 0.0
-    min_hits: int = 2
+    match_iou: float
+    two_stage: bool
+    high_score: float
+    low_score: float
+    second_match_iou: float
+    tentative_match_iou: float
+    fuse_score: bool
+    mask_weight: float
+    min_hits: int
+    report_lost: bool
     activate_first_frame: bool = True
     mask_iou_resolution: int = 32
-    report_lost: bool = False
 
     def __post_init__(self):
         for name in ("match_iou", "high_score", "low_score", "second_match_iou", "tentative_match_iou",
@@ -230,7 +233,7 @@ def _as_float_array(x, name: str) -> np.ndarray:
 class Tracker:
     """Multi-object tracker over ``width x height`` images; ``policy`` makes every life-cycle decision.
 
-    ``config`` defaults to ``policy.tracker_config`` when the policy has one, else :class:`TrackerConfig()`.
+    ``config`` defaults to ``policy.tracker_config``; a policy without one needs ``config``.
     """
 
     def __init__(self, width: float, height: float, policy, config: TrackerConfig | None = None,
@@ -241,8 +244,9 @@ class Tracker:
             raise ValueError(f"Tracker: policy {policy!r} has no decide(kind, features) method")
         self.width, self.height = float(width), float(height)
         self.policy = policy
-        self.config = config if config is not None else (getattr(policy, "tracker_config", None)
-                                                         or TrackerConfig())
+        self.config = config if config is not None else getattr(policy, "tracker_config", None)
+        if self.config is None:
+            raise ValueError(f"Tracker: pass config=TrackerConfig(...); policy {policy!r} has no tracker_config")
         self.motion = motion if motion is not None else KalmanBoxMotion()
         self._version = 0
         self.reset()

@@ -58,8 +58,8 @@ def mask_tight_boxes(boxes: torch.Tensor, masks: torch.Tensor) -> torch.Tensor:
 FUSE_MODES = ("box", "weighted", "product")
 
 
-def fused_confidence(conf: torch.Tensor, mask_prob: torch.Tensor, mode: str, weight: float = 0.5,
-                     mask_threshold: float = 0.5) -> torch.Tensor:
+def fused_confidence(conf: torch.Tensor, mask_prob: torch.Tensor, mode: str, weight: float,
+                     mask_threshold: float) -> torch.Tensor:
     """Fused confidence ``[...]`` of detections with confidence ``conf [...]`` and soft masks ``mask_prob
     [..., M, M]`` (module doc): the mean of the fused map over the mask's object cells, 0 for an empty mask
     (``mode="box"``: ``conf`` unchanged)."""
@@ -74,8 +74,8 @@ def fused_confidence(conf: torch.Tensor, mask_prob: torch.Tensor, mode: str, wei
     return torch.where(n > 0, fused, torch.zeros_like(fused))
 
 
-def fuse_detections(boxes: torch.Tensor, conf: torch.Tensor, mask_prob: torch.Tensor | None, mode: str = "box",
-                    weight: float = 0.5, mask_threshold: float = 0.5) -> tuple[torch.Tensor, torch.Tensor]:
+def fuse_detections(boxes: torch.Tensor, conf: torch.Tensor, mask_prob: torch.Tensor | None, mode: str,
+                    weight: float, mask_threshold: float) -> tuple[torch.Tensor, torch.Tensor]:
     """``(fused_boxes, fused_confidence)`` of boxes ``[..., 4]`` with confidence ``[...]`` and soft masks
     ``[..., M, M]`` (or ``None``: the boxes and confidences unchanged)."""
     if mask_prob is None:
@@ -88,7 +88,7 @@ def fuse_detections(boxes: torch.Tensor, conf: torch.Tensor, mask_prob: torch.Te
 class FuseTransform(ChainTransform):
     """``mode`` / ``weight`` / ``mask_threshold``: see the module doc (``perception.fuse`` in the configs)."""
 
-    def __init__(self, mode: str = "box", weight: float = 0.5, mask_threshold: float = 0.5):
+    def __init__(self, mode: str, weight: float, mask_threshold: float):
         if mode not in FUSE_MODES:
             raise ValueError(f"perception.fuse.mode: expected one of {FUSE_MODES}, got {mode!r}")
         if not 0.0 <= float(weight) <= 1.0:

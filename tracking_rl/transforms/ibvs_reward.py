@@ -31,8 +31,8 @@ def target_lost(centre: torch.Tensor, width: int, height: int) -> torch.Tensor:
 
 
 class IBVSRewardTransform(ChainTransform):
-    def __init__(self, width: int, height: int, v_max_xy: float, w1=1.0, w2=0.1, w3=0.5, w4=0.05, w5=0.05,
-                 lost_reward: float = -100.0, target_index: int = 0):
+    def __init__(self, width: int, height: int, v_max_xy: float, *, w1: float, w2: float, w3: float, w4: float,
+                 w5: float, lost_reward: float, target_index: int = 0):
         super().__init__(in_keys=[("ibvs", "error")], out_keys=["reward"])
         self.width, self.height, self.v_max_xy = width, height, v_max_xy
         self.w = (w1, w2, w3, w4, w5)

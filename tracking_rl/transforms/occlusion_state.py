@@ -58,9 +58,8 @@ def urgency(t: torch.Tensor, horizon: float) -> torch.Tensor:
 
 
 class OcclusionStateTransform(ChainTransform):
-    def __init__(self, camera: Camera, features=("estimate", "t_occ", "t_exit", "depth"), horizon_s: float = 5.0,
-                 target_extent_m: float = 2.8, depth_ref: float = 10.0, formula: str = "exact", accel_case: bool = False,
-                 base_dim: int = 6):
+    def __init__(self, camera: Camera, *, features, horizon_s: float, target_extent_m: float, depth_ref: float,
+                 formula: str, accel_case: bool = False, base_dim: int = 6):
         body = camera.mount == "body"
         super().__init__(in_keys=["observation", ("estimate", "mean")] + ([("uav", "attitude")] if body else []),
                          out_keys=["observation"])

@@ -25,8 +25,8 @@ from tracking_rl.transforms.detections import ensure_group
 
 
 class TargetEstimateTransform(ChainTransform):
-    def __init__(self, camera: Camera, dt: float, model: str = "cv", accel_std: float = 0.5,
-                 meas_std_px: float = 1.5, init_vel_std: float = 2.0, init_acc_std: float = 1.0):
+    def __init__(self, camera: Camera, dt: float, *, model: str, accel_std: float, meas_std_px: float,
+                 init_vel_std: float, init_acc_std: float):
         super().__init__(in_keys=[("ibvs", "box"), ("ibvs", "found"), ("uav", "position")]
                          + ([("uav", "attitude")] if camera.mount == "body" else []),
                          out_keys=[("estimate", "mean")])

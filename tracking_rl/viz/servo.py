@@ -44,17 +44,19 @@ class ServoView:
     mount: str                    # gimbal | body
     dt: float
     desired_area: float           # A_d in pixels^2
-    horizon_s: float = 5.0        # t_occ / t_exit urgency horizon
+    horizon_s: float | None = None  # t_occ / t_exit urgency horizon (task.horizon_s; task=occlusion only)
     inset: bool = True
     inset_px: int = 150           # the inset's side (from_env: 150 at 640x480, smaller on small images)
 
     @classmethod
-    def from_env(cls, env, desired_area_frac: float, horizon_s: float = 5.0, inset: bool = True) -> "ServoView":
+    def from_env(cls, env, desired_area_frac: float, *, horizon_s: float | None, inset: bool = True) -> "ServoView":
+        """``horizon_s``: task=occlusion's ``task.horizon_s`` (None: a task without t_occ / t_exit)."""
         base = getattr(env, "base_env", env)
         cam = base.camera
         return cls(cam.width, cam.height, base.intrinsics.float().cpu(), base.mount_rotation.float().cpu(),
                    cam.mount, float(base.cfg.dt), float(desired_area_frac) * cam.width * cam.height,
-                   float(horizon_s), bool(inset), inset_px=max(24, min(150, min(cam.width, cam.height) * 5 // 16)))
+                   None if horizon_s is None else float(horizon_s), bool(inset),
+                   inset_px=max(24, min(150, min(cam.width, cam.height) * 5 // 16)))
 
 
 #: every key the annotator reads (absent ones are skipped): what :func:`step_views` takes out of a rollout
