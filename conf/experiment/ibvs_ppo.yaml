@@ -1,6 +1,7 @@
 # @package _global_
-# PPO on the IBVS task (the on-policy family at many envs): 256 envs x 32 steps a rollout, 10 epochs of 32
-# minibatches (256 frames) each; on ideal about 2 minutes on 2 cores.
+# PPO on the IBVS task (the on-policy family at many envs): 256 envs x 32 steps a rollout, 10 epochs of 8
+# minibatches (1024 frames) each at a rate of 1e-3 (four times fewer steps than 32 minibatches at 3e-4, the same
+# held-out result on ideal: docs/ibvs.md).
 # python -m tracking_rl.train experiment=ibvs_ppo
 defaults:
   - override /algo: ppo
@@ -12,7 +13,8 @@ collector:
   frames_per_batch: 8_192
 algo:
   epochs: 10
-  minibatches: 32
+  minibatches: 8
+  lr: 1.0e-3
   init_log_std: -0.5
 eval:
   every_frames: 40_960

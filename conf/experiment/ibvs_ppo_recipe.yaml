@@ -11,6 +11,8 @@ defaults:
 task:
   history: 4
 algo:
+  minibatches: 32       # the minibatches and rate it was run with before ibvs_ppo's went to 8 at 1e-3
+  lr: 3.0e-4
   loss_function: smooth_l1
   init_log_std: -1.5
   privileged_critic: true

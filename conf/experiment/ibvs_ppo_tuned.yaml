@@ -9,6 +9,7 @@ defaults:
 task:
   history: 8
 algo:
+  minibatches: 32       # the minibatches of its study's trials (ibvs_ppo's went to 8 since)
   loss_function: smooth_l1
   lr: 6.885649427795251e-4
   entropy_coef: 0.001

@@ -12,6 +12,7 @@ defaults:
   - override /hydra/sweeper/sampler: tpe
 objective: mean_return
 algo:
+  minibatches: 32       # the minibatches its trials ran with (ibvs_ppo's went to 8 since)
   loss_function: smooth_l1
 eval:
   seed: ${eval.val_seed}     # validation episodes: the held-out eval.seed stays unseen by the tuning
