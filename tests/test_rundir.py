@@ -120,7 +120,7 @@ def test_the_app_refuses_with_one_line_and_exit_status_2(tmp_path):
     assert again.returncode == 2 and "Traceback" not in again.stderr
     lines = [line for line in again.stderr.splitlines() if line.strip()]
     assert lines == [f"error: run directory {run} already holds a run (.hydra/config.yaml, checkpoints, metrics.csv, "
-                     "eval.json); continue it with resume=true, or write to a new directory (hydra.run.dir=...); "
+                     "timing.json, eval.json); continue it with resume=true, or write to a new directory (hydra.run.dir=...); "
                      "overwrite=true replaces it"]
     assert snapshot(run) == before
     ev = app("tracking_rl.evaluate", f"checkpoint={run}/checkpoints/final.pt", "eval.episodes=2", f"hydra.run.dir={run}")
