@@ -11,7 +11,9 @@ and episode (``tracking_rl.agents.exploration``). ``algo.n_step``: the critic's 
 (``tracking_rl.agents.buffers.n_step_transitions``; the losses' ``TD0Estimator`` reads ``k`` from
 ``steps_to_next_obs``). With ``algo.privileged_critic`` the critics read
 ``[observation, ("privileged", "state"), action]`` (the simulator's truth, ``tracking_rl.transforms.privileged``;
-the replay buffer stores it and its next), the actor the observation alone. The agent acts in ``[-1, 1]`` per
+the replay buffer stores it and its next), the actor the observation alone. ``algo.normalize_obs``: the actor
+and the critics (and their targets) read the observation over running statistics, a privileged critic the
+privileged state as it is (``tracking_rl.agents.normalization``). The agent acts in ``[-1, 1]`` per
 axis; ``NormalizedActionTransform`` scales that to the task's physical bounds.
 """
 from __future__ import annotations
@@ -41,6 +43,7 @@ from tracking_rl.agents.base import (
 )
 from tracking_rl.agents.exploration import PerEnvGaussianModule
 from tracking_rl.agents.networks import QCritic, actor_trunk
+from tracking_rl.agents.normalization import RunningNorm, SharedNormInput
 from tracking_rl.core import config as C
 from tracking_rl.core import schema as S
 from tracking_rl.transforms.scale_action import NormalizedActionTransform
@@ -69,12 +72,16 @@ class ActorCriticAgent(Agent):
             last = [m for m in trunk.modules() if isinstance(m, nn.Linear)][-1]
             nn.init.zeros_(last.weight)
             nn.init.zeros_(last.bias)
+        # algo.normalize_obs: one norm read by the actor, the critic(s) and their targets (outside their weights)
+        norm = RunningNorm(obs_dim).to(env.device) if cfg.normalize_obs else None
         actor = TensorDictSequential(
-            TensorDictModule(trunk, in_keys=["observation"], out_keys=["param"]),
+            TensorDictModule(trunk if norm is None else SharedNormInput(norm, trunk), in_keys=["observation"],
+                             out_keys=["param"]),
             TanhModule(in_keys=["param"], out_keys=["action"], spec=action_spec),
         )
         privileged = bool(cfg.privileged_critic)  # the critic also reads ("privileged", "state")
-        critic = TensorDictModule(QCritic(observation_dim(env, privileged), act_dim, hidden),
+        q = QCritic(observation_dim(env, privileged), act_dim, hidden)
+        critic = TensorDictModule(q if norm is None else SharedNormInput(norm, q),  # the observation only
                                   in_keys=critic_in_keys(privileged) + ["action"], out_keys=["state_action_value"])
         actor, critic = actor.to(env.device), critic.to(env.device)  # before the loss copies them into targets
         if cfg.td3:
@@ -93,9 +100,11 @@ class ActorCriticAgent(Agent):
             "actor": torch.optim.Adam(loss.actor_network_params.flatten_keys().values(), lr=float(cfg.actor_lr)),
             "critic": torch.optim.Adam(critic_params.flatten_keys().values(), lr=float(cfg.critic_lr)),
         }
-        return cls(cfg, TensorDictSequential(actor, exploration), actor, loss, optimizers, exploration,
-                   policy_delay=delay, value_key=value_key, critic_loss=critic_loss,
-                   critic_warmup=int(cfg.critic_warmup))
+        agent = cls(cfg, TensorDictSequential(actor, exploration), actor, loss, optimizers, exploration,
+                    policy_delay=delay, value_key=value_key, critic_loss=critic_loss,
+                    critic_warmup=int(cfg.critic_warmup))
+        agent.obs_norm = norm
+        return agent
 
     @staticmethod
     def action_adapter(levels) -> NormalizedActionTransform:

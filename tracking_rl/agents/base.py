@@ -64,6 +64,12 @@ class Agent:
     #: whether the family learns from its own fresh rollouts only (no random warm-up frames, no replay)
     on_policy = False
 
+    #: ``algo.normalize_obs`` of the off-policy families: the one :class:`~tracking_rl.agents.normalization.RunningNorm`
+    #: that every network reading the observation and every target copy of one reads
+    #: (:class:`~tracking_rl.agents.normalization.SharedNormInput`, outside their parameters and buffers, so it lives
+    #: in the agent's state here); ``from_env`` sets it. ``None``: off (and ``algo=ppo``, whose norm is its networks')
+    obs_norm = None
+
     def init_storage(self, cfg: DictConfig, device) -> None:
         """The data the family learns from; off-policy (this default): ``buffer=``'s replay buffer, sampled
         ``optim.updates_per_batch`` times a batch of ``optim.batch_size`` once ``collector.learning_starts``
@@ -79,7 +85,13 @@ class Agent:
     def learn(self, batch: TensorDictBase, frames: int, total_frames: int) -> dict[str, list[float]]:
         """Learn from a collected ``batch``, ``frames`` frames into a run of ``total_frames``; returns each loss
         of each gradient step. Off-policy: the transitions (n-step ones with ``algo.n_step`` > 1) into the replay
-        buffer, then the updates."""
+        buffer, then the updates. With ``algo.normalize_obs`` the batch's observations first enter the running
+        statistics (also before ``collector.learning_starts``: they count every collected frame), so that this
+        batch's updates train the networks on the statistics the next batch is collected with; the buffer keeps
+        the raw observations, which the networks normalise as they read them (every stored transition under the
+        current statistics)."""
+        if self.obs_norm is not None:
+            self.obs_norm.update(batch.get("observation"))
         transitions = batch.select(*transition_keys(self.privileged))
         if self.multi_step is not None:
             transitions = n_step_transitions(self.multi_step, transitions)
@@ -137,17 +149,29 @@ class Agent:
             batch.set("td_error", batch.get("td_error").detach().clamp(min=0).sqrt().reshape(batch.shape))
 
     # ------------------------------------------------------------------ checkpoints
+    def policy_state_dict(self) -> dict:
+        """What an evaluation needs (``final.pt``, ``best.pt``): the networks with their targets, the policy's
+        state, and with ``obs_norm`` (``algo.normalize_obs``, the off-policy families) its statistics."""
+        state = {"loss": self.loss.state_dict(), "policy": self.policy.state_dict()}
+        if self.obs_norm is not None:
+            state["obs_norm"] = self.obs_norm.state_dict()
+        return state
+
+    def load_policy_state_dict(self, state: dict) -> None:
+        self.loss.load_state_dict(state["loss"])
+        self.policy.load_state_dict(state["policy"])
+        if self.obs_norm is not None:
+            self.obs_norm.load_state_dict(state["obs_norm"])
+
     def state_dict(self) -> dict:
         return {
-            "loss": self.loss.state_dict(),
-            "policy": self.policy.state_dict(),
+            **self.policy_state_dict(),
             "optimizers": {k: o.state_dict() for k, o in self.optimizers.items()},
             "num_updates": self.num_updates,
         }
 
     def load_state_dict(self, state: dict) -> None:
-        self.loss.load_state_dict(state["loss"])
-        self.policy.load_state_dict(state["policy"])
+        self.load_policy_state_dict(state)
         for k, o in self.optimizers.items():
             o.load_state_dict(state["optimizers"][k])
         self.num_updates = int(state["num_updates"])

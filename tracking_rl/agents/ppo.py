@@ -25,50 +25,9 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from tracking_rl.agents.base import Agent, bounded_action_spec, critic_in_keys, observation_dim
+from tracking_rl.agents.normalization import NormalizedInput, RunningNorm
 from tracking_rl.core import config as C
 from tracking_rl.transforms.scale_action import NormalizedActionTransform
-
-
-class RunningNorm(nn.Module):
-    """``x -> (x - mean) / sqrt(var + eps)`` per entry, with running statistics over every observation seen so far.
-
-    The statistics change only in :meth:`update` (Chan et al.'s parallel merge of the counts, means and variances):
-    ``learn`` updates them after it has learned from a rollout, so that the log-probabilities the rollout was
-    collected with and those the loss recomputes read the same statistics, and the next rollout is collected with
-    the new ones. Before its first update it is the identity. Its buffers are part of the agent's state: stored in
-    the checkpoint, used unchanged at evaluation."""
-
-    def __init__(self, dim: int, eps: float = 1e-8):
-        super().__init__()
-        self.eps = eps
-        self.register_buffer("count", torch.zeros(()))
-        self.register_buffer("mean", torch.zeros(dim))
-        self.register_buffer("var", torch.ones(dim))
-
-    @torch.no_grad()
-    def update(self, x: torch.Tensor) -> None:
-        x = x.reshape(-1, x.shape[-1]).to(self.mean)
-        n = x.shape[0]
-        total = self.count + n
-        delta = x.mean(0) - self.mean
-        m2 = self.var * self.count + x.var(0, unbiased=False) * n + delta.square() * self.count * n / total
-        self.mean += delta * n / total
-        self.var.copy_(m2 / total)
-        self.count.copy_(total)
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return (x - self.mean) / torch.sqrt(self.var + self.eps)
-
-
-class NormalizedInput(nn.Module):
-    """``module(norm(observation), *rest)``: a network whose first input, the observation, is normalised."""
-
-    def __init__(self, norm: nn.Module, module: nn.Module):
-        super().__init__()
-        self.norm, self.module = norm, module
-
-    def forward(self, observation: torch.Tensor, *rest: torch.Tensor) -> torch.Tensor:
-        return self.module(self.norm(observation), *rest)
 
 
 class NoExploration:

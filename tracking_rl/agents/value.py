@@ -7,7 +7,8 @@ exploration. On a task with a continuous action the agent acts on a grid of comm
 (``DiscreteVelocityTransform``, ``task.action_levels`` per axis). ``algo.n_step``: the target is the n-step
 return ``sum_{i<k} gamma^i r_{t+i} + gamma^k (1 - terminated) max_a Q'(s_{t+k}, a)``, ``k <= n`` cut at a done
 (``tracking_rl.agents.buffers.n_step_transitions``; ``DQNLoss``'s ``TD0Estimator`` reads ``k`` from
-``steps_to_next_obs``).
+``steps_to_next_obs``). ``algo.normalize_obs``: the Q network (and its target) reads the observation over running
+statistics (``tracking_rl.agents.normalization``).
 """
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ from torchrl.objectives import DQNLoss
 
 from tracking_rl.agents.base import Agent, check_common, check_n_step, observation_dim
 from tracking_rl.agents.networks import q_net
+from tracking_rl.agents.normalization import RunningNorm, SharedNormInput
 from tracking_rl.core import config as C
 from tracking_rl.transforms.discrete_action import DiscreteVelocityTransform
 
@@ -37,7 +39,11 @@ class ValueAgent(Agent):
                 f"algo={cfg.name} needs a categorical action; the task gives {type(action_spec).__name__} "
                 "(set task.discrete_actions=true to act on a grid of velocity commands)"
             )
-        net = q_net(observation_dim(env), int(action_spec.space.n), list(cfg.hidden), bool(cfg.dueling)).to(env.device)
+        obs_dim = observation_dim(env)
+        net = q_net(obs_dim, int(action_spec.space.n), list(cfg.hidden), bool(cfg.dueling)).to(env.device)
+        norm = RunningNorm(obs_dim).to(env.device) if cfg.normalize_obs else None
+        if norm is not None:  # the Q network and its target read the one norm (outside their weights)
+            net = SharedNormInput(norm, net)
         actor = QValueActor(net, in_keys=["observation"], spec=action_spec)
         loss = DQNLoss(actor, delay_value=True, double_dqn=bool(cfg.double), action_space=action_spec,
                        loss_function=cfg.loss_function)
@@ -45,7 +51,9 @@ class ValueAgent(Agent):
         exploration = EGreedyModule(action_spec, eps_init=float(cfg.eps_init), eps_end=float(cfg.eps_end),
                                     annealing_num_steps=int(cfg.eps_anneal_frames))
         optimizers = {"value": torch.optim.Adam(loss.value_network_params.flatten_keys().values(), lr=float(cfg.lr))}
-        return cls(cfg, TensorDictSequential(actor, exploration), actor, loss, optimizers, exploration)
+        agent = cls(cfg, TensorDictSequential(actor, exploration), actor, loss, optimizers, exploration)
+        agent.obs_norm = norm
+        return agent
 
     @staticmethod
     def action_adapter(levels) -> DiscreteVelocityTransform:

@@ -580,6 +580,9 @@ class DQNAlgo:
     n_step: int = 1
     target: TargetNetConfig = field(default_factory=lambda: TargetNetConfig(kind="hard", interval=500))
     privileged_critic: bool = False     # refused (true): the Q network is the policy, no separate critic to give it
+    # the Q network's (and its target's) observation over running statistics of every collected frame, updated before
+    # each batch's updates; the buffer keeps raw observations (tracking_rl/agents/normalization.py)
+    normalize_obs: bool = False
 
 
 @dataclass
@@ -629,6 +632,10 @@ class DDPGAlgo:
     n_step: int = 1
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     target: TargetNetConfig = field(default_factory=TargetNetConfig)
+    # the actor's and critics' (and their targets') observation over running statistics of every collected frame,
+    # updated before each batch's updates; a privileged critic's privileged state is not normalised; the buffer keeps
+    # raw observations (tracking_rl/agents/normalization.py)
+    normalize_obs: bool = False
 
 
 @dataclass
@@ -652,7 +659,7 @@ class PPOAlgo:
     entropy_coef: float = 0.0
     critic_coef: float = 0.5
     normalize_advantage: bool = True    # per minibatch
-    normalize_obs: bool = False         # the actor's and critic's observation over running statistics (ppo.RunningNorm)
+    normalize_obs: bool = False         # the actor's and critic's observation over running statistics (RunningNorm)
     target_kl: Optional[float] = None   # stop a rollout's epochs once the approximate KL exceeds 1.5 x this; null: off
     init_log_std: float = 0.0           # the Gaussian's log std before tanh, learned, state independent
     privileged_critic: bool = False     # the value network also reads ("privileged", "state"), the actor not

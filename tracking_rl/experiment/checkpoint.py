@@ -107,7 +107,9 @@ ADDED_KEYS = (
     ("algo", "privileged_critic", False, None, ("tracking_rl.agents.value.ValueAgent",
                                                 "tracking_rl.agents.actor_critic.ActorCriticAgent",
                                                 "tracking_rl.agents.ppo.PPOAgent")),
-    ("algo", "normalize_obs", False, None, ("tracking_rl.agents.ppo.PPOAgent",)),
+    ("algo", "normalize_obs", False, None, ("tracking_rl.agents.value.ValueAgent",
+                                            "tracking_rl.agents.actor_critic.ActorCriticAgent",
+                                            "tracking_rl.agents.ppo.PPOAgent")),
     ("algo", "n_step", 1, None, ("tracking_rl.agents.value.ValueAgent",
                                  "tracking_rl.agents.actor_critic.ActorCriticAgent")),  # an older run: one-step TD
     ("algo.noise", "scale_range", None, None, ("tracking_rl.agents.actor_critic.ActorCriticAgent",)),  # one std

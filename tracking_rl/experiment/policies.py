@@ -177,8 +177,7 @@ def load_agent(path: str | Path, cfg: DictConfig | None = None, payload: dict | 
     agent = make_agent(cfg.algo, env)
     state = payload["agent"]
     try:
-        agent.loss.load_state_dict(state["loss"])
-        agent.policy.load_state_dict(state["policy"])
+        agent.load_policy_state_dict(state)
     except (RuntimeError, KeyError) as err:  # torch lists every key: name the first mismatch only
         lines = [ln.strip() for ln in str(err).splitlines() if ln.strip()]
         first = next((ln for ln in lines if ln.startswith(("size mismatch", "Missing key", "Unexpected key"))),

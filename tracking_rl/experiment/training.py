@@ -246,7 +246,7 @@ def _final_evaluation(cfg: DictConfig, task, agent, state: dict, out: Path) -> d
     selected = state["frames"]
     if cfg.eval.select == "best" and state["best"] is not None:
         final = ckpt.load(out / "checkpoints" / "best.pt")
-        agent.loss.load_state_dict(final["agent"]["loss"])
+        agent.load_policy_state_dict(final["agent"])  # with algo.normalize_obs also the statistics it validated with
         selected = state["best"]["frames"]
     save_torch(out / "checkpoints" / "final.pt", final)
     results, traces = task.evaluate(agent.actor)
@@ -304,8 +304,9 @@ def validate_and_keep_best(cfg, task, agent, state: dict, out: Path) -> dict:
 
 
 def policy_weights(cfg, agent) -> dict:
-    """What ``tracking_rl.evaluate`` needs: the networks (with targets) and the config."""
-    return {"agent": {"loss": agent.loss.state_dict(), "policy": agent.policy.state_dict()},
+    """What ``tracking_rl.evaluate`` needs: the networks (with targets), with ``algo.normalize_obs`` the observation
+    statistics (``Agent.policy_state_dict``), and the config."""
+    return {"agent": agent.policy_state_dict(),
             "config": OmegaConf.to_container(cfg, resolve=True)}
 
 
