@@ -99,9 +99,10 @@ EXTRA_BUDGETS: dict[str, list[str]] = {
     # (an Optuna sweep's trial count is sweep_plan's: RUN_JOBS)
     # the artefact run is finished, and resuming a finished run does nothing: extend it, so the resume trains on
     "resume=true": ["collector.total_frames=480"],
-    # its 32 minibatches would not divide the budget's 40-frame rollouts
+    # their 8 or 32 minibatches would not all divide the budget's 40-frame rollouts
     "experiment=ibvs_ppo": ["algo.minibatches=4"],
     "experiment=ibvs_ppo_recipe": ["algo.minibatches=4"],
+    "experiment=tune_ppo": ["algo.minibatches=4"],
 }
 #: the task an app runs when the command names none (its config's default)
 DEFAULT_TASK = {"tracking_rl.mot_evaluate": "mot"}
