@@ -1,5 +1,7 @@
 # @package _global_
-# PPO on gymnasium's Pendulum-v1 (a known-result check of the on-policy family): 8 envs x 256 steps a rollout.
+# PPO on gymnasium's Pendulum-v1 (a known-result check of the on-policy family): 8 envs x 256 steps a rollout,
+# 10 epochs of 16 minibatches of 128 (held-out mean return -229 at seed 0; 32 minibatches of 64 cost twice the
+# updates for the same check, 8 of 256 fell short: -256).
 # python -m tracking_rl.train experiment=gym_pendulum_ppo
 defaults:
   - override /task: gym
@@ -16,7 +18,7 @@ algo:
   gamma: 0.9
   lr: 1.0e-3
   epochs: 10
-  minibatches: 32
+  minibatches: 16
   init_log_std: -0.5
 eval:
   episodes: 10
