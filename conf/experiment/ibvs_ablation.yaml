@@ -1,5 +1,5 @@
 # @package _global_
-# Issue 14's disturbance ablation, the learning side: DDDQN (the best agent of the realistic tuning studies; algo=
+# The disturbance ablation, the learning side: DDDQN (the best agent of the realistic tuning studies; algo=
 # picks another) trained with its tuned settings, each of the preset's disturbances switched off in turn (ablate=,
 # conf/ablate/), seeds 0, 1, 2, on the same 50 held-out episodes and budget as experiment=ibvs_algos, whose rows are
 # the "nothing off" baseline. The laws' counterpart: experiment=ibvs_ablation_laws, into the same folder.

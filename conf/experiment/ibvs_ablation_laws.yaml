@@ -1,5 +1,5 @@
 # @package _global_
-# Issue 14's disturbance ablation, the classical side: the pid and ibvs laws with the preset's tuned gains, each of
+# The disturbance ablation, the classical side: the pid and ibvs laws with the preset's tuned gains, each of
 # the preset's disturbances switched off in turn (ablate=, conf/ablate/), on the same 50 held-out episodes as
 # experiment=ibvs_ablation and into the same folder (experiment=ibvs_laws gives the "nothing off" rows).
 # python -m tracking_rl.evaluate -m experiment=ibvs_ablation_laws preset=realistic

@@ -1,5 +1,5 @@
 # @package _global_
-# Issue 14's controller comparison, the learning side: DDPG, TD3, PER-DDPG and DDDQN, each with its settings tuned
+# The controller comparison, the learning side: DDPG, TD3, PER-DDPG and DDDQN, each with its settings tuned
 # on this preset (conf/tuned/<algo>_<buffer>_<preset>.yaml, from experiment=tune_<algo>; the report's `tuned` column says
 # which), seeds 0, 1, 2, scored on 50 held-out episodes. The classical laws run on the same episodes with
 # experiment=ibvs_laws into the same folder, and one report covers both:

@@ -1,5 +1,5 @@
 # @package _global_
-# Issue 14, residual RL: the agent's action corrects the de-rotated ibvs law's command (task.residual=ibvs,
+# Residual RL: the agent's action corrects the de-rotated ibvs law's command (task.residual=ibvs,
 # tracking_rl/transforms/residual_action.py: u = clip(u_law + k a), k = task.residual_scale), so an agent starts
 # from the tuned law and learns what the law lacks (the lag behind a moving target, the transient that tilts the
 # body camera). TD3 with its settings tuned without the residual (conf/tuned/), its actor starting at zero

@@ -1,5 +1,5 @@
 # @package _global_
-# Issue 14, one explanation for the agents' loss on realistic put to the test: their observation (eq. 8, and the
+# One explanation for the agents' loss on realistic put to the test: their observation (eq. 8, and the
 # attitude estimate) says nothing of the command the autopilot is still executing, under an attitude lag and a frame
 # of latency. task.state_command=true appends it (tracking_rl/transforms/ibvs_state.py). TD3 and DDDQN (the best
 # two agents of experiment=ibvs_algos on realistic), their settings tuned without it (conf/tuned/), seeds 0, 1, 2,

@@ -2,7 +2,7 @@
 # Optuna (TPE) search over DDDQN's discount, learning rate, final epsilon and target interval on the IBVS task
 # (any preset=...), each trial a shorter training run (60k frames) scored on the validation episodes
 # (eval.seed = eval.val_seed), never on the held-out eval.seed; maximises `objective` (mean_return, as tune_pid and
-# tune_ibvs). 12 trials: the budget every controller gets (issue 14).
+# tune_ibvs). 12 trials: the budget every controller gets.
 # python -m tracking_rl.train -m experiment=tune_dddqn [preset=realistic] [hydra.sweeper.n_trials=...]
 # The study lives in outputs/studies/tune_dddqn_<preset>.db: n_trials is the study's total, so running the same
 # command again continues a killed sweep (tracking_rl/experiment/studies.py).

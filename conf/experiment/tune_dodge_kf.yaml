@@ -25,7 +25,7 @@ hydra:
     direction: maximize
     study_name: tune_dodge_kf_${preset}
     storage: sqlite:///outputs/studies/tune_dodge_kf_${preset}.db
-    n_trials: 12               # issue 14's budget for each method, the laws' and the agents' tune_* studies
+    n_trials: 12               # the budget of each method, the laws' and the agents' tune_* studies
     n_jobs: 1
     sampler:
       seed: 0

@@ -14,7 +14,7 @@ hydra:
     direction: maximize
     study_name: tune_ibvs
     storage: null
-    n_trials: 12               # issue 14's budget for each method, the agents' tune_* studies included
+    n_trials: 12               # the budget of each method, the agents' tune_* studies included
     n_jobs: 1
     sampler:
       seed: 0

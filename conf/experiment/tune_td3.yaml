@@ -2,7 +2,7 @@
 # Optuna (TPE) search over TD3's discount, learning rates and exploration noise on the IBVS task
 # (any preset=...), each trial a shorter training run (60k frames) scored on the validation episodes
 # (eval.seed = eval.val_seed), never on the held-out eval.seed; maximises `objective` (mean_return, as tune_pid and
-# tune_ibvs). 12 trials: the budget every controller gets (issue 14).
+# tune_ibvs). 12 trials: the budget every controller gets.
 # python -m tracking_rl.train -m experiment=tune_td3 [preset=realistic] [hydra.sweeper.n_trials=...]
 # The study lives in outputs/studies/tune_td3_<preset>.db: n_trials is the study's total, so running the same
 # command again continues a killed sweep (tracking_rl/experiment/studies.py).
