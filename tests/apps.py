@@ -1,7 +1,8 @@
 """``python -m <module> ...`` for the tests, from an interpreter that has imported the heavy libraries once.
 
-A fresh ``python -m tracking_rl.train`` spends 5 s (a quiet machine) to 15 s (two busy test workers) importing
-torch, tensordict and torchrl before the app's first line, and the suite starts about two hundred such commands.
+A fresh ``python -m tracking_rl.train`` spends seconds importing torch, tensordict and torchrl before the app's
+first line (``python -X importtime -c "import torchrl"``: 11-29 s on this 2-core machine with both cores busy),
+and the suite starts about two hundred such commands.
 ``run`` and ``Popen`` here are ``subprocess.run`` and ``subprocess.Popen`` with the same arguments and results;
 a command of the form ``[sys.executable, "-m", module, *args]`` is started by a fork server instead of a new
 interpreter. The server (one per test process, started on first use, gone with it) imports ``PRELOAD`` and
