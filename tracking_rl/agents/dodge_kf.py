@@ -33,6 +33,8 @@ import torch
 from tensordict.nn import TensorDictModule
 from torch import nn
 
+from tracking_rl.agents.scripted import dodge_offset
+
 POLICIES = ("dodge_kf",)
 IN_KEYS = [("estimate", "position"), ("estimate", "velocity"), ("estimate", "ready"), ("uav", "position"),
            ("occluders", "centre"), ("occluders", "height"), ("occluders", "radius")]
@@ -48,14 +50,8 @@ class DodgeKFPolicy(nn.Module):
 
     def offset(self, p, v, z, centre, height, radius):
         """``Delta`` ``[B, 2]``: the camera's offset from the estimated target that clears the predicted shadows."""
-        if radius.shape[-1] == 0:
-            return torch.zeros_like(p)
-        rel = (p + v * self.lookahead).unsqueeze(-2) - centre  # [B, K, 2]
-        dist = rel.norm(dim=-1)
-        need = (radius + self.margin - dist).clamp(min=0.0) * z / height
-        delta = (rel / dist.clamp(min=1e-6).unsqueeze(-1) * need.unsqueeze(-1)).sum(-2)
-        bound = self.max_offset * z
-        return torch.maximum(torch.minimum(delta, bound), -bound)
+        return dodge_offset(p, v, z, centre, height, radius, margin=self.margin, lookahead=self.lookahead,
+                            max_offset=self.max_offset)
 
     def forward(self, est_pos, est_vel, ready, cam, centre, height, radius):
         z = cam[..., 2:3]

@@ -35,15 +35,26 @@ class ScriptedPolicy(nn.Module):
     def forward(self, target_pos, target_vel, cam, disc_centre, disc_height, disc_radius):
         p, v = target_pos[..., 0, :], target_vel[..., 0, :]
         goal = p
-        if self.dodge and disc_radius.shape[-1]:
-            z = cam[..., 2:3]
-            rel = (p + v * self.lookahead).unsqueeze(-2) - disc_centre
-            dist = rel.norm(dim=-1)
-            need = (disc_radius + self.margin - dist).clamp(min=0.0) * z / disc_height
-            offset = (rel / dist.clamp(min=1e-6).unsqueeze(-1) * need.unsqueeze(-1)).sum(-2)
-            goal = p + torch.maximum(torch.minimum(offset, self.max_offset * z), -self.max_offset * z)
+        if self.dodge:
+            goal = p + dodge_offset(p, v, cam[..., 2:3], disc_centre, disc_height, disc_radius,
+                                    margin=self.margin, lookahead=self.lookahead, max_offset=self.max_offset)
         cmd = (self.gain * (goal - cam[..., :2]) + v) / self.v_max
         return torch.cat([cmd.clamp(-1.0, 1.0), torch.zeros_like(cmd[..., :1])], -1)
+
+
+def dodge_offset(p, v, z, centre, height, radius, margin: float, lookahead: float, max_offset: float):
+    """The module docstring's offset ``Delta`` ``[B, 2]`` of the camera from the ground point ``p`` ``[B, 2]``
+    moving at ``v`` ``[B, 2]``, seen from altitude ``z`` ``[B, 1]``, past the discs ``centre`` ``[B, K, 2]``,
+    ``height`` and ``radius`` ``[B, K]``: zero when ``K = 0``. ``dodge`` calls it with the truth, ``dodge_kf``
+    (tracking_rl.agents.dodge_kf) with the Kalman estimate."""
+    if radius.shape[-1] == 0:
+        return torch.zeros_like(p)
+    rel = (p + v * lookahead).unsqueeze(-2) - centre  # [B, K, 2]
+    dist = rel.norm(dim=-1)
+    need = (radius + margin - dist).clamp(min=0.0) * z / height
+    delta = (rel / dist.clamp(min=1e-6).unsqueeze(-1) * need.unsqueeze(-1)).sum(-2)
+    bound = max_offset * z
+    return torch.maximum(torch.minimum(delta, bound), -bound)
 
 
 def action_adapter(levels=None) -> NormalizedActionTransform:
