@@ -49,9 +49,19 @@ def check_keys(node: DictConfig, prefix: str = "") -> None:
             check_keys(child, f"{full}.")
 
 
-def _check_device(device: str) -> None:
-    m = re.fullmatch(r"cpu|cuda(?::(\d+))?", str(device))
+_DEVICE = re.compile(r"cpu|cuda(?::(\d+))?")   # the accepted spellings of `device`
+
+
+def _check_device_name(device) -> re.Match:
+    """The first stage's check of ``device`` (no torch): its spelling."""
+    m = _DEVICE.fullmatch(str(device))
     C.need(m is not None, "device", "cpu, cuda or cuda:N", device)
+    return m
+
+
+def _check_device(device: str) -> None:
+    """The second stage's: the CUDA device named exists on this machine."""
+    m = _check_device_name(device)
     if device != "cpu":
         import torch  # lazy: the second stage
 
@@ -106,8 +116,7 @@ def _check_types(cfg: DictConfig) -> None:
 
 def _check_values(cfg: DictConfig) -> None:
     """The ranges, choices and keys that depend on each other, as far as they need no task, agent or torch."""
-    C.need(re.fullmatch(r"cpu|cuda(?::(\d+))?", str(cfg.device)) is not None, "device", "cpu, cuda or cuda:N",
-           cfg.device)
+    _check_device_name(cfg.device)
     C.positive(cfg, "threads", "env.num_envs", "env.max_steps", "collector.total_frames", "collector.frames_per_batch",
               "optim.batch_size", "optim.updates_per_batch", "eval.episodes", "eval.train_episodes",
               "eval.every_frames", "checkpointing.every_frames", "log.every_batches")
