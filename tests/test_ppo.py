@@ -6,6 +6,7 @@ import pytest
 import torch
 
 from tracking_rl.agents import make_agent
+from tracking_rl.agents.normalization import SharedNormInput
 from tracking_rl.core.config import ConfigError
 from tracking_rl.experiment.training import train
 from tracking_rl.experiment.validate import validate
@@ -97,15 +98,16 @@ def test_normalize_obs_keeps_running_statistics_of_every_learned_rollout(compose
     of every observation so far (the first rollout is learned with the identity); the loss's networks read the
     same statistics, and they are part of the state a checkpoint stores."""
     cfg, agent, first = _agent_and_batch(compose, "algo.normalize_obs=true", "algo.epochs=1", "algo.minibatches=2")
-    assert torch.equal(agent.norm(first["observation"]), first["observation"])  # identity before any update
+    assert torch.equal(agent.obs_norm(first["observation"]), first["observation"])  # identity before any update
     agent.learn(first, frames=first.numel(), total_frames=4 * first.numel())
     second = first.clone()
     second.set("observation", 2.0 * first["observation"] + 1.0)  # another rollout's observations
     agent.learn(second, frames=2 * first.numel(), total_frames=4 * first.numel())
     seen = torch.cat([first["observation"], second["observation"]]).reshape(-1, first["observation"].shape[-1])
-    assert torch.allclose(agent.norm.mean, seen.mean(0), atol=1e-5)
-    assert torch.allclose(agent.norm.var, seen.var(0, unbiased=False), atol=1e-4)
-    assert agent.norm.count.item() == seen.shape[0]
-    state = agent.loss.state_dict()
-    stored = [k for k in state if k.endswith("norm.mean")]
-    assert len(stored) == 2 and all(torch.equal(state[k], agent.norm.mean) for k in stored)  # actor's and critic's
+    assert torch.allclose(agent.obs_norm.mean, seen.mean(0), atol=1e-5)
+    assert torch.allclose(agent.obs_norm.var, seen.var(0, unbiased=False), atol=1e-4)
+    assert agent.obs_norm.count.item() == seen.shape[0]
+    nets = (agent.loss.actor_network, agent.loss.critic_network)
+    readers = [m.norm for net in nets for m in net.modules() if isinstance(m, SharedNormInput)]
+    assert len(readers) == 2 and all(r is agent.obs_norm for r in readers)  # the actor's and the critic's
+    assert torch.equal(agent.state_dict()["obs_norm"]["mean"], agent.obs_norm.mean)  # what a checkpoint stores

@@ -64,10 +64,10 @@ class Agent:
     #: whether the family learns from its own fresh rollouts only (no random warm-up frames, no replay)
     on_policy = False
 
-    #: ``algo.normalize_obs`` of the off-policy families: the one :class:`~tracking_rl.agents.normalization.RunningNorm`
+    #: ``algo.normalize_obs``: the one :class:`~tracking_rl.agents.normalization.RunningNorm`
     #: that every network reading the observation and every target copy of one reads
     #: (:class:`~tracking_rl.agents.normalization.SharedNormInput`, outside their parameters and buffers, so it lives
-    #: in the agent's state here); ``from_env`` sets it. ``None``: off (and ``algo=ppo``, whose norm is its networks')
+    #: in the agent's state here); ``from_env`` sets it. ``None``: off
     obs_norm = None
 
     def init_storage(self, cfg: DictConfig, device) -> None:
@@ -151,7 +151,7 @@ class Agent:
     # ------------------------------------------------------------------ checkpoints
     def policy_state_dict(self) -> dict:
         """What an evaluation needs (``final.pt``, ``best.pt``): the networks with their targets, the policy's
-        state, and with ``obs_norm`` (``algo.normalize_obs``, the off-policy families) its statistics."""
+        state, and with ``obs_norm`` (``algo.normalize_obs``) its statistics."""
         state = {"loss": self.loss.state_dict(), "policy": self.policy.state_dict()}
         if self.obs_norm is not None:
             state["obs_norm"] = self.obs_norm.state_dict()

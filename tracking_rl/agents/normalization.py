@@ -1,17 +1,13 @@
 """``algo.normalize_obs``: the observation over running statistics, for every family.
 
 :class:`RunningNorm` keeps the running mean and variance of every observation its agent has learned from;
-:class:`NormalizedInput` (``algo=ppo``) and :class:`SharedNormInput` (the off-policy families) wrap a network so that
-its first input, the observation, is normalised. They differ in where the statistics live:
-
-* ``NormalizedInput`` registers the norm as a submodule: its buffers are the network's (PPO has no target networks;
-  its networks' state holds them).
-* ``SharedNormInput`` holds the norm outside the network's parameters and buffers. TorchRL's losses copy a network's
-  parameters *and buffers* into its target copy (``LossModule.convert_to_functional``) and the target updaters
-  Polyak-average or copy every one of them (``SoftUpdate``, ``HardUpdate``); ``TD3Loss`` even clones the critic's
-  buffers for each of its twin critics. Statistics among them would be frozen or averaged in the targets. Held
-  outside, one norm is read, unchanged, by the online networks and by their targets alike (a target network differs
-  from its online one by its weights only); the agent stores it in its own state (``Agent.obs_norm``).
+:class:`SharedNormInput` wraps a network so that its first input, the observation, is normalised, with the norm held
+outside the network's parameters and buffers: TorchRL's losses copy a network's parameters *and buffers* into its
+target copy (``LossModule.convert_to_functional``) and the target updaters Polyak-average or copy every one of them
+(``SoftUpdate``, ``HardUpdate``); ``TD3Loss`` even clones the critic's buffers for each of its twin critics.
+Statistics among them would be frozen or averaged in the targets. Held outside, one norm is read, unchanged, by the
+online networks and by their targets alike (a target network differs from its online one by its weights only), and
+by PPO's actor and critic; every family's agent stores it in its own state (``Agent.obs_norm``).
 """
 from __future__ import annotations
 
@@ -48,17 +44,6 @@ class RunningNorm(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return (x - self.mean) / torch.sqrt(self.var + self.eps)
-
-
-class NormalizedInput(nn.Module):
-    """``module(norm(observation), *rest)``: a network whose first input, the observation, is normalised."""
-
-    def __init__(self, norm: nn.Module, module: nn.Module):
-        super().__init__()
-        self.norm, self.module = norm, module
-
-    def forward(self, observation: torch.Tensor, *rest: torch.Tensor) -> torch.Tensor:
-        return self.module(self.norm(observation), *rest)
 
 
 class SharedNormInput(nn.Module):

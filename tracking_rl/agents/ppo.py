@@ -25,7 +25,7 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from tracking_rl.agents.base import Agent, bounded_action_spec, critic_in_keys, observation_dim
-from tracking_rl.agents.normalization import NormalizedInput, RunningNorm
+from tracking_rl.agents.normalization import RunningNorm, SharedNormInput
 from tracking_rl.core import config as C
 from tracking_rl.transforms.scale_action import NormalizedActionTransform
 
@@ -62,10 +62,11 @@ class PPOAgent(Agent):
         nn.init.orthogonal_(last.weight, gain=0.01)  # a near-zero first mean: the policy starts mid-range
         nn.init.zeros_(last.bias)
         scale = AddStateIndependentNormalScale(act_dim, scale_mapping="exp", init_value=float(cfg.init_log_std))
-        # algo.normalize_obs: one RunningNorm shared by the actor and the critic (else the identity)
-        norm = RunningNorm(obs_dim) if cfg.normalize_obs else nn.Identity()
+        # algo.normalize_obs: one RunningNorm read by the actor and the critic, held by the agent (Agent.obs_norm)
+        norm = RunningNorm(obs_dim).to(env.device) if cfg.normalize_obs else None
+        policy_net = nn.Sequential(loc, scale)
         actor = ProbabilisticActor(
-            TensorDictModule(NormalizedInput(norm, nn.Sequential(loc, scale)), in_keys=["observation"],
+            TensorDictModule(policy_net if norm is None else SharedNormInput(norm, policy_net), in_keys=["observation"],
                              out_keys=["loc", "scale"]),
             in_keys=["loc", "scale"], spec=action_spec, distribution_class=TanhNormal,
             distribution_kwargs={"low": action_spec.space.low, "high": action_spec.space.high},
@@ -74,7 +75,8 @@ class PPOAgent(Agent):
         privileged = bool(cfg.privileged_critic)  # the value net also reads ("privileged", "state")
         value = MLP(in_features=observation_dim(env, privileged), out_features=1, num_cells=hidden,
                     activation_class=nn.Tanh)  # MLP concatenates its inputs
-        critic = ValueOperator(NormalizedInput(norm, value), in_keys=critic_in_keys(privileged))
+        critic = ValueOperator(value if norm is None else SharedNormInput(norm, value),
+                               in_keys=critic_in_keys(privileged))
         actor, critic = actor.to(env.device), critic.to(env.device)
         loss = ClipPPOLoss(actor, critic, clip_epsilon=float(cfg.clip_epsilon), entropy_bonus=cfg.entropy_coef > 0,
                            entropy_coeff=float(cfg.entropy_coef), critic_coeff=float(cfg.critic_coef),
@@ -83,7 +85,7 @@ class PPOAgent(Agent):
                         average_gae=False, device=env.device)
         optimizers = {"ppo": torch.optim.Adam(loss.parameters(), lr=float(cfg.lr), eps=1e-5)}
         agent = cls(cfg, actor, actor, loss, optimizers, advantage)
-        agent.norm = norm if cfg.normalize_obs else None
+        agent.obs_norm = norm
         return agent
 
     @staticmethod
@@ -144,8 +146,8 @@ class PPOAgent(Agent):
                     break
             if stop:
                 break
-        if self.norm is not None:  # the next rollout's statistics (RunningNorm: after this one is learned from)
-            self.norm.update(batch.get("observation"))
+        if self.obs_norm is not None:  # the next rollout's statistics (RunningNorm: after this one is learned from)
+            self.obs_norm.update(batch.get("observation"))
         return logs
 
     def loss_keys(self) -> list:
