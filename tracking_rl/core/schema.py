@@ -808,7 +808,8 @@ class Config:
     progress: bool = True               # tqdm bar
     objective: str = "mean_return"      # the eval.json key a sweeper optimises
     tuned: Optional[str] = None         # the study that tuned the settings (conf/tuned/<algo>_<buffer>_<preset>.yaml)
-    ablation: Optional[str] = None      # the preset's disturbance switched off (set by ablate=NAME: conf/ablate/)
+    ablation: Optional[str] = None      # what an ablation switched off: ablate=NAME (conf/ablate/, a preset's
+    #                                     disturbance) or recipe_off=NAME (conf/recipe_off/, a part of the PPO recipe)
     checkpoint: Optional[str] = None    # tracking_rl.evaluate: the checkpoint to evaluate
     policy: Optional[str] = None        # tracking_rl.evaluate: or a scripted reference instead, follow | dodge, or a
     #                                     classical controller, pid | ibvs | dodge_kf (its gains: controller)
