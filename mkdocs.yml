@@ -33,5 +33,6 @@ nav:
       - IBVS: ibvs.md
       - Occlusion: occlusion.md
       - Learned perception: perception.md
+      - RL Baselines3 Zoo: zoo.md
       - Benchmarks: benchmarks.md
   - Development: development.md

@@ -74,6 +74,41 @@ def test_each_algorithm_updates_its_networks_and_targets(compose, algo):
     assert batch["td_error"].shape == batch.shape and (batch["td_error"] >= 0).all()
 
 
+@pytest.mark.parametrize("algo", ["dqn", "td3", "ppo"])
+def test_grad_clip_zero_steps_unclipped_and_a_negative_bound_is_an_error(compose, algo, monkeypatch):
+    """algo.grad_clip: each update clips every optimizer's gradients to the bound; 0 clips none (the RL Zoo's TD3 and
+    DDPG, as Stable-Baselines3's); a negative bound is a one-line error naming the key."""
+    from tracking_rl.core.config import ConfigError
+    from tracking_rl.experiment.validate import validate
+
+    calls = []
+    real = torch.nn.utils.clip_grad_norm_
+    monkeypatch.setattr(torch.nn.utils, "clip_grad_norm_",
+                        lambda params, bound: calls.append(bound) or real(params, bound))
+    for bound in (0, 3):
+        cfg = compose(f"algo={algo}", f"algo.grad_clip={bound}", "collector.frames_per_batch=40")
+        validate(cfg)
+        env = make_env(cfg, num_envs=4)
+        agent = make_agent(cfg.algo, env)
+        calls.clear()
+        if algo == "ppo":
+            agent.update(_ppo_minibatch(agent, env))
+        else:
+            agent.update(_batch(env))
+        assert calls == ([] if bound == 0 else [3.0] * (2 if algo == "td3" else 1))  # td3's first update: both nets
+    with pytest.raises(ConfigError, match=r"^algo.grad_clip: expected a gradient norm bound > 0, or 0 \(no clipping\), "
+                                          r"got -1.0$"):
+        validate(compose(f"algo={algo}", "algo.grad_clip=-1"))
+
+
+def _ppo_minibatch(agent, env):
+    """A rollout of ``agent``'s policy with GAE's advantages, flattened: what a PPO update reads."""
+    with torch.no_grad():
+        batch = env.rollout(5, agent.policy, break_when_any_done=False)
+        agent.advantage(batch)
+    return batch.reshape(-1)
+
+
 def test_family_mismatch_is_a_clear_error(compose):
     cfg = compose("algo=td3")
     env = make_env(compose("algo=dqn"), num_envs=2)  # categorical action

@@ -111,3 +111,48 @@ def test_normalize_obs_keeps_running_statistics_of_every_learned_rollout(compose
     readers = [m.norm for net in nets for m in net.modules() if isinstance(m, SharedNormInput)]
     assert len(readers) == 2 and all(r is agent.obs_norm for r in readers)  # the actor's and the critic's
     assert torch.equal(agent.state_dict()["obs_norm"]["mean"], agent.obs_norm.mean)  # what a checkpoint stores
+
+
+def test_the_clip_range_falls_with_the_run_as_the_rate_does(compose):
+    """algo.clip_anneal (the RL Zoo's lin_ clip ranges): the clip range is algo.clip_epsilon times the share of the
+    run not collected before the rollout; off (the default) it stays."""
+    for anneal, factor in ((True, 1 - 1 / 4), (False, 1.0)):
+        cfg, agent, batch = _agent_and_batch(compose, f"algo.clip_anneal={str(anneal).lower()}", "algo.epochs=1",
+                                             "algo.minibatches=2", "algo.clip_epsilon=0.2")
+        agent.learn(batch, frames=batch.numel() * 2, total_frames=batch.numel() * 4)
+        assert agent.loss.clip_epsilon.item() == pytest.approx(0.2 * factor)
+        assert agent.optimizers["ppo"].param_groups[0]["lr"] == pytest.approx(float(cfg.algo.lr) * (1 - 1 / 4))
+
+
+def test_ppo_on_a_categorical_action_samples_indices_and_evaluates_the_most_probable(compose):
+    """A task whose action is categorical (CartPole-v1): the policy is a softmax over the actions (its logits the
+    network's output), the collector gets action indices with their log-probabilities, the rollout is learned, and
+    the evaluation's action is the most probable one."""
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    torch.manual_seed(0)
+    cfg, agent, batch = _agent_and_batch(compose, "task=gym", "task.env_id=CartPole-v1", "algo.epochs=2",
+                                         "algo.minibatches=2")
+    action = batch["action"]
+    assert action.dtype == torch.int64 and set(action.unique().tolist()) <= {0, 1} and action.shape == batch.shape
+    assert batch["logits"].shape == (*batch.shape, 2) and "scale" not in batch.keys()
+    dist = torch.distributions.Categorical(logits=batch["logits"])
+    assert torch.allclose(batch[agent.loss.tensor_keys.sample_log_prob], dist.log_prob(action))
+    logs = agent.learn(batch, frames=batch.numel(), total_frames=batch.numel() * 4)
+    assert agent.num_updates == 2 * 2 and all(torch.isfinite(torch.tensor(v)).all() for v in logs.values())
+    with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+        td = agent.actor(batch[:, 0].select("observation"))
+    assert torch.equal(td["action"], td["logits"].argmax(-1))
+
+
+def test_an_older_ppo_checkpoint_ran_with_a_constant_clip_range(compose):
+    """checkpoint.ADDED_KEYS: a PPO config saved before algo.clip_anneal existed loads (resumes, reports) with it
+    false, the constant clip range it ran with."""
+    from omegaconf import OmegaConf
+
+    from tracking_rl.experiment.checkpoint import upgrade_config
+
+    today = OmegaConf.to_container(compose("algo=ppo"), resolve=True)
+    old = json.loads(json.dumps(today))
+    del old["algo"]["clip_anneal"]
+    assert upgrade_config(old) == today and today["algo"]["clip_anneal"] is False

@@ -125,7 +125,8 @@ class Agent:
 
     # ------------------------------------------------------------------ shared steps
     def _step(self, names: list[str], loss: torch.Tensor) -> None:
-        """Zero every optimizer, back-propagate ``loss``, clip and step the optimizers ``names``."""
+        """Zero every optimizer, back-propagate ``loss``, clip (``algo.grad_clip``; 0: not) and step the optimizers
+        ``names``."""
         for opt in self.optimizers.values():
             opt.zero_grad(set_to_none=True)
         loss.backward()
@@ -225,11 +226,17 @@ def check_n_step(cfg: DictConfig) -> None:
         C.need(cfg.algo.gamma > 0, "algo.gamma", f"a discount > 0 with algo.n_step={cfg.algo.n_step}", cfg.algo.gamma)
 
 
+def check_grad_clip(cfg: DictConfig) -> None:
+    """``algo.grad_clip``: a gradient norm bound > 0, or 0: no clipping (:meth:`Agent._step`)."""
+    bound = C.get(cfg, "algo.grad_clip")
+    C.need(bound >= 0, "algo.grad_clip", "a gradient norm bound > 0, or 0 (no clipping)", bound)
+
+
 def check_common(cfg: DictConfig) -> None:
     """The keys every family has."""
     C.in_unit(cfg, "algo.gamma", what="a discount in [0, 1]")
     C.choice(cfg, "algo.loss_function", S.LOSS_FUNCTIONS)
-    C.greater_zero(cfg, "algo.grad_clip")
+    check_grad_clip(cfg)
     hidden = C.get(cfg, "algo.hidden")
     C.need(len(hidden) >= 1 and all(h >= 1 for h in hidden), "algo.hidden", "a list of positive layer widths", hidden)
     a = cfg.algo

@@ -1,16 +1,19 @@
-"""``PPOAgent``: proximal policy optimisation on a bounded continuous action (``algo=ppo``).
+"""``PPOAgent``: proximal policy optimisation on a bounded continuous or a categorical action (``algo=ppo``).
 
 PPO (Schulman et al., 2017, arXiv 1707.06347) with the clipped surrogate of its eq. (7): a Gaussian policy squashed by
-``tanh`` onto ``[-1, 1]`` (TorchRL's ``TanhNormal``; a state-independent, learned scale) and a value network, trained
-by TorchRL's ``ClipPPOLoss`` on advantages from ``GAE`` (Schulman et al., 2016, arXiv 1506.02438: ``gamma``,
-``gae_lambda``). The family owns its data: each collected batch (``env.num_envs x T`` frames) is the rollout it
-learns from, ``algo.epochs`` passes of ``algo.minibatches`` minibatches, then discarded. Options: advantage
-normalisation per minibatch, the learning rate annealed linearly to zero over the run (``algo.lr_anneal``), and an
-early stop of a batch's epochs once the approximate KL divergence from the collecting policy exceeds
-``algo.target_kl`` (as Stable-Baselines3 and CleanRL do; ``null``: off). The agent acts in ``[-1, 1]`` per axis;
+``tanh`` onto ``[-1, 1]`` (TorchRL's ``TanhNormal``; a state-independent, learned scale), or on a task whose action
+is categorical (gymnasium's ``Discrete``: CartPole-v1) a softmax over its actions (``torch.distributions.Categorical``
+on the network's logits), and a value network, trained by TorchRL's ``ClipPPOLoss`` on advantages from ``GAE``
+(Schulman et al., 2016, arXiv 1506.02438: ``gamma``, ``gae_lambda``). The family owns its data: each collected batch
+(``env.num_envs x T`` frames) is the rollout it learns from, ``algo.epochs`` passes of ``algo.minibatches``
+minibatches, then discarded. Options: advantage normalisation per minibatch, the learning rate annealed linearly to
+zero over the run (``algo.lr_anneal``), the clip range likewise (``algo.clip_anneal``), and an early stop of a
+batch's epochs once the approximate KL divergence from the collecting policy exceeds ``algo.target_kl`` (as
+Stable-Baselines3 and CleanRL do; ``null``: off). On a continuous action the agent acts in ``[-1, 1]`` per axis;
 ``NormalizedActionTransform`` scales that to the task's physical bounds. Evaluation takes the distribution's
-deterministic action (``tanh`` of the mean). With ``algo.privileged_critic`` the value network reads
-``[observation, ("privileged", "state")]`` (GAE also the next ones the collector writes), the actor the observation.
+deterministic action (``tanh`` of the mean; a categorical policy's most probable action). With
+``algo.privileged_critic`` the value network reads ``[observation, ("privileged", "state")]`` (GAE also the next
+ones the collector writes), the actor the observation.
 """
 from __future__ import annotations
 
@@ -19,12 +22,13 @@ from omegaconf import DictConfig
 from tensordict import TensorDictBase
 from tensordict.nn import AddStateIndependentNormalScale, TensorDictModule
 from torch import nn
+from torchrl.data import Categorical
 from torchrl.envs import EnvBase
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from tracking_rl.agents.base import Agent, bounded_action_spec, critic_in_keys, observation_dim
+from tracking_rl.agents.base import Agent, bounded_action_spec, check_grad_clip, critic_in_keys, observation_dim
 from tracking_rl.agents.normalization import RunningNorm, SharedNormInput
 from tracking_rl.core import config as C
 from tracking_rl.transforms.scale_action import NormalizedActionTransform
@@ -52,25 +56,35 @@ class PPOAgent(Agent):
         self.num_updates = 0
         self.advantage = advantage
         self.base_lr = float(cfg.lr)
+        self.base_clip = float(cfg.clip_epsilon)
 
     @classmethod
     def from_env(cls, cfg: DictConfig, env: EnvBase) -> "PPOAgent":
-        action_spec = bounded_action_spec(cfg, env)
-        obs_dim, act_dim, hidden = observation_dim(env), int(action_spec.shape[-1]), list(cfg.hidden)
-        loc = MLP(in_features=obs_dim, out_features=act_dim, num_cells=hidden, activation_class=nn.Tanh)
+        action_spec = env.full_action_spec_unbatched["action"]
+        categorical = isinstance(action_spec, Categorical)  # a softmax over the actions, else the tanh Gaussian
+        if not categorical:
+            action_spec = bounded_action_spec(cfg, env)
+        obs_dim, hidden = observation_dim(env), list(cfg.hidden)
+        out_dim = int(action_spec.space.n) if categorical else int(action_spec.shape[-1])
+        loc = MLP(in_features=obs_dim, out_features=out_dim, num_cells=hidden, activation_class=nn.Tanh)
         last = [m for m in loc.modules() if isinstance(m, nn.Linear)][-1]
-        nn.init.orthogonal_(last.weight, gain=0.01)  # a near-zero first mean: the policy starts mid-range
+        # a near-zero first output: the Gaussian's mean starts mid-range, the softmax near uniform
+        nn.init.orthogonal_(last.weight, gain=0.01)
         nn.init.zeros_(last.bias)
-        scale = AddStateIndependentNormalScale(act_dim, scale_mapping="exp", init_value=float(cfg.init_log_std))
         # algo.normalize_obs: one RunningNorm read by the actor and the critic, held by the agent (Agent.obs_norm)
         norm = RunningNorm(obs_dim).to(env.device) if cfg.normalize_obs else None
-        policy_net = nn.Sequential(loc, scale)
+        if categorical:
+            policy_net, params = loc, ["logits"]
+            dist = {"distribution_class": torch.distributions.Categorical}
+        else:
+            scale = AddStateIndependentNormalScale(out_dim, scale_mapping="exp", init_value=float(cfg.init_log_std))
+            policy_net, params = nn.Sequential(loc, scale), ["loc", "scale"]
+            dist = {"distribution_class": TanhNormal,
+                    "distribution_kwargs": {"low": action_spec.space.low, "high": action_spec.space.high}}
         actor = ProbabilisticActor(
             TensorDictModule(policy_net if norm is None else SharedNormInput(norm, policy_net), in_keys=["observation"],
-                             out_keys=["loc", "scale"]),
-            in_keys=["loc", "scale"], spec=action_spec, distribution_class=TanhNormal,
-            distribution_kwargs={"low": action_spec.space.low, "high": action_spec.space.high},
-            return_log_prob=True,
+                             out_keys=params),
+            in_keys=params, spec=action_spec, return_log_prob=True, **dist,
         )
         privileged = bool(cfg.privileged_critic)  # the value net also reads ("privileged", "state")
         value = MLP(in_features=observation_dim(env, privileged), out_features=1, num_cells=hidden,
@@ -97,7 +111,8 @@ class PPOAgent(Agent):
         C.in_unit(cfg, "algo.gamma", what="a discount in [0, 1]")
         C.in_unit(cfg, "algo.gae_lambda", what="a GAE lambda in [0, 1]")
         C.choice(cfg, "algo.loss_function", ("l1", "l2", "smooth_l1"))
-        C.greater_zero(cfg, "algo.lr", "algo.grad_clip", "algo.clip_epsilon")
+        C.greater_zero(cfg, "algo.lr", "algo.clip_epsilon")
+        check_grad_clip(cfg)
         C.at_least_zero(cfg, "algo.entropy_coef", "algo.critic_coef")
         C.positive(cfg, "algo.epochs", "algo.minibatches")
         hidden = C.get(cfg, "algo.hidden")
@@ -123,10 +138,15 @@ class PPOAgent(Agent):
 
     def learn(self, batch: TensorDictBase, frames: int, total_frames: int) -> dict[str, list[float]]:
         """Learn from one rollout ``batch`` (``[num_envs, T]``, time last) collected after ``frames`` of
-        ``total_frames``: GAE, then ``epochs`` x ``minibatches`` clipped-surrogate steps."""
+        ``total_frames``: GAE, then ``epochs`` x ``minibatches`` clipped-surrogate steps. ``algo.lr_anneal`` and
+        ``algo.clip_anneal``: the rate and the clip range are their configured values times the share of the run not
+        collected before this rollout."""
+        remaining = max(1.0 - (frames - batch.numel()) / total_frames, 0.0)
         if self.cfg.lr_anneal:
             for group in self.optimizers["ppo"].param_groups:
-                group["lr"] = self.base_lr * max(1.0 - (frames - batch.numel()) / total_frames, 0.0)
+                group["lr"] = self.base_lr * remaining
+        if self.cfg.clip_anneal:  # ClipPPOLoss's clip_epsilon is a buffer, read at every loss call
+            self.loss.clip_epsilon.fill_(self.base_clip * remaining)
         with torch.no_grad():
             self.advantage(batch)
         flat = batch.select(*self.loss_keys()).reshape(-1)  # a minibatch copies only what the loss reads

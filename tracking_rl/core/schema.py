@@ -571,7 +571,7 @@ class DQNAlgo:
     lr: float = 1.0e-4
     hidden: List[int] = _list(128, 128)
     loss_function: str = "smooth_l1"
-    grad_clip: float = 10.0
+    grad_clip: float = 10.0             # the gradient norm bound of each update; 0: no clipping
     eps_init: float = 1.0
     eps_end: float = 0.05               # final exploration epsilon
     eps_anneal_frames: int = 20_000
@@ -613,7 +613,7 @@ class DDPGAlgo:
     critic_lr: float = 1.0e-3
     hidden: List[int] = _list(128, 128)
     loss_function: str = "smooth_l1"    # Huber: the -100 of a lost target would dominate a squared loss
-    grad_clip: float = 10.0
+    grad_clip: float = 10.0             # the gradient norm bound of each optimizer's step; 0: no clipping
     # actions are normalised to [-1, 1] (NormalizedActionTransform): noise values are fractions of the range
     policy_noise: float = 0.2           # TD3 target-policy smoothing std
     noise_clip: float = 0.5
@@ -640,7 +640,8 @@ class DDPGAlgo:
 
 @dataclass
 class PPOAlgo:
-    """The on-policy family (algo=ppo): PPO's clipped surrogate on GAE advantages (tracking_rl/agents/ppo.py).
+    """The on-policy family (algo=ppo): PPO's clipped surrogate on GAE advantages (tracking_rl/agents/ppo.py), on a
+    bounded continuous action (a tanh-squashed Gaussian) or a categorical one (a softmax over the task's actions).
     A rollout is collector.frames_per_batch frames (env.num_envs x T); collector.init_random_frames,
     collector.learning_starts, optim.batch_size, optim.updates_per_batch and buffer.* are the off-policy families'."""
 
@@ -652,8 +653,10 @@ class PPOAlgo:
     lr_anneal: bool = True              # the learning rate falls linearly to 0 over collector.total_frames
     hidden: List[int] = _list(64, 64)
     loss_function: str = "l2"           # the value loss
-    grad_clip: float = 0.5
+    grad_clip: float = 0.5              # the gradient norm bound of each update; 0: no clipping
     clip_epsilon: float = 0.2
+    clip_anneal: bool = False           # the clip range falls linearly to 0 over collector.total_frames (as lr_anneal's
+    #                                     rate: Stable-Baselines3's linear schedule, the RL Zoo's lin_ values)
     epochs: int = 10                    # passes over each rollout
     minibatches: int = 4                # minibatches a pass (a divisor of collector.frames_per_batch)
     entropy_coef: float = 0.0
@@ -661,7 +664,8 @@ class PPOAlgo:
     normalize_advantage: bool = True    # per minibatch
     normalize_obs: bool = False         # the actor's and critic's observation over running statistics (RunningNorm)
     target_kl: Optional[float] = None   # stop a rollout's epochs once the approximate KL exceeds 1.5 x this; null: off
-    init_log_std: float = 0.0           # the Gaussian's log std before tanh, learned, state independent
+    init_log_std: float = 0.0           # the Gaussian's log std before tanh, learned, state independent (a
+    #                                     continuous action; a categorical one starts near uniform)
     privileged_critic: bool = False     # the value network also reads ("privileged", "state"), the actor not
 
 
@@ -807,7 +811,8 @@ class Config:
     overwrite: bool = False
     progress: bool = True               # tqdm bar
     objective: str = "mean_return"      # the eval.json key a sweeper optimises
-    tuned: Optional[str] = None         # the study that tuned the settings (conf/tuned/<algo>_<buffer>_<preset>.yaml)
+    tuned: Optional[str] = None         # the study that tuned the settings (conf/tuned/<algo>_<buffer>_<preset>.yaml;
+    #                                     rl-zoo/<algo>/<env id>: the RL Zoo's, experiment=zoo_<algo>_<env>)
     ablation: Optional[str] = None      # what an ablation switched off: ablate=NAME (conf/ablate/, a preset's
     #                                     disturbance) or recipe_off=NAME (conf/recipe_off/, a part of the PPO recipe)
     checkpoint: Optional[str] = None    # tracking_rl.evaluate: the checkpoint to evaluate

@@ -113,6 +113,7 @@ ADDED_KEYS = (
     ("algo", "n_step", 1, None, ("tracking_rl.agents.value.ValueAgent",
                                  "tracking_rl.agents.actor_critic.ActorCriticAgent")),  # an older run: one-step TD
     ("algo.noise", "scale_range", None, None, ("tracking_rl.agents.actor_critic.ActorCriticAgent",)),  # one std
+    ("algo", "clip_anneal", False, None, ("tracking_rl.agents.ppo.PPOAgent",)),  # an older run: a constant clip range
     ("eval", "video", 0),
     ("eval", "visible_threshold", 0.5),  # an older run had no occlusion task; its visible fraction counted at 0.5
     ("", "video", {"codec": "vp8", "fps": None, "inset": True}),
