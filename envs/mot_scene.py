@@ -48,7 +48,8 @@ MOTOccluderConfig = S.MOTOccluders
 @dataclass
 class MOTSceneConfig(S.MOTSceneParams):
     """The image-plane MOT scene: the schema's ``scene.mot`` (its keys and defaults, the ``table4`` preset of
-    :data:`PRESETS`), built from a mapping and checked. Its pairs are tuples."""
+    :data:`PRESETS`), built from a mapping and checked. Its pairs are tuples. ``burst`` is not the simulator's: the
+    detector's miss bursts in this scene, read and checked by ``tracking_rl.mot.detections.BurstConfig``."""
 
     def __post_init__(self):
         if isinstance(self.size_px, list):

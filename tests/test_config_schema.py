@@ -262,14 +262,15 @@ def _runtime_pairs():
     from envs.mot_scene import MOTOccluderConfig, MOTSceneConfig
     from tracking_rl.core import schema as S
     from tracking_rl.geometry.camera import Camera
-    from tracking_rl.mot.detections import ClutterConfig, NoisyDetectorConfig
+    from tracking_rl.mot.detections import BurstConfig, ClutterConfig, NoisyDetectorConfig
     from tracking_rl.mot.rewards import RewardConfig
 
     # the simulator and the MOT stack use the schema's own dataclasses, or derive from them
     assert UAVConfig is S.UAVConfig and TargetConfig is S.TargetsConfig and WindConfig is S.WindConfig
     assert OccluderConfig is S.OccludersConfig and MOTOccluderConfig is S.MOTOccluders
     for runtime, schema in ((NoisyDetectorConfig, S.MOTDetector), (ClutterConfig, S.MOTClutter),
-                            (RewardConfig, S.MOTReward), (MOTSceneConfig, S.MOTSceneParams)):
+                            (BurstConfig, S.MOTBurst), (RewardConfig, S.MOTReward),
+                            (MOTSceneConfig, S.MOTSceneParams)):
         assert issubclass(runtime, schema), runtime
     return [(S.CameraConfig, Camera)]
 
@@ -312,7 +313,8 @@ def test_every_upgraded_key_gets_the_schema_default():
     from tracking_rl.experiment.checkpoint import ADDED_KEYS
 
     groups = {"": S.Config, "task": S.IBVSTask, "optim": S.OptimConfig, "logger": S.LoggerConfig,
-              "eval": S.EvalConfig, "scene.targets": S.TargetsConfig, "algo": S.DDPGAlgo, "algo.noise": S.NoiseConfig,
+              "eval": S.EvalConfig, "scene.targets": S.TargetsConfig, "scene.mot": S.MOTSceneParams,
+              "algo": S.DDPGAlgo, "algo.noise": S.NoiseConfig,
               "env": S.EnvConfig, "controller": S.ControllerConfig}
     algos = {a._target_: a for a in (S.DQNAlgo, S.DDPGAlgo, S.PPOAlgo)}  # an algo key: each family it is for
     for section, key, value, *only in ADDED_KEYS:

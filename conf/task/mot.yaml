@@ -1,7 +1,7 @@
 # @package _global_
 # Multi-object tracking (seed nisd_yolov8_nis_dddqn_uav_mot): a DQN-family agent makes the track life-cycle
 # decisions ByteTrack hard-codes (tracking_rl/tracking/policy.py). One environment step = one decision.
-# Sequences: the simulator (scene=table4 | mot_crowd, detections from task.detector) or, with data=<format>
+# Sequences: the simulator (scene=table4 | mot_crowd | uav_mot, detections from task.detector) or, with data=<format>
 # data.root=PATH, a data set on disk (its det.txt or a detector over its frames; its ground truth for the reward).
 # (global package so that it can pick its scene and a DQN-family algo; scene=mot_crowd or algo=dqn on the command
 # line still win)

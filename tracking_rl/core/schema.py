@@ -446,6 +446,17 @@ class MOTOccluders:
 
 
 @dataclass
+class MOTBurst:
+    """scene.mot.burst (tracking_rl.mot.detections.BurstConfig, which checks the ranges): the noisy oracle's
+    per-target miss bursts, a two-state Gilbert-Elliott chain over each target's frames (bad: missed); off by
+    default. A scene key rather than ``task.detector``'s: the scene options compose before the task's schema, which
+    would reset a ``task.detector`` value set by a scene (docs/mot.md)."""
+
+    miss_rate: float = 0.0              # stationary share of a target's frames in the bad state, in [0, 1); 0: off
+    mean_length: float = 8.0            # mean bad run (frames), >= 1: about 0.3 s of 25-30 fps UAV video
+
+
+@dataclass
 class MOTSceneParams:
     """scene.mot (envs.mot_scene.MOTSceneConfig, which checks the ranges): the image-plane MOT scene; the defaults
     are scene=table4's, the seed's Table 4 (10 objects of 100 x 100 px at 10 px/frame, 100 frames)."""
@@ -462,11 +473,12 @@ class MOTSceneParams:
     gt_min_visible: float = 0.1         # ground-truth rows less visible than this score 0 (not evaluated)
     visibility_grid: int = 8            # sample points per box side of the visible fraction
     occluders: MOTOccluders = field(default_factory=MOTOccluders)
+    burst: MOTBurst = field(default_factory=MOTBurst)  # the detector's miss bursts in this scene (off)
 
 
 @dataclass
 class MOTScene:
-    """scene=table4 | mot_crowd: an image-plane scene (envs/mot_scene.py) for task=mot."""
+    """scene=table4 | mot_crowd | uav_mot: an image-plane scene (envs/mot_scene.py) for task=mot."""
 
     name: str = MISSING
     mot: MOTSceneParams = field(default_factory=MOTSceneParams)

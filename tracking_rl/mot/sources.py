@@ -1,4 +1,5 @@
-"""Where the MOT task's sequences come from: the simulator (``scene.mot`` + ``task.detector``) or a data set.
+"""Where the MOT task's sequences come from: the simulator (``scene.mot`` + ``task.detector``, with the miss bursts
+of ``scene.mot.burst``) or a data set.
 
 * training: :func:`train_stream` gives ``next_sequence(i)`` for the decision environment, an endless stream;
 * validation / test: :func:`eval_sequences` gives a fixed list.
@@ -35,8 +36,8 @@ def scene_config(cfg: DictConfig) -> dict:
     node = OmegaConf.select(cfg, "scene.mot", default=None)
     if node is None:
         name = OmegaConf.select(cfg, "scene.name", default=None) or "the selected scene"
-        raise ConfigError(f"scene: task=mot needs a scene with a 'mot' section (scene=table4 | mot_crowd), "
-                          f"{name} has none")
+        raise ConfigError(f"scene: task=mot needs a scene with a 'mot' section (scene=table4 | mot_crowd | "
+                          f"uav_mot), {name} has none")
     return OmegaConf.to_container(node, resolve=True)
 
 
@@ -45,9 +46,11 @@ def detector_config(cfg: DictConfig) -> dict:
 
 
 def simulated(cfg: DictConfig, index: int, name: str | None = None) -> Sequence:
-    """Simulated sequence number ``index`` (scene and detection noise seeded by ``index``)."""
-    seq = simulate(scene_config(cfg), 1, seed=int(index))[0]
-    seq = detect([seq], detector_config(cfg), seed=int(index))[0]
+    """Simulated sequence number ``index`` (scene and detection noise seeded by ``index``; the detector's miss
+    bursts are the scene's, ``scene.mot.burst``)."""
+    scene = scene_config(cfg)
+    seq = simulate(scene, 1, seed=int(index))[0]
+    seq = detect([seq], detector_config(cfg), seed=int(index), burst=scene["burst"])[0]
     seq.name = name or f"sim{index:07d}"
     return seq
 

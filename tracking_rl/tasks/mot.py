@@ -16,7 +16,7 @@ from envs.mot_scene import MOTSceneConfig
 from tracking_rl.agents.value import ValueAgent
 from tracking_rl.core import config as C
 from tracking_rl.core.config import ConfigError
-from tracking_rl.mot.detections import NoisyDetectorConfig
+from tracking_rl.mot.detections import BurstConfig, NoisyDetectorConfig
 from tracking_rl.mot.env import MOTDecisionEnv
 from tracking_rl.mot.evaluation import (
     association_config,
@@ -42,9 +42,10 @@ class MOTTask(Task):
         C.in_unit(cfg, "task.fusion.alpha", "task.fusion.threshold")
         if cfg.data is None:
             if "mot" not in cfg.scene:
-                raise ConfigError(f"scene: task=mot needs a scene with a 'mot' section (scene=table4 | mot_crowd), "
-                                  f"{scene_name(cfg)} has none")
+                raise ConfigError(f"scene: task=mot needs a scene with a 'mot' section (scene=table4 | mot_crowd | "
+                                  f"uav_mot), {scene_name(cfg)} has none")
             MOTSceneConfig.from_dict(cfg.scene.mot, prefix="scene.mot")
+            BurstConfig.from_dict(cfg.scene.mot.burst, prefix="scene.mot.burst")
 
     def _make_env(self, num_envs: int, seed: int) -> TransformedEnv:
         cfg = self.cfg
