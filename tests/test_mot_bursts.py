@@ -293,13 +293,17 @@ def test_the_app_rejects_bad_bursts_at_start_up(compose, overrides, message):
 
 # --------------------------------------------------------------------------------------------- scene=uav_mot
 def test_scene_uav_mot_is_table4_with_the_bursts_on(compose):
-    """scene=uav_mot: table4's scene (the same ground truth) with 10 % bad frames in runs of 8; its detections are
-    table4's less some true ones (and their duplicates). table4 and mot_crowd keep the bursts off."""
+    """scene=uav_mot: table4's scene with 10 % bad frames in runs of 8 (and a moving camera, tests/test_mot_ego.py);
+    with its camera held still (the same ground truth) its detections are table4's less some true ones (and their
+    duplicates). table4 and mot_crowd keep the bursts off."""
+    still = [f"scene.mot.ego.{key}=0" for key in ("translation_std", "rotation_std", "scale_std")]
     uav, table4 = compose("task=mot", "scene=uav_mot"), compose("task=mot")
     validate(uav)
     assert uav.scene.name == "uav_mot" and dict(uav.scene.mot.burst) == {"miss_rate": 0.1, "mean_length": 8.0}
     scene = {name: OmegaConf.to_container(cfg.scene.mot) for name, cfg in (("uav_mot", uav), ("table4", table4))}
-    assert scene["uav_mot"].pop("burst") != scene["table4"].pop("burst") and scene["uav_mot"] == scene["table4"]
+    assert scene["uav_mot"].pop("burst") != scene["table4"].pop("burst")
+    assert scene["uav_mot"].pop("ego") != scene["table4"].pop("ego") and scene["uav_mot"] == scene["table4"]
+    uav = compose("task=mot", "scene=uav_mot", *still)
     for scene in ("table4", "mot_crowd"):
         assert compose("task=mot", f"scene={scene}").scene.mot.burst.miss_rate == 0.0
     a, b = eval_sequences(uav, 3, 100_000), eval_sequences(table4, 3, 100_000)

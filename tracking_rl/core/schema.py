@@ -457,6 +457,21 @@ class MOTBurst:
 
 
 @dataclass
+class MOTEgo:
+    """scene.mot.ego (envs.mot_scene.MOTSceneConfig checks the ranges): the camera's ego-motion, a smooth random
+    similarity transform of the whole image per frame (envs/mot_scene.py, ``SceneBatch.camera``); off by default
+    (every std 0: a static camera, the scene drawn exactly as without this key). Each of the 4 camera velocities
+    (image drift x, y; roll rate; log-scale rate) is a stationary AR(1) process with lag-1 autocorrelation
+    ``correlation`` and the std below; the pose is their running sum from the identity at frame 1."""
+
+    translation_std: float = 0.0        # image drift per axis (pixels/frame), stationary std; >= 0
+    rotation_std: float = 0.0           # roll about the image centre (radians/frame), stationary std; >= 0
+    scale_std: float = 0.0              # d log(scale) per frame (1/frame; altitude change, scale = Z_1 / Z_t); >= 0
+    correlation: float = 0.95           # lag-1 autocorrelation of each velocity, in [0, 1): time constant
+    #                                     -1 / ln(correlation) frames (0.95: about 20 frames, 0.7 s at 30 fps)
+
+
+@dataclass
 class MOTSceneParams:
     """scene.mot (envs.mot_scene.MOTSceneConfig, which checks the ranges): the image-plane MOT scene; the defaults
     are scene=table4's, the seed's Table 4 (10 objects of 100 x 100 px at 10 px/frame, 100 frames)."""
@@ -467,13 +482,14 @@ class MOTSceneParams:
     num_targets: int = 10               # in view on every frame (a target that leaves is replaced at the border)
     size_px: List[float] = _list(100.0, 100.0)  # [w, h] of a box
     size_jitter: float = 0.0            # each box side times 1 + size_jitter * U(-1, 1)
-    speed_px: float = 10.0              # pixels per frame along the heading
+    speed_px: float = 10.0              # pixels per frame along the heading (>= 0; 0: parked targets)
     turn_std_deg: float = 3.0           # heading random walk, std per frame
     entry_spread_deg: float = 60.0      # an entering target heads inwards within this of the border's normal
     gt_min_visible: float = 0.1         # ground-truth rows less visible than this score 0 (not evaluated)
     visibility_grid: int = 8            # sample points per box side of the visible fraction
     occluders: MOTOccluders = field(default_factory=MOTOccluders)
     burst: MOTBurst = field(default_factory=MOTBurst)  # the detector's miss bursts in this scene (off)
+    ego: MOTEgo = field(default_factory=MOTEgo)  # the camera's ego-motion (off)
 
 
 @dataclass

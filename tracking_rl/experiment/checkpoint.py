@@ -121,6 +121,8 @@ ADDED_KEYS = (
     ("scene.targets", "stop_prob", 0.0),  # an older run's targets never stopped
     ("scene.targets", "stop_mean_s", 2.0),
     ("scene.mot", "burst", {"miss_rate": 0.0, "mean_length": 8.0}),  # an older run's detector had no miss bursts
+    ("scene.mot", "ego", {"translation_std": 0.0, "rotation_std": 0.0, "scale_std": 0.0,
+                          "correlation": 0.95}),  # an older run's camera was static
     ("env", "randomize", {"attitude_tau": None, "wind_speed": None, "gust_std": None, "latency": None,
                           "dropout": {"p_enter": None, "p_exit": None, "miss_bad": None}}),  # an older run: fixed values
     ("controller", "dodge_kf", dataclasses.asdict(S.DodgeKFController())),  # no older run used it: the schema's
