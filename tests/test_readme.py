@@ -102,6 +102,7 @@ EXTRA_BUDGETS: dict[str, list[str]] = {
     # their 8 or 32 minibatches would not all divide the budget's 40-frame rollouts
     "experiment=ibvs_ppo": ["algo.minibatches=4"],
     "experiment=ibvs_ppo_recipe": ["algo.minibatches=4"],
+    "experiment=ibvs_ppo_ablation": ["algo.minibatches=4"],
     "experiment=tune_ppo": ["algo.minibatches=4"],
 }
 #: the task an app runs when the command names none (its config's default)

@@ -3,7 +3,7 @@
 # of 8 minibatches at 1e-3, here of 4,096 frames each) reading what the laws read (the preset's found flag and
 # altimeter) and the last 4 steps (task.history), a critic that also reads the simulator's truth
 # (algo.privileged_critic), running observation statistics (algo.normalize_obs), a Huber value loss and a small
-# initial policy std (exp(-1.5) = 0.22 before tanh), for 13.1M frames (about 15 min alone on 2 cores; docs/ibvs.md:
+# initial policy std (exp(-1.5) = 0.22 before tanh), for 13.1M frames (17 min on one core here; docs/ibvs.md:
 # the recipe). experiment=ibvs_ppo_ablation switches each part off in turn.
 # python -m tracking_rl.train experiment=ibvs_ppo_recipe
 defaults:
