@@ -340,10 +340,12 @@ class SceneBatch:
                       visibility=vis).sorted()
 
     def sequences(self, name: str = "mot") -> list[Sequence]:
-        """One :class:`Sequence` per scene, named ``<name>-s<seed>-<k>``, ``detections`` empty."""
+        """One :class:`Sequence` per scene, named ``<name>-s<seed>-<k>``, ``detections`` empty, ``camera`` the
+        scene's per-frame transforms ``[F, 2, 3]`` (numpy float64; for ``task.association.cmc=truth``)."""
         c = self.cfg
         return [Sequence(name=f"{name}-s{self.seed}-{k:04d}", width=c.width, height=c.height, num_frames=c.frames,
-                         gt=self.gt_tracks(k), detections=Tracks.empty()) for k in range(len(self))]
+                         gt=self.gt_tracks(k), detections=Tracks.empty(), camera=self.camera[k].numpy().copy())
+                for k in range(len(self))]
 
 
 def _draws(cfg: MOTSceneConfig, gen: torch.Generator) -> dict[str, torch.Tensor]:

@@ -314,6 +314,7 @@ def test_every_upgraded_key_gets_the_schema_default():
 
     groups = {"": S.Config, "task": S.IBVSTask, "optim": S.OptimConfig, "logger": S.LoggerConfig,
               "eval": S.EvalConfig, "scene.targets": S.TargetsConfig, "scene.mot": S.MOTSceneParams,
+              "task.association": S.MOTAssociation,
               "algo": S.DDPGAlgo, "algo.noise": S.NoiseConfig,
               "env": S.EnvConfig, "controller": S.ControllerConfig}
     algos = {a._target_: a for a in (S.DQNAlgo, S.DDPGAlgo, S.PPOAlgo)}  # an algo key: each family it is for

@@ -18,7 +18,7 @@
 # - roll 0.001 rad/frame: a yaw rate of about 1.7 deg/s (a station-keeping multirotor's heading wander), a few
 #   degrees over a sequence, up to 0.7 px/frame at the image corners;
 # - zoom 0.0005 per frame in log scale: a 0.6 m/s climb or descent at 40 m altitude, a few % of scale per sequence.
-# Still to come (issue 28, item 2): the trackers' camera-motion compensation (SceneBatch.camera holds the truth).
+# The trackers compensate it with task.association.cmc=boxes | truth (tracking_rl/tracking/cmc.py, docs/mot.md).
 defaults: [/schema/scene/mot@_here_, _self_]   # scene.mot: tracking_rl/core/schema.py (MOTSceneParams, scene=table4's)
 name: uav_mot
 mot:

@@ -37,6 +37,7 @@ OCCLUSION_FEATURES = ("estimate", "t_occ", "t_exit", "depth")
 T_OCC_FORMULAS = ("exact", "thesis")
 KALMAN_MODELS = ("cv", "ca")
 DATA_FORMATS = ("mot", "visdrone", "uavdt")
+CMC_MODES = ("none", "boxes", "truth")    # task.association.cmc (tracking_rl.tracking.cmc)
 SCRIPTED_POLICIES = ("follow", "dodge")     # privileged references (tracking_rl.agents.scripted)
 CLASSICAL_POLICIES = ("pid", "ibvs", "dodge_kf")  # onboard classical controllers (tracking_rl.agents.classical;
 #                                                    dodge_kf: tracking_rl.agents.dodge_kf, task=occlusion only)
@@ -321,6 +322,9 @@ class MOTAssociation:
     mask_weight: float = 0.0            # > 0: mix mask IoU into the similarity where masks exist
     min_hits: int = 2
     report_lost: bool = True            # the agent's COAST reports the track at its predicted box
+    cmc: str = "none"                   # camera-motion compensation of the Kalman predictions (every tracker=
+    #                                     rl | bytetrack): none | boxes (estimated from the matched boxes) | truth
+    #                                     (the simulator's stored camera: an oracle); tracking_rl/tracking/cmc.py
 
 
 @dataclass

@@ -26,6 +26,9 @@ class Sequence:
     * ``frame_dir``: the folder of the sequence's frame images (one per frame, in name order) where a data set on
       disk has them; ``None`` for simulated sequences (image-plane only) and frames not on disk.
     * ``frame_rate``: frames per second where the data set says (``seqinfo.ini``), else ``None``.
+    * ``camera``: float64 ``[num_frames, 2, 3]``, the world-to-image similarity ``T_t`` of each frame (``x ->
+      A[:, :2] x + A[:, 2]``, the identity on frame 1) of a simulated sequence (``SceneBatch.camera``), the truth
+      for ``task.association.cmc=truth``; ``None`` for a data set on disk.
     """
 
     name: str
@@ -39,7 +42,15 @@ class Sequence:
     detect_seconds: float = 0.0
     frame_dir: Path | None = None
     frame_rate: float | None = None
+    camera: np.ndarray | None = None
 
     def frame_detections(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """Per frame ``1 .. num_frames``: ``(boxes_xyxy [N, 4], scores [N])`` (input of ``run_tracker``)."""
         return detections_from_tracks(self.detections, self.num_frames)
+
+    def frame_cameras(self) -> list[np.ndarray | None]:
+        """Per frame ``1 .. num_frames``: the world-to-image transform ``[2, 3]`` (``None`` on every frame of a
+        sequence without a camera), the ``camera`` argument of ``Tracker.decisions``."""
+        if self.camera is None:
+            return [None] * self.num_frames
+        return [np.asarray(a, np.float64) for a in self.camera]

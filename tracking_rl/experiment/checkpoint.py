@@ -123,6 +123,7 @@ ADDED_KEYS = (
     ("scene.mot", "burst", {"miss_rate": 0.0, "mean_length": 8.0}),  # an older run's detector had no miss bursts
     ("scene.mot", "ego", {"translation_std": 0.0, "rotation_std": 0.0, "scale_std": 0.0,
                           "correlation": 0.95}),  # an older run's camera was static
+    ("task.association", "cmc", "none", ("mot",)),  # an older run's trackers had no camera-motion compensation
     ("env", "randomize", {"attitude_tau": None, "wind_speed": None, "gust_std": None, "latency": None,
                           "dropout": {"p_enter": None, "p_exit": None, "miss_bad": None}}),  # an older run: fixed values
     ("controller", "dodge_kf", dataclasses.asdict(S.DodgeKFController())),  # no older run used it: the schema's

@@ -53,6 +53,7 @@ class _Play:
     frames: list
     tracker: Tracker
     book: RewardBook
+    cameras: list = field(default_factory=list)  # per frame: the camera transform or None (cmc=truth)
     frame: int = 0
     gen: object = None
     pending: object = None
@@ -98,7 +99,8 @@ class MOTDecisionEnv(EnvBase):
             self._counter += 1
             seq = self.next_sequence(index)
             tracker = Tracker(seq.width, seq.height, ConstantPolicy(), config=self.tracker_config)
-            play = _Play(index, seq, seq.frame_detections(), tracker, RewardBook(seq.gt, seq.num_frames, self.reward_cfg))
+            play = _Play(index, seq, seq.frame_detections(), tracker, RewardBook(seq.gt, seq.num_frames, self.reward_cfg),
+                         cameras=seq.frame_cameras())
             if self._advance(play):
                 return play
         raise RuntimeError(f"MOTDecisionEnv: {self.max_empty_sequences} sequences in a row had no decision "
@@ -119,7 +121,7 @@ class MOTDecisionEnv(EnvBase):
                     play.frame += 1
                     boxes, scores = play.frames[play.frame - 1]
                     play.book.begin_frame(play.frame, boxes)
-                    play.gen = play.tracker.decisions(boxes, scores)
+                    play.gen = play.tracker.decisions(boxes, scores, camera=play.cameras[play.frame - 1])
                     pending = next(play.gen)
                 else:
                     pending = play.gen.send(np.array(actions, np.int64))

@@ -5,8 +5,9 @@ Trackers (``tracker=``):
 * ``rl``: :class:`~tracking_rl.tracking.tracker.Tracker` with :class:`~tracking_rl.mot.policy.QPolicy` over
   the trained Q network (``task.association`` pairs, ``task.fusion`` accept rule);
 * ``bytetrack``: the same tracker core with :class:`~tracking_rl.tracking.bytetrack.ByteTrackPolicy`
-  (``task.baseline`` thresholds);
-* ``supervision``: supervision's ByteTrack (Roboflow ``trackers``), an outside reference on the same detections.
+  (``task.baseline`` thresholds; ``task.association.cmc``, the camera-motion compensation, as ``rl``'s);
+* ``supervision``: supervision's ByteTrack (Roboflow ``trackers``), an outside reference on the same detections
+  (without ``task.association.cmc``: it has no camera-motion compensation).
 """
 
 from __future__ import annotations
@@ -23,14 +24,21 @@ from tracking_rl.mot.reference import run_supervision_bytetrack
 from tracking_rl.mot.rewards import RewardBook, RewardConfig
 from tracking_rl.mot.sources import eval_sequences
 from tracking_rl.tracking.bytetrack import ByteTrackTracker
+from tracking_rl.tracking.cmc import check_mode
 from tracking_rl.tracking.tracker import Tracker, TrackerConfig
 
 TRACKERS = ("rl", "bytetrack", "supervision")
 
 
 def association_config(task) -> TrackerConfig:
+    node = section(task, "association")
     try:
-        return TrackerConfig(**section(task, "association"))
+        if "cmc" in node:
+            check_mode(node["cmc"])
+    except ValueError as err:
+        raise ConfigError(str(err)) from err  # task.association.cmc: expected one of none | boxes | truth, got ...
+    try:
+        return TrackerConfig(**node)
     except (TypeError, ValueError) as err:
         raise ConfigError(f"task.association: {err}") from err
 
@@ -61,8 +69,9 @@ def make_tracker(cfg: DictConfig, name: str, width: int, height: int, actor=None
         assoc = association_config(task)
         return Tracker(width, height, QPolicy(q_network(actor), fusion_config(task), tracker_config=assoc), config=assoc)
     if name == "bytetrack":
+        cmc = association_config(task).cmc  # task.association.cmc, checked there
         try:
-            return ByteTrackTracker(width, height, **section(task, "baseline"))
+            return ByteTrackTracker(width, height, cmc=cmc, **section(task, "baseline"))
         except TypeError as err:
             raise ConfigError(f"task.baseline: {err}") from err
     if name == "supervision":

@@ -84,12 +84,14 @@ def play_sequence(tracker, sequence: Sequence, book: RewardBook | None = None,
         clock["scoring"] += time.perf_counter() - t
 
     results = []
+    cameras = sequence.frame_cameras()  # the simulator's camera, for task.association.cmc=truth
     for frame, (boxes, scores) in enumerate(sequence.frame_detections(), start=1):
         if book is not None:
             book.begin_frame(frame, boxes)
         clock.update(agent=0.0, scoring=0.0)
         t0 = time.perf_counter()
-        result = answer_decisions(tracker.decisions(boxes, scores), decide, score if book is not None else None)
+        result = answer_decisions(tracker.decisions(boxes, scores, camera=cameras[frame - 1]), decide,
+                                  score if book is not None else None)
         total = time.perf_counter() - t0 - clock["scoring"]
         if book is not None:
             book.end_frame(result.record)

@@ -9,6 +9,10 @@ seed ``i``, so a sequence is a function of its index alone. Index ranges: traini
 TRAIN_STRIDE + k``, validation from ``eval.val_seed``, test from ``eval.seed`` (disjoint by construction for
 seeds below 100). A data set plays its ``train_split`` in a seeded random order, epoch after epoch, and is
 evaluated on its ``eval_split``.
+
+A simulated sequence carries the scene's camera (``Sequence.camera``, the per-frame world-to-image transforms of
+``scene.mot.ego``), which the trackers read with ``task.association.cmc=truth``; a data set's sequences carry none,
+and :func:`check_camera` stops that combination at start-up.
 """
 
 from __future__ import annotations
@@ -41,16 +45,24 @@ def scene_config(cfg: DictConfig) -> dict:
     return OmegaConf.to_container(node, resolve=True)
 
 
+def check_camera(cfg: DictConfig) -> None:
+    """A one-line ``ConfigError`` when ``task.association.cmc=truth`` meets a data set (no stored camera)."""
+    cmc = OmegaConf.select(cfg, "task.association.cmc")
+    if cmc == "truth" and data_config(cfg) is not None:
+        raise ConfigError(f"task.association.cmc: truth reads the simulator's stored camera (an oracle), and "
+                          f"data={data_config(cfg).get('format')} sequences carry none: use cmc=boxes or cmc=none")
+
+
 def detector_config(cfg: DictConfig) -> dict:
     return OmegaConf.to_container(cfg.task.detector, resolve=True)
 
 
 def simulated(cfg: DictConfig, index: int, name: str | None = None) -> Sequence:
     """Simulated sequence number ``index`` (scene and detection noise seeded by ``index``; the detector's miss
-    bursts are the scene's, ``scene.mot.burst``)."""
+    bursts are the scene's, ``scene.mot.burst``), with the scene's camera (``Sequence.camera``)."""
     scene = scene_config(cfg)
     seq = simulate(scene, 1, seed=int(index))[0]
-    seq = detect([seq], detector_config(cfg), seed=int(index), burst=scene["burst"])[0]
+    seq = detect([seq], detector_config(cfg), seed=int(index), burst=scene["burst"])[0]  # keeps seq.camera
     seq.name = name or f"sim{index:07d}"
     return seq
 
@@ -68,6 +80,7 @@ def frame_predictor(cfg: DictConfig):
 
 def train_stream(cfg: DictConfig, seed: int):
     """``next_sequence(i)`` for the training environment (``i`` counts from 0)."""
+    check_camera(cfg)
     data = data_config(cfg)
     if data is None:
         base = TRAIN_OFFSET + int(seed) * TRAIN_STRIDE
@@ -90,6 +103,7 @@ def train_stream(cfg: DictConfig, seed: int):
 
 def eval_sequences(cfg: DictConfig, count: int, seed: int) -> list[Sequence]:
     """``count`` simulated sequences from index ``seed`` on, or the data set's ``eval_split`` (all of it)."""
+    check_camera(cfg)
     data = data_config(cfg)
     if data is None:
         return [simulated(cfg, int(seed) + k) for k in range(int(count))]

@@ -15,6 +15,7 @@ from torchrl.envs import Compose, InitTracker, RewardSum, TransformedEnv
 from envs.mot_scene import MOTSceneConfig
 from tracking_rl.agents.value import ValueAgent
 from tracking_rl.core import config as C
+from tracking_rl.core import schema as S
 from tracking_rl.core.config import ConfigError
 from tracking_rl.mot.detections import BurstConfig, NoisyDetectorConfig
 from tracking_rl.mot.env import MOTDecisionEnv
@@ -23,7 +24,7 @@ from tracking_rl.mot.evaluation import (
     evaluate_mot_policy,
     reward_config,
 )
-from tracking_rl.mot.sources import train_stream
+from tracking_rl.mot.sources import check_camera, train_stream
 from tracking_rl.mot.videos import check_video_count, write_mot_videos
 from tracking_rl.tasks.base import Task
 from tracking_rl.tasks.ibvs import scene_name
@@ -40,6 +41,8 @@ class MOTTask(Task):
                               f"{cfg.algo.name!r}")
         NoisyDetectorConfig.from_dict(t.detector, prefix="task.detector")
         C.in_unit(cfg, "task.fusion.alpha", "task.fusion.threshold")
+        C.choice(cfg, "task.association.cmc", S.CMC_MODES)
+        check_camera(cfg)
         if cfg.data is None:
             if "mot" not in cfg.scene:
                 raise ConfigError(f"scene: task=mot needs a scene with a 'mot' section (scene=table4 | mot_crowd | "

@@ -1,6 +1,8 @@
 """Multi-object tracking core: a batched Kalman/IoU tracker whose life-cycle decisions come from a policy.
 
 * :mod:`~tracking_rl.tracking.motion`: :class:`KalmanBoxMotion`, batched constant-velocity box filter;
+* :mod:`~tracking_rl.tracking.cmc`: camera-motion compensation of the predictions (``TrackerConfig.cmc``:
+  the frame-to-frame transform, from the scene's camera or estimated from the boxes, and the Kalman warp);
 * :mod:`~tracking_rl.tracking.association`: :func:`box_iou`, :func:`mask_iou`, :func:`paired_mask_iou`,
   :func:`linear_assignment`;
 * :mod:`~tracking_rl.tracking.state`: :class:`TrackState`, :class:`TrackArrays` (the tracks as numpy arrays);

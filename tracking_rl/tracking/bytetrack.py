@@ -18,6 +18,8 @@ second match, or at once on frame 1".
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from tracking_rl.core.schema import MOTBaseline
@@ -88,8 +90,14 @@ class ByteTrackPolicy:
 
 
 class ByteTrackTracker(Tracker):
-    """``Tracker`` driven by a :class:`ByteTrackPolicy` built from ``thresholds`` (its keyword arguments)."""
+    """``Tracker`` driven by a :class:`ByteTrackPolicy` built from ``thresholds`` (its keyword arguments);
+    ``cmc``: the camera-motion compensation of its predictions (``task.association.cmc``, ``None``: the schema's
+    default, none; :mod:`~tracking_rl.tracking.cmc`)."""
 
-    def __init__(self, width: float, height: float, *, motion=None, **thresholds):
+    def __init__(self, width: float, height: float, *, motion=None, cmc: str | None = None, **thresholds):
         policy = ByteTrackPolicy(**thresholds)
-        super().__init__(width, height, policy, config=policy.tracker_config, motion=motion)
+        config = policy.tracker_config
+        if cmc is not None:
+            config = dataclasses.replace(config, cmc=cmc)
+            policy.tracker_config = config
+        super().__init__(width, height, policy, config=config, motion=motion)

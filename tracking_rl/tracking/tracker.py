@@ -3,7 +3,9 @@
 Per frame, :meth:`Tracker.step` does (all tracks and detections at once, no per-track Python loop):
 
 a. predict every live track with the Kalman model (:mod:`~tracking_rl.tracking.motion`; lost tracks have
-   their size velocities zeroed first, as ByteTrack does);
+   their size velocities zeroed first, as ByteTrack does) and, with ``config.cmc`` other than ``none``, warp the
+   predictions by the frame's camera motion (:mod:`~tracking_rl.tracking.cmc`: the ``camera`` passed with the
+   frame, or an estimate from the boxes);
 b. associate predicted boxes with detections (:class:`TrackerConfig`: one stage over everything, or
    ByteTrack's three stages) into matched pairs, unmatched tracks and unmatched detections;
 c. build one feature row per candidate decision (:mod:`~tracking_rl.tracking.features`);
@@ -44,6 +46,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tracking_rl.core.schema import MOTAssociation
+from tracking_rl.tracking import cmc as CMC
 from tracking_rl.tracking import features as F
 from tracking_rl.tracking.association import assign, box_iou, mask_iou, paired_mask_iou
 from tracking_rl.tracking.boxes import xyxy_to_cxcywh, xyxy_to_xywh
@@ -88,6 +92,11 @@ class TrackerConfig:
 
     Output: the TRACKED tracks updated on the frame; with ``report_lost``, also the LOST tracks the policy
     coasted on it, at their predicted box ("coast on the prediction"; ByteTrack never reports a lost track).
+
+    Camera-motion compensation ``cmc`` (:mod:`~tracking_rl.tracking.cmc`; the schema's default ``none``): the
+    predictions are warped by the frame-to-frame transform before association, ``truth`` from the ``camera``
+    passed with each frame (:meth:`Tracker.decisions`), ``boxes`` estimated from the TRACKED tracks' predicted
+    boxes and the detections with score ``>= high_score``.
     """
 
     match_iou: float
@@ -102,8 +111,10 @@ class TrackerConfig:
     report_lost: bool
     activate_first_frame: bool = True
     mask_iou_resolution: int = 32
+    cmc: str = MOTAssociation.cmc
 
     def __post_init__(self):
+        CMC.check_mode(self.cmc, "TrackerConfig.cmc")
         for name in ("match_iou", "high_score", "low_score", "second_match_iou", "tentative_match_iou",
                      "mask_weight"):
             value = getattr(self, name)
@@ -255,6 +266,7 @@ class Tracker:
         """Forget every track; the next frame is frame 1 and the next id is 1."""
         self._tracks = TrackArrays.empty()
         self._snapshot: TrackArrays | None = None
+        self._camera: np.ndarray | None = None  # the last committed frame's world-to-image transform (cmc=truth)
         self.frame_id = 0
         self.next_id = 1
         self._version += 1
@@ -368,22 +380,37 @@ class Tracker:
         return np.concatenate([t1, t2, t3]), np.concatenate([d1, d2, d3]), stage
 
     # ------------------------------------------------------------------------------------------
-    def step(self, boxes_xyxy, scores, masks=None) -> FrameResult:
+    def step(self, boxes_xyxy, scores, masks=None, camera=None) -> FrameResult:
         """Process one frame's detections (``boxes_xyxy [N, 4]``, ``scores [N]``, optional box-frame
-        ``masks [N, M, M]``), asking ``self.policy`` for every decision; see the module docstring."""
-        return answer_decisions(self.decisions(boxes_xyxy, scores, masks), self.policy.decide)
+        ``masks [N, M, M]``), asking ``self.policy`` for every decision; see the module docstring. ``camera``:
+        see :meth:`decisions`."""
+        return answer_decisions(self.decisions(boxes_xyxy, scores, masks, camera), self.policy.decide)
 
-    def decisions(self, boxes_xyxy, scores, masks=None) -> FrameGenerator:
+    def decisions(self, boxes_xyxy, scores, masks=None, camera=None) -> FrameGenerator:
         """The frame of :meth:`step` as a generator: yields a :class:`PendingDecision` per non-empty kind
         (matched, unmatched_track, unmatched_detection, in that order), takes its actions from
         ``generator.send(actions)`` and returns (``StopIteration.value``) the :class:`FrameResult`.
 
+        ``camera``: the frame's world-to-image transform ``T_t`` (``[2, 3]``, ``x -> A[:, :2] x + A[:, 2]``;
+        ``Sequence.camera[t - 1]``), required with ``config.cmc == "truth"`` (the predictions are warped by
+        ``T_t T_(t-1)^-1``) and ignored otherwise.
+
         The inputs are checked at once (a ``ValueError`` here, not at the first ``next``); the tracker
         moves to the next frame when the last decision is answered (a frame with no decision at all:
         at the first ``next``)."""
-        return self._frame(*self._check_inputs(boxes_xyxy, scores, masks))
+        inputs = self._check_inputs(boxes_xyxy, scores, masks)
+        if self.config.cmc != "truth":
+            camera = None
+        elif camera is None:
+            raise ValueError(f"task.association.cmc=truth: frame {self.frame_id + 1} comes without the camera's "
+                             "transform (only simulated sequences carry one, not a data set on disk): use "
+                             "cmc=boxes or cmc=none")
+        else:
+            camera = CMC.check_transform(camera, f"Tracker (frame {self.frame_id + 1}): camera")
+        return self._frame(*inputs, camera)
 
-    def _frame(self, boxes: np.ndarray, scores: np.ndarray, masks: np.ndarray | None) -> FrameGenerator:
+    def _frame(self, boxes: np.ndarray, scores: np.ndarray, masks: np.ndarray | None,
+               camera: np.ndarray | None = None) -> FrameGenerator:
         """One frame: (a) predict, (b) associate, (c, d) features and the three decisions (yielded), (e) apply
         them (update, coast / terminate, start), commit, (f) the :class:`FrameResult`; see the module docstring."""
         cfg, motion, W, H = self.config, self.motion, self.width, self.height
@@ -395,6 +422,11 @@ class Tracker:
         mean, cov = motion.predict(tr.mean, tr.cov, freeze_size=tr.state == LOST)
         age, tsu = tr.age + 1, tr.time_since_update + 1
         pred_boxes = motion.boxes_xyxy(mean)
+        if cfg.cmc != "none" and t:
+            warp = self._camera_motion(pred_boxes, tr.state, boxes, scores, camera)
+            if warp is not None:
+                mean, cov = CMC.warp_state(mean, cov, warp)
+                pred_boxes = motion.boxes_xyxy(mean)
         unc = motion.uncertainty(mean, cov)
 
         # (b) association
@@ -431,7 +463,7 @@ class Tracker:
                                       ut[a_u == COAST], ut[a_u == TERMINATE])
         start_d = ud[a_d == START]
         new, last_det, new_ids = self._started(new, last_det, start_d, boxes, scores, masks, frame)
-        self._commit(version, frame, new, start_d.size)
+        self._commit(version, frame, new, start_d.size, camera)
 
         # (f) outputs and record
         d_ids = np.full(ud.size, -1, np.int64)
@@ -449,6 +481,15 @@ class Tracker:
         out = np.flatnonzero(reported)
         return FrameResult(frame=frame, ids=new.id[out], boxes=motion.boxes_xyxy(new.mean[out]),
                            scores=new.score[out], det_index=last_det[out], record=record)
+
+    def _camera_motion(self, pred_boxes: np.ndarray, state: np.ndarray, boxes: np.ndarray, scores: np.ndarray,
+                       camera: np.ndarray | None) -> np.ndarray | None:
+        """The frame-to-frame transform ``[2, 3]`` the predictions are warped by (``None``: no warp): ``truth``
+        ``T_t T_(t-1)^-1`` (none before the first camera), ``boxes`` :func:`~tracking_rl.tracking.cmc.estimate_from_boxes`
+        of the TRACKED tracks' predicted boxes and the detections with score ``>= config.high_score``."""
+        if self.config.cmc == "truth":
+            return None if self._camera is None else CMC.frame_motion(self._camera, camera)
+        return CMC.estimate_from_boxes(pred_boxes[state == TRACKED], boxes[scores >= self.config.high_score])
 
     def _similarity(self, tr: TrackArrays, pred_boxes: np.ndarray, boxes: np.ndarray, masks: np.ndarray | None):
         """``(iou [T, N], det_iou [N, N], have_masks, sim_base [T, N])``: the predicted boxes' and the detections'
@@ -542,12 +583,14 @@ class Tracker:
             new, last_det = new.cat(born), np.concatenate([last_det, start_d])
         return new, last_det, new_ids
 
-    def _commit(self, version: int, frame: int, new: TrackArrays, started: int) -> None:
-        """Store ``new`` as the tracks of ``frame`` (``started`` of them new); a ``RuntimeError`` if the tracker was
-        reset or moved on since ``version`` (the frame's decisions were answered too late)."""
+    def _commit(self, version: int, frame: int, new: TrackArrays, started: int,
+                camera: np.ndarray | None = None) -> None:
+        """Store ``new`` as the tracks of ``frame`` (``started`` of them new; ``camera`` its world-to-image
+        transform, for ``cmc=truth``); a ``RuntimeError`` if the tracker was reset or moved on since ``version``
+        (the frame's decisions were answered too late)."""
         if self._version != version:
             raise RuntimeError(f"Tracker.decisions (frame {frame}): the tracker was reset or moved on to "
                                "another frame while this one waited for its decisions")
-        self._tracks, self._snapshot = new, None
+        self._tracks, self._snapshot, self._camera = new, None, camera
         self.frame_id, self.next_id = frame, self.next_id + started
         self._version += 1
