@@ -1,0 +1,4 @@
+- recipe_off=privileged_critic
+- seed=1
+- experiment=ibvs_ppo_ablation
+- progress=False

@@ -1,0 +1,4 @@
+- recipe_off=normalize_obs
+- seed=0
+- experiment=ibvs_ppo_ablation
+- progress=False

@@ -1,0 +1,4 @@
+- experiment=ibvs_ppo_ablation
+- recipe_off=normalize_obs
+- seed=2
+- progress=false

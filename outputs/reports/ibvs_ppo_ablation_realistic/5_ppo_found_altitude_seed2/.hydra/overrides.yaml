@@ -1,0 +1,4 @@
+- recipe_off=found_altitude
+- seed=2
+- experiment=ibvs_ppo_ablation
+- progress=False

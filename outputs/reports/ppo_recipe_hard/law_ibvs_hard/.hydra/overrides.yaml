@@ -1,0 +1,4 @@
+- policy=ibvs
+- preset=hard
+- eval.episodes=50
+- progress=false

@@ -1,0 +1,4 @@
+- policy=pid
+- preset=hard
+- eval.episodes=50
+- progress=false
