@@ -1,0 +1,4 @@
+- experiment=ibvs_ppo_recipe
+- preset=hard
+- seed=1
+- progress=false

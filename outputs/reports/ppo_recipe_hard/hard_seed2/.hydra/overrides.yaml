@@ -1,0 +1,4 @@
+- experiment=ibvs_ppo_recipe
+- preset=hard
+- seed=2
+- progress=false
