@@ -6,15 +6,9 @@ import pytest
 from omegaconf import OmegaConf
 
 from tracking_rl.core.config import ConfigError
+from tests.configs import leaves
 from tracking_rl.experiment.validate import validate
 
-
-def leaves(cfg, prefix=""):
-    out = {}
-    for key, value in cfg.items():
-        name = f"{prefix}{key}"
-        out.update(leaves(value, f"{name}.") if isinstance(value, dict) else {name: value})
-    return out
 
 
 def changed(compose, preset, option):

@@ -5,15 +5,9 @@ from __future__ import annotations
 import pytest
 from omegaconf import OmegaConf
 
+from tests.configs import leaves
 from tracking_rl.experiment.validate import validate
 
-
-def leaves(cfg, prefix=""):
-    out = {}
-    for key, value in cfg.items():
-        name = f"{prefix}{key}"
-        out.update(leaves(value, f"{name}.") if isinstance(value, dict) else {name: value})
-    return out
 
 
 def changed(compose, option):
