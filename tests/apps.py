@@ -17,6 +17,10 @@ child that becomes ``python -m module args``:
 * ``returncode`` is the exit status as ``subprocess`` reports it (negative: the signal that ended it), ``pid`` is the
   child's own (signals sent to it reach the app).
 
+* joblib's loky workers (``hydra/launcher=parallel``) are forks of the command too (loky's ``fork`` start method),
+  not new interpreters importing torch again; ``TRACKING_RL_TEST_LOKY_FORK=0`` in the command's environment gives it
+  loky's own start (``tests/test_sweeps.py``'s kill test, which finds the workers by their command line).
+
 What a fork cannot give, a real subprocess does: a command with interpreter options (``-X importtime``, ``-c``),
 every command when ``TRACKING_RL_TEST_FRESH=1`` (the whole suite as before), and environment variables that the
 preloaded libraries read at import time (``FRESH_ENV``: a command that sets one to another value than the
@@ -341,6 +345,13 @@ def _become(request: dict, fds: list) -> None:
             sys.stderr.reconfigure(write_through=True)
         module, *argv = request["argv"]
         sys.argv = [module, *argv]
+        if os.environ.get("TRACKING_RL_TEST_LOKY_FORK", "1") == "1":
+            import warnings
+
+            from joblib.externals.loky.backend.context import set_start_method
+
+            set_start_method("fork", force=True)  # joblib's workers: forks of this command, not new interpreters
+            warnings.filterwarnings("ignore", message="`fork` start method should not be used with `loky`")
         try:
             runpy.run_module(module, run_name="__main__", alter_sys=True)
             code = 0

@@ -11,7 +11,6 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.modules import AdditiveGaussianModule
 
 from tests.test_config_schema import composition_error, rejected
-from tests.test_train import TINY, assert_resumes_after_sigkill
 from tracking_rl.agents import make_agent
 from tracking_rl.agents.base import check_n_step
 from tracking_rl.agents.buffers import STEPS_KEY, TRANSITION_KEYS, n_step_postproc, n_step_transitions
@@ -234,13 +233,6 @@ def test_the_defaults_keep_one_std_and_one_step_transitions(compose, algo):
     stored = agent.buffer[:].exclude("index")  # the buffer adds the sampled indices on reading
     assert set(stored.keys(True, True)) == set(TRANSITION_KEYS)
     assert (stored == batch.select(*TRANSITION_KEYS).reshape(-1)).all()
-
-
-# ------------------------------------------------------------------ a run, killed and resumed
-def test_a_run_with_n_step_and_per_env_scales_resumes_to_the_same_result(tmp_path):
-    opts = ["algo=td3", "algo.n_step=3", "algo.noise.scale_range=[0.05,0.5]",
-            *[o for o in TINY if not o.startswith("collector.total_frames")], "collector.total_frames=1200"]
-    assert_resumes_after_sigkill(tmp_path, *opts)
 
 
 # ------------------------------------------------------------------ bad values

@@ -19,7 +19,7 @@ from tracking_rl.experiment.training import train
 from tracking_rl.experiment.validate import validate
 from tracking_rl.tasks import make_task
 
-from test_train import ROOT, TINY, assert_resumes_after_sigkill
+from test_train import ROOT, TINY
 
 ON = "algo.normalize_obs=true"
 PRIVILEGED = ("privileged", "state")
@@ -173,8 +173,3 @@ def test_a_normalised_run_stores_its_statistics_and_evaluate_reproduces_it(compo
     again = json.loads((out / "eval.json").read_text())
     own = json.loads((run / "eval.json").read_text())
     assert again == {k: v for k, v in own.items() if k not in ("train_frames", "selected_frames")}
-
-
-def test_a_killed_normalised_run_resumes_to_the_same_result(tmp_path):
-    longer = [o for o in TINY if not o.startswith("collector.total_frames")] + ["collector.total_frames=1200"]
-    assert_resumes_after_sigkill(tmp_path, "algo=td3", ON, *longer)

@@ -14,8 +14,9 @@ shown on several pages is one case. Each runs as one case, in a fresh directory,
   keep the default ``env.num_envs``.
 * a sweep (``-m``): every job of its grid is composed in process first (Hydra's compose API, each job's overrides
   as the sweeper makes them) and passes the apps' start-up check (``validate``); then the command runs
-  ``RUN_JOBS`` of its jobs (``sweep_plan``: Hydra's grid cut to the first two values of its first swept key and
-  the first of every other, Optuna's study to ``RUN_JOBS`` trials), with its own sweeper and launcher.
+  ``RUN_JOBS`` of its jobs (``sweep_plan``: Hydra's grid cut to the first ``RUN_JOBS`` values of its first swept
+  key and the first of every other, Optuna's study to ``RUN_JOBS`` trials), with its own sweeper and launcher
+  (tests/test_sweeps.py runs whole grids on each launcher: jobs side by side, their directories, the report).
 
 A case passes when the command exits 0, leaves the file it is meant to produce (``eval.json`` for train /
 evaluate / mot.evaluate, one per job run for ``-m``, ``report.md`` for report, ``nano.pt`` for perception.train
@@ -29,6 +30,7 @@ and the SLURM command runs on the worker that has the cluster (``xdist_group``, 
 """
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import json
 import os
@@ -286,7 +288,7 @@ def skip_reason(cmd: str) -> str | None:
 
 
 #: a sweep (``-m``) runs this many of its jobs; every job of its grid is composed and validated first (sweep_plan)
-RUN_JOBS = 2
+RUN_JOBS = 1
 #: app -> its Hydra config (conf/<name>.yaml): the apps that sweep
 CONFIG_NAME = {"tracking_rl.train": "config", "tracking_rl.evaluate": "config", "tracking_rl.mot_evaluate": "mot_evaluate"}
 
@@ -295,9 +297,11 @@ def _is_hydra(override: str) -> bool:
     return override.startswith(("hydra.", "hydra/"))
 
 
-def compose_app(app: str, overrides: list[str], hydra_config: bool = False):
-    """``app``'s config composed with ``overrides`` (Hydra's compose API, as tests/conftest.py's ``compose``), with
-    its ``hydra`` node where ``hydra_config``; Hydra is left as it was found."""
+@contextlib.contextmanager
+def app_composer(app: str):
+    """A function composing ``app``'s config with overrides (Hydra's compose API, as tests/conftest.py's
+    ``compose``), its ``hydra`` node included where ``hydra_config``; the compositions share one initialisation
+    (and its config cache); Hydra is left as it was found."""
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
     from hydra.initialize import get_gh_backup, restore_gh_from_backup
@@ -306,7 +310,8 @@ def compose_app(app: str, overrides: list[str], hydra_config: bool = False):
     GlobalHydra.instance().clear()
     try:
         with initialize_config_dir(version_base="1.3", config_dir=str(CONF)):
-            return compose(config_name=CONFIG_NAME[app], overrides=list(overrides), return_hydra_config=hydra_config)
+            yield lambda overrides, hydra_config=False: compose(
+                config_name=CONFIG_NAME[app], overrides=list(overrides), return_hydra_config=hydra_config)
     finally:
         restore_gh_from_backup(backup)
 
@@ -344,7 +349,8 @@ def sweep_plan(app: str, overrides: list[str]) -> SweepPlan:
     hydra_ovs = [o for o in overrides if _is_hydra(o)]
     task = [o for o in overrides if not _is_hydra(o)]
     fixed = [o.input_line for o in parser.parse_overrides(task) if not o.is_sweep_override()]
-    sweeper = compose_app(app, hydra_ovs + fixed, hydra_config=True).hydra.sweeper
+    with app_composer(app) as compose:
+        sweeper = compose(hydra_ovs + fixed, hydra_config=True).hydra.sweeper
     params = [f"{k}={v}" for k, v in (sweeper.get("params") or {}).items()]
     parsed = parser.parse_overrides(params + task)
     if sweeper._target_.endswith("BasicSweeper"):
@@ -371,13 +377,15 @@ def check_sweep_jobs(app: str, plan: SweepPlan) -> None:
 
     from tracking_rl.experiment.validate import validate
 
-    for job in plan.jobs:
-        try:
-            cfg = compose_app(app, plan.hydra + job)
-            OmegaConf.to_container(cfg, resolve=True)
-            validate(cfg)
-        except Exception as e:  # noqa: BLE001  (the job and its error, whatever it is)
-            raise AssertionError(f"job {shlex.join(job)} of the sweep does not compose: {type(e).__name__}: {e}") from e
+    with app_composer(app) as compose:
+        for job in plan.jobs:
+            try:
+                cfg = compose(plan.hydra + job)
+                OmegaConf.to_container(cfg, resolve=True)
+                validate(cfg)
+            except Exception as e:  # noqa: BLE001  (the job and its error, whatever it is)
+                raise AssertionError(f"job {shlex.join(job)} of the sweep does not compose: "
+                                     f"{type(e).__name__}: {e}") from e
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -623,13 +631,13 @@ def test_the_readme_command_list_and_its_tables_are_complete():
     assert all(not resolve(cmd)[1] and not skip_reason(cmd) for cmd in COMMAND_ARTEFACTS)
 
 
-def test_a_sweep_plan_composes_every_job_and_runs_two():
+def test_a_sweep_plan_composes_every_job_and_runs_run_jobs_of_them():
     """sweep_plan on the two sweepers: Hydra's grid (experiment params first, the command line's last value of a
     key winning) and an Optuna study."""
     plan = sweep_plan("tracking_rl.train", ["experiment=mot_algos", "seed=0,1", "hydra/launcher=parallel", "algo.gamma=0.9"])
     assert plan.sweeper == "basic" and plan.hydra == ["hydra/launcher=parallel"] and len(plan.jobs) == 3 * 2
     assert plan.jobs[0] == ["algo=dqn", "seed=0", "experiment=mot_algos", "algo.gamma=0.9"]
-    assert plan.restrict == ["algo=dqn,ddqn", "seed=0"] and plan.runs == RUN_JOBS
+    assert plan.restrict == [f"algo={','.join(['dqn', 'ddqn', 'dddqn'][:RUN_JOBS])}", "seed=0"] and plan.runs == RUN_JOBS
     plan = sweep_plan("tracking_rl.train", ["experiment=tune_ddpg", "preset=ideal"])
     assert plan.sweeper == "optuna" and plan.restrict == [f"hydra.sweeper.n_trials={RUN_JOBS}"]
     # the first point, then each other gamma and each other interval end, one key at a time

@@ -174,20 +174,6 @@ def test_gymnasium_tasks_finish_at_the_default_number_of_copies(compose, tmp_pat
 
 
 # ---------------------------------------------------------------------------------------------- atomic files
-WRITER = textwrap.dedent("""
-    import sys, torch
-    from tracking_rl.core import atomic
-    kind, path = sys.argv[1], sys.argv[2]
-    big = [torch.full((300_000,), float(i)) for i in range(2)]
-    print("go", flush=True)
-    i = 0
-    while True:
-        i ^= 1
-        if kind == "torch":
-            atomic.save_torch(path, {"i": i, "x": big[i]})
-        else:
-            atomic.write_json(path, {"i": i, "x": [i] * 200_000})
-""")
 
 
 @pytest.mark.parametrize("kind", ["torch", "json"])
@@ -195,7 +181,8 @@ def test_a_writer_killed_mid_write_leaves_the_old_or_the_new_file(tmp_path, kind
     path = tmp_path / ("best.pt" if kind == "torch" else "eval.json")
     seen = set()
     for k in range(6):
-        proc = subprocess.Popen([sys.executable, "-c", WRITER, kind, str(path)], cwd=ROOT, stdout=subprocess.PIPE, text=True)
+        proc = apps.Popen([sys.executable, "-m", "tests.atomic_writer", kind, str(path)], cwd=ROOT,
+                          stdout=subprocess.PIPE, text=True)
         assert proc.stdout.readline().strip() == "go"
         time.sleep(0.15 + 0.07 * k)  # a different moment of the write cycle each time
         proc.send_signal(signal.SIGKILL)

@@ -101,8 +101,9 @@ def test_parallel_workers_stop_when_their_sweep_is_killed(tmp_path):
     period (a KeyboardInterrupt as the parent goes, os._exit at the latest), leaving a checkpoint to resume."""
     long = [o for o in TINY if not o.startswith("collector.total_frames")] + ["collector.total_frames=400000"]
     proc = apps.Popen([sys.executable, "-m", "tracking_rl.train", "-m", "hydra/launcher=parallel", "seed=0,1",
-                             *long, f"hydra.sweep.dir={tmp_path}"], cwd=ROOT, start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                       *long, f"hydra.sweep.dir={tmp_path}"], cwd=ROOT, start_new_session=True,
+                      env=dict(os.environ, TRACKING_RL_TEST_LOKY_FORK="0"),  # loky's own workers, as users get them
+                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 240
         while len(list(tmp_path.glob("*/checkpoints/last.pt"))) < 2:  # both jobs are training

@@ -105,8 +105,12 @@ def assert_resumes_after_sigkill(tmp_path: Path, *args: str) -> None:
 
 
 def test_a_run_killed_with_sigkill_resumes_to_the_same_result(tmp_path):
+    """The off-policy family's whole state resumes: TD3 (its delayed actor) with prioritized replay (the priorities),
+    running observation statistics (algo.normalize_obs), 3-step returns (the n-step merge at the batch's end) and a
+    noise scale per env (each env's draw and the RNG behind it), in one run: each has no other resume test."""
     longer = [o for o in TINY if not o.startswith("collector.total_frames")] + ["collector.total_frames=1200"]
-    assert_resumes_after_sigkill(tmp_path, "algo=per_ddpg", *longer)
+    assert_resumes_after_sigkill(tmp_path, "algo=td3", "buffer=prioritized", "algo.normalize_obs=true",
+                                 "algo.n_step=3", "algo.noise.scale_range=[0.05,0.5]", *longer)
 
 
 def test_evaluate_app_on_held_out_seeds(tmp_path):

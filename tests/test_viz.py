@@ -230,8 +230,8 @@ def test_a_task_without_videos_and_an_unwritable_directory_are_named(tmp_path):
 
 def test_training_videos_go_to_the_run_and_to_tensorboard_without_changing_training(tmp_path):
     base = ["collector.total_frames=1600", "collector.frames_per_batch=400", "eval.every_frames=800",
-            "collector.learning_starts=400", "collector.init_random_frames=400",
-            "eval.episodes=2", "eval.train_episodes=2", "progress=false", "env.max_steps=40"]
+            "collector.learning_starts=400", "collector.init_random_frames=400", "optim.updates_per_batch=2",
+            "optim.batch_size=32", "eval.episodes=2", "eval.train_episodes=2", "progress=false", "env.max_steps=40"]
     runs = {}
     for name, extra in (("plain", []), ("video", ["eval.video=1", "logger=tensorboard",
                                                   "logger.video_every_frames=800"])):
