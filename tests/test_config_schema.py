@@ -138,6 +138,15 @@ def test_total_frames_must_be_a_multiple_of_frames_per_batch(compose):
                    "collector would round it up), got 410")
 
 
+def test_random_warm_up_must_be_whole_batches(compose):
+    """The collector acts at random for whole batches (torchrl rounds init_random_frames up, with a warning): an
+    off-policy family's warm-up is a multiple of frames_per_batch; ppo, which has none, is not checked."""
+    msg = rejected(compose, "collector.init_random_frames=1000", "collector.frames_per_batch=400")
+    assert msg == ("collector.init_random_frames: expected a multiple of collector.frames_per_batch=400 (e.g. 1200: "
+                   "the collector would round it up), got 1000")
+    validate(compose("algo=ppo", "collector.init_random_frames=1000", "collector.frames_per_batch=400"))
+
+
 def test_frames_per_batch_must_be_a_multiple_of_num_envs(compose):
     assert rejected(compose, "collector.frames_per_batch=20") == (
         "collector.frames_per_batch: expected a multiple of env.num_envs=8, got 20")

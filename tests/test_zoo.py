@@ -115,8 +115,10 @@ def expected(pair: str) -> dict:
     out.update({
         "collector.total_frames": math.ceil(z["n_timesteps"] / rollout) * rollout,
         "collector.frames_per_batch": rollout,
-        # SB3 acts uniformly at random until learning_starts, and learns from then on
-        "collector.init_random_frames": z["learning_starts"], "collector.learning_starts": z["learning_starts"],
+        # SB3 acts uniformly at random until learning_starts, and learns from then on; the collector acts at random
+        # for whole rollouts (learning_starts rounded up to one)
+        "collector.init_random_frames": math.ceil(z["learning_starts"] / rollout) * rollout,
+        "collector.learning_starts": z["learning_starts"],
         "optim.batch_size": z["batch_size"], "buffer.kind": "uniform", "buffer.size": z["buffer_size"],
         # gradient_steps -1: as many as the rollout's env steps
         "optim.updates_per_batch": rollout if z["gradient_steps"] == -1 else z["gradient_steps"],

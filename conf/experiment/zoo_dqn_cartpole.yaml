@@ -17,7 +17,8 @@ env:
 collector:
   total_frames: 50_176              # n_timesteps: 5e4, run as SB3 runs it: whole rollouts of train_freq (196 x 256)
   frames_per_batch: 256             # train_freq: 256
-  init_random_frames: 1_000         # learning_starts: 1000 (SB3 acts uniformly at random until then)
+  init_random_frames: 1_024         # learning_starts: 1000 (SB3 acts uniformly at random until then), in
+                                    # whole rollouts as the collector acts (4 rollouts of 256)
   learning_starts: 1_000
 optim:
   batch_size: 64                    # batch_size: 64

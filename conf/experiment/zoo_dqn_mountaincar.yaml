@@ -17,7 +17,8 @@ env:
 collector:
   total_frames: 120_000             # n_timesteps: 1.2e5
   frames_per_batch: 16              # train_freq: 16
-  init_random_frames: 1_000         # learning_starts: 1000 (SB3 acts uniformly at random until then)
+  init_random_frames: 1_008         # learning_starts: 1000 (SB3 acts uniformly at random until then), in
+                                    # whole rollouts as the collector acts (63 rollouts of 16)
   learning_starts: 1_000
 optim:
   batch_size: 128                   # batch_size: 128

@@ -201,6 +201,10 @@ def _collector_starts(cfg, on_policy: bool) -> None:
     if on_policy:  # ppo learns from every rollout, each collected by its own policy
         return
     c, total = cfg.collector, cfg.collector.total_frames
+    init, fpb = c.init_random_frames, c.frames_per_batch
+    C.need(init % fpb == 0, "collector.init_random_frames",
+           f"a multiple of collector.frames_per_batch={fpb} (e.g. {-(-init // fpb) * fpb}: the collector would "
+           "round it up)", init)
     for key in ("learning_starts", "init_random_frames"):
         C.need(c[key] <= total, f"collector.{key}", f"at most collector.total_frames={total} (else nothing is "
               "learned)" if key == "learning_starts" else f"at most collector.total_frames={total}", c[key])
