@@ -1,0 +1,4 @@
+- policy=ibvs
+- preset=realistic
+- eval.episodes=50
+- progress=false

@@ -1,0 +1,3 @@
+- experiment=ibvs_ppo_recipe
+- seed=0
+- progress=false

@@ -1,0 +1,3 @@
+- experiment=ibvs_ppo_recipe
+- seed=2
+- progress=false

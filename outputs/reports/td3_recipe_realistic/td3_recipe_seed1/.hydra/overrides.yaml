@@ -1,0 +1,3 @@
+- experiment=ibvs_td3_recipe
+- seed=1
+- progress=false

@@ -1,0 +1,3 @@
+- experiment=ibvs_td3_recipe
+- seed=2
+- progress=false
