@@ -113,3 +113,17 @@ def test_stdout_is_one_json_object():
 def test_bad_sizes_rejected():
     with pytest.raises(SystemExit):
         bench.parse_args(["--sizes", "0"])
+
+
+def test_the_plain_reference_clips_as_the_library_reads_algo_grad_clip():
+    """bench/reference.py's yardstick follows ``algo.grad_clip``: a bound clips the gradient norm to it, 0 leaves
+    the gradients as they are (the library's ``Agent._step``)."""
+    import torch
+
+    from tracking_rl.bench.reference import _clip
+
+    for bound, expected in ((1.0, 1.0), (0.0, 5.0)):
+        p = torch.nn.Parameter(torch.zeros(2))
+        p.grad = torch.tensor([3.0, 4.0])  # norm 5
+        _clip([p], bound)
+        assert p.grad.norm().item() == pytest.approx(expected)

@@ -8,11 +8,18 @@ import torch
 from tracking_rl.agents.networks import QCritic, actor_trunk, q_net
 
 
+def _clip(params, bound: float) -> None:
+    """``algo.grad_clip`` as the library reads it: a gradient norm bound, 0 for none."""
+    if bound:
+        torch.nn.utils.clip_grad_norm_(params, bound)
+
+
 class PlainTD3:
     """The reference for the TD3 update: the same networks (fresh copies of the agent's architecture) updated in
     plain torch, CleanRL-style: a tensor replay of the same transitions, indexed by ``torch.randint``; twin critics,
     target-policy smoothing, a Huber critic loss, the actor and the Polyak targets every ``policy_delay`` updates,
-    gradient clipping, Adam. Nothing of it is in the library: it is only the yardstick."""
+    gradient clipping (``algo.grad_clip``; 0: none), Adam. Nothing of it is in the library: it is only the
+    yardstick."""
 
     def __init__(self, cfg, obs_dim: int, act_dim: int, data: dict):
         hidden = list(cfg.hidden)
@@ -37,13 +44,13 @@ class PlainTD3:
         loss_c = sum(torch.nn.functional.smooth_l1_loss(q(obs, act), target) for q in self.critics)
         self.opt_c.zero_grad(set_to_none=True)
         loss_c.backward()
-        torch.nn.utils.clip_grad_norm_(self.critics.parameters(), float(cfg.grad_clip))
+        _clip(self.critics.parameters(), float(cfg.grad_clip))
         self.opt_c.step()
         if self.n % int(cfg.policy_delay) == 0:
             loss_a = -self.critics[0](obs, torch.tanh(self.actor(obs))).mean()
             self.opt_a.zero_grad(set_to_none=True)
             loss_a.backward()
-            torch.nn.utils.clip_grad_norm_(self.actor.parameters(), float(cfg.grad_clip))
+            _clip(self.actor.parameters(), float(cfg.grad_clip))
             self.opt_a.step()
             with torch.no_grad():
                 torch._foreach_lerp_([t for t, _ in self.pairs], [s for _, s in self.pairs], float(cfg.target.tau))
@@ -71,7 +78,7 @@ class PlainDDQN:
         loss = torch.nn.functional.smooth_l1_loss(self.q(obs).gather(-1, act), target)
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
-        torch.nn.utils.clip_grad_norm_(self.q.parameters(), float(cfg.grad_clip))
+        _clip(self.q.parameters(), float(cfg.grad_clip))
         self.opt.step()
         self.n += 1
         if self.n % int(cfg.target.interval) == 0:
