@@ -1,0 +1,4 @@
+- zoo=dqn_acrobot
+- seed=1
+- experiment=zoo
+- progress=False

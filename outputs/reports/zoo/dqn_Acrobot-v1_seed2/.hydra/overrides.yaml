@@ -1,0 +1,4 @@
+- zoo=dqn_acrobot
+- seed=2
+- experiment=zoo
+- progress=False

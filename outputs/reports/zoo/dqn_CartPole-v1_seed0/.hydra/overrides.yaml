@@ -1,0 +1,4 @@
+- zoo=dqn_cartpole
+- seed=0
+- experiment=zoo
+- progress=False

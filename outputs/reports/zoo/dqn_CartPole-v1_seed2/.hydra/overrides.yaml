@@ -1,0 +1,4 @@
+- zoo=dqn_cartpole
+- seed=2
+- experiment=zoo
+- progress=False

@@ -1,0 +1,4 @@
+- zoo=dqn_mountaincar
+- seed=0
+- experiment=zoo
+- progress=False

@@ -1,0 +1,4 @@
+- zoo=ppo_cartpole
+- seed=0
+- experiment=zoo
+- progress=False

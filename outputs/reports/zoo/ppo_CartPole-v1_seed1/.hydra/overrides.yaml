@@ -1,0 +1,4 @@
+- zoo=ppo_cartpole
+- seed=1
+- experiment=zoo
+- progress=False
