@@ -32,10 +32,7 @@ SHARED_MODULE_FIXTURES = {"tests/test_readme.py"}
 def pytest_collection_modifyitems(config, items):
     """Under pytest-xdist's ``--dist loadgroup`` (pyproject.toml), the tests that use a module-scoped fixture run on
     one worker, that of their module's ``xdist_group``, so that the fixture (a training run, a rendered data set, a
-    report) is built once; the other tests go to whichever worker is free. The tests marked ``slow`` (tens of
-    seconds each, none using a module-scoped fixture) run first, so that the two workers end together instead of
-    one finishing a long test alone (longest first: the scheduler hands tests out in this order)."""
-    items.sort(key=lambda item: item.get_closest_marker("slow") is None)  # stable: the rest keep their order
+    report) is built once; the other tests go to whichever worker is free."""
     for item in items:
         module = item.nodeid.split("::", 1)[0]
         if module in SHARED_MODULE_FIXTURES or item.get_closest_marker("xdist_group"):

@@ -224,7 +224,6 @@ def test_td3_updates_are_deterministic(compose):
     assert la == lb and all(torch.equal(sa[k], sb[k]) for k in sa)
 
 
-@pytest.mark.slow
 @pytest.mark.xdist_group("torch_compile")  # one worker: two compiles at once share inductor's cache dir
 def test_compiled_update_matches_eager(compose):
     """``optim.compile=true`` (``make_agent(..., compile=True)``) compiles the same gradient step: from the same

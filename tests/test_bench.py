@@ -91,7 +91,6 @@ def test_quick_report_has_every_key(quick_report, capsys):
     assert _positive(report["total_s"])
 
 
-@pytest.mark.slow
 @pytest.mark.xdist_group("torch_compile")  # one worker: two compiles at once share inductor's cache dir
 def test_update_section_with_compile():
     """The update section's ``optim.compile=true`` agent: its steps compile (timed) and it is timed beside the others."""

@@ -66,7 +66,6 @@ def test_meaningless_ppo_settings_are_one_line_errors_naming_the_key(compose, ar
     assert str(err.value).startswith(needle) and "\n" not in str(err.value)
 
 
-@pytest.mark.slow
 def test_ppo_learns_pendulum(compose, tmp_path):
     """The known result: experiment=gym_pendulum_ppo's held-out mean return (10 episodes of 200 steps) reaches
     -250 at its budget (a random policy scores about -1200; RL Zoo's PPO -172 +- 100 at 1M steps)."""
@@ -75,7 +74,6 @@ def test_ppo_learns_pendulum(compose, tmp_path):
     assert results["mean_return"] >= -250
 
 
-@pytest.mark.slow
 def test_ppo_centres_the_ideal_target_and_evaluate_reproduces_it(tmp_path):
     """experiment=ibvs_ppo on the ideal preset at its budget (409600 frames): every held-out target is kept and most are
     centred; final.pt evaluated with the run's settings gives the run's eval.json."""
@@ -90,7 +88,6 @@ def test_ppo_centres_the_ideal_target_and_evaluate_reproduces_it(tmp_path):
     assert again == {k: v for k, v in own.items() if k not in ("train_frames", "selected_frames")}
 
 
-@pytest.mark.slow
 def test_a_killed_ppo_run_resumes_to_the_same_result(tmp_path):
     longer = [o for o in PPO_TINY if not o.startswith("collector.total_frames")] + ["collector.total_frames=1200"]
     assert_resumes_after_sigkill(tmp_path, "algo=ppo", *longer)

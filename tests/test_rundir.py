@@ -69,7 +69,6 @@ def test_a_stale_lock_is_taken_over_with_a_warning(tmp_path, caplog):
     assert "stale" not in caplog.text
 
 
-@pytest.mark.slow
 def test_two_trainings_into_one_directory_the_second_stops_and_the_first_keeps_its_results(tmp_path):
     longer = [o for o in TINY if not o.startswith(("collector.total_frames", "eval.every", "checkpointing"))] + [
         "collector.total_frames=4000", "eval.every_frames=2000", "checkpointing.every_frames=2000"]

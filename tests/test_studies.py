@@ -38,7 +38,6 @@ def _states(cwd: Path) -> list[str]:
     return [t.state.name for t in _study(cwd).get_trials(deepcopy=False)]
 
 
-@pytest.mark.slow
 def test_a_study_continues_where_a_killed_sweep_stopped(tmp_path):
     proc = _sweep(tmp_path, 2)
     assert proc.returncode == 0, proc.stderr[-2000:]

@@ -228,7 +228,6 @@ def test_a_task_without_videos_and_an_unwritable_directory_are_named(tmp_path):
         video_dir(tmp_path / "videos")
 
 
-@pytest.mark.slow
 def test_training_videos_go_to_the_run_and_to_tensorboard_without_changing_training(tmp_path):
     base = ["collector.total_frames=1600", "collector.frames_per_batch=400", "eval.every_frames=800",
             "collector.learning_starts=400", "collector.init_random_frames=400", "optim.updates_per_batch=2",
