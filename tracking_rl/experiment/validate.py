@@ -187,13 +187,17 @@ def check_seeds(node: DictConfig, prefix: str = "") -> None:
                    f"{prefix}{key}", "an integer in [0, 2**63 - 1] (a seed)", value)
 
 
+def _whole_batches(key: str, frames: int, fpb: int) -> None:
+    """The collector counts frames in whole batches: ``frames`` a multiple of ``fpb`` (else it rounds up)."""
+    C.need(frames % fpb == 0, key, f"a multiple of collector.frames_per_batch={fpb} (e.g. {-(-frames // fpb) * fpb}: "
+           "the collector would round it up)", frames)
+
+
 def _collector_sizes(cfg) -> None:
     c = cfg.collector
     total, fpb, n = c.total_frames, c.frames_per_batch, cfg.env.num_envs
     C.need(fpb % n == 0, "collector.frames_per_batch", f"a multiple of env.num_envs={n}", fpb)
-    C.need(total % fpb == 0, "collector.total_frames",
-          f"a multiple of collector.frames_per_batch={fpb} (e.g. {-(-total // fpb) * fpb}: the collector would "
-          "round it up)", total)
+    _whole_batches("collector.total_frames", total, fpb)
     C.at_least_zero(cfg, "collector.init_random_frames", "collector.learning_starts")
 
 
@@ -201,10 +205,7 @@ def _collector_starts(cfg, on_policy: bool) -> None:
     if on_policy:  # ppo learns from every rollout, each collected by its own policy
         return
     c, total = cfg.collector, cfg.collector.total_frames
-    init, fpb = c.init_random_frames, c.frames_per_batch
-    C.need(init % fpb == 0, "collector.init_random_frames",
-           f"a multiple of collector.frames_per_batch={fpb} (e.g. {-(-init // fpb) * fpb}: the collector would "
-           "round it up)", init)
+    _whole_batches("collector.init_random_frames", c.init_random_frames, c.frames_per_batch)
     for key in ("learning_starts", "init_random_frames"):
         C.need(c[key] <= total, f"collector.{key}", f"at most collector.total_frames={total} (else nothing is "
               "learned)" if key == "learning_starts" else f"at most collector.total_frames={total}", c[key])
