@@ -332,3 +332,18 @@ def test_every_upgraded_key_gets_the_schema_default():
         for node_type in [algos[a] for a in agents] if agents else [groups[section]]:
             node = OmegaConf.to_container(OmegaConf.structured(node_type), resolve=False, throw_on_missing=False)
             assert node[key] == value, (section, key, node_type.__name__)
+
+
+def test_a_mot_config_with_task_supervision_is_upgraded_to_task_peers():
+    """Checkpoints written before the outside trackers were four hold trackers' ByteTrack arguments in
+    ``task.supervision``; ``upgrade_config`` moves them to ``task.peers.supervision``."""
+    from omegaconf import OmegaConf
+
+    from tracking_rl.experiment.checkpoint import upgrade_config
+    from tracking_rl.tasks.gymnasium import compose_config
+
+    today = OmegaConf.to_container(compose_config(["task=mot", "+task.peers.supervision.lost_track_buffer=12"]),
+                                   resolve=True)
+    old = json.loads(json.dumps(today))
+    old["task"]["supervision"] = old["task"].pop("peers")["supervision"]
+    assert upgrade_config(old) == today

@@ -1,4 +1,4 @@
-"""The outside ByteTrack reference (tracking_rl/mot/reference.py) on Roboflow's real `trackers` package."""
+"""The outside trackers (tracking_rl/mot/reference.py) on Roboflow's real `trackers` package."""
 import inspect
 import sys
 import warnings
@@ -9,9 +9,12 @@ import torch
 
 from envs.mot_scene import simulate
 from tracking_rl.mot.detections import detect
-from tracking_rl.mot.reference import DEFAULTS, INSTALL, run_supervision_bytetrack
+from functools import partial
+
+from tracking_rl.mot.reference import INSTALL, PEERS, run_peer, warp_boxes
 
 trackers = pytest.importorskip("trackers", reason=f"needs `{INSTALL}`")
+run_supervision_bytetrack = partial(run_peer, "supervision")
 
 
 def _two_apart(n=20, score=0.9):
@@ -25,11 +28,16 @@ def _two_apart(n=20, score=0.9):
     return frames, truth
 
 
-def test_defaults_are_the_library_defaults():
-    sig = inspect.signature(trackers.ByteTrackTracker.__init__).parameters
-    assert DEFAULTS == {k: sig[k].default for k in DEFAULTS}
-    ours = inspect.signature(run_supervision_bytetrack).parameters
-    assert {k: ours[k].default for k in DEFAULTS} == DEFAULTS
+def test_no_arguments_builds_the_library_defaults():
+    """Nothing is restated here: an empty ``task.peers.<name>`` is the class's own defaults."""
+    frames, _ = _two_apart(12)
+    for name, cls in PEERS.items():
+        direct = getattr(trackers, cls)()
+        res = run_peer(name, frames)
+        import supervision as sv
+        want = [direct.update(sv.Detections(xyxy=np.asarray(b, np.float32), confidence=np.asarray(s, np.float32)))
+                for b, s in frames]
+        assert len(res) == sum(int((np.asarray(w.tracker_id) >= 0).sum()) for w in want), name
 
 
 def test_two_targets_moving_apart_keep_their_ids():
@@ -97,6 +105,53 @@ def test_runs_on_a_simulated_sequence_without_warnings():
     assert len(res) > 0 and res.id.min() >= 1 and 1 <= res.frame.min() and res.frame.max() <= 40
     assert len(res.ids) <= 3 * len(seq.gt.ids)
     assert set(res.columns()) == {"frame", "id", "xywh", "score", "category", "visibility"}
+
+
+@pytest.mark.parametrize("name", list(PEERS))
+def test_each_peer_keeps_two_identities_on_a_simulated_sequence(name):
+    frames, truth = _two_apart(20)
+    res = run_peer(name, frames)
+    assert res.ids.tolist() == [1, 2], name
+    for i in (1, 2):  # each id stays on one target, with that target's boxes
+        rows = res.select(res.id == i)
+        which = 0 if rows.xyxy[0, 0] < 120 else 1
+        np.testing.assert_allclose(rows.xyxy, [truth[f - 1][which] for f in rows.frame], atol=1e-3)
+    seq = detect(simulate({"frames": 40}, 1, 0), None, 0)[0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        res = run_peer(name, seq.frame_detections())
+    assert len(res) > 0 and res.id.min() >= 1 and res.frame.max() <= 40
+
+
+def _similarity(k):
+    """A camera path: drift, roll and zoom growing with the frame index."""
+    th, sc = 0.02 * k, 1.0 + 0.01 * k
+    c, s = sc * np.cos(th), sc * np.sin(th)
+    return np.array([[c, -s, 3.0 * k], [s, c, -2.0 * k]])
+
+
+def test_warp_boxes_round_trips_and_moves_the_centre():
+    boxes = np.array([[10.0, 20.0, 50.0, 40.0], [0.0, 0.0, 4.0, 8.0]])
+    a = _similarity(5)
+    out = warp_boxes(boxes, a)
+    np.testing.assert_allclose(warp_boxes(out, a, inverse=True), boxes, atol=1e-9)
+    centre = np.array([30.0, 30.0])
+    np.testing.assert_allclose((out[0, :2] + out[0, 2:]) / 2, a[:, :2] @ centre + a[:, 2], atol=1e-9)
+    np.testing.assert_allclose(out[0, 2:] - out[0, :2], np.array([40.0, 20.0]) * 1.05, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", list(PEERS))
+def test_cmc_truth_tracks_in_the_world_frame(name):
+    """Detections seen through a moving camera with its cameras given: the same tracks as on the world-frame
+    detections, mapped into each frame's image."""
+    world, _ = _two_apart(20)
+    cams = [_similarity(k) for k in range(20)]
+    image = [(warp_boxes(b, a), s) for (b, s), a in zip(world, cams)]
+    want = run_peer(name, world)
+    got = run_peer(name, image, cameras=cams)
+    assert got.frame.tolist() == want.frame.tolist() and got.id.tolist() == want.id.tolist()
+    mapped = np.concatenate([warp_boxes(want.select(want.frame == f).xyxy, cams[f - 1]) for f in np.unique(want.frame)])
+    np.testing.assert_allclose(got.xyxy, mapped, atol=1e-2)  # float32 inside the library
 
 
 def test_missing_package_says_how_to_install(monkeypatch):

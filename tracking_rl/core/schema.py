@@ -374,6 +374,17 @@ class MOTBaseline:
 
 
 @dataclass
+class MOTPeers:
+    """tracker=sort | supervision | ocsort | botsort: the keyword arguments of Roboflow ``trackers``' SORTTracker,
+    ByteTrackTracker, OCSORTTracker and BoTSORTTracker (tracking_rl.mot.reference); empty: the library's defaults."""
+
+    sort: Dict[str, Any] = field(default_factory=dict)
+    supervision: Dict[str, Any] = field(default_factory=dict)
+    ocsort: Dict[str, Any] = field(default_factory=dict)
+    botsort: Dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
 class MOTTask:
     """task=mot: a DQN-family agent makes the track life-cycle decisions ByteTrack hard-codes."""
 
@@ -384,8 +395,7 @@ class MOTTask:
     reward: MOTReward = field(default_factory=MOTReward)
     fusion: MOTFusion = field(default_factory=MOTFusion)
     baseline: MOTBaseline = field(default_factory=MOTBaseline)
-    # tracker=supervision: trackers.ByteTrackTracker keyword arguments (its defaults if empty)
-    supervision: Dict[str, Any] = field(default_factory=dict)
+    peers: MOTPeers = field(default_factory=MOTPeers)
 
 
 # ---------------------------------------------------------------------------------------------------- scene=

@@ -62,7 +62,8 @@ LEGACY_AGENT_CLASSES = {"dqn": "tracking_rl.agents.value.ValueAgent",
 
 def upgrade_config(config: dict) -> dict:
     """A checkpoint's config as today's schema has it: an older one gets ``task._target_`` from its task name and
-    ``algo._target_`` in place of the ``family`` key of ``algo``, so that it can be evaluated and resumed."""
+    ``algo._target_`` in place of the ``family`` key of ``algo``, ``task.peers.supervision`` in place of
+    ``task.supervision`` and the :data:`ADDED_KEYS`, so that it can be evaluated and resumed."""
     task, algo = config.get("task"), config.get("algo")
     if isinstance(task, dict) and "_target_" not in task and task.get("name") in LEGACY_TASK_CLASSES:
         config["task"] = {"name": task["name"], "_target_": LEGACY_TASK_CLASSES[task["name"]],
@@ -70,6 +71,10 @@ def upgrade_config(config: dict) -> dict:
     if isinstance(algo, dict) and "_target_" not in algo and algo.get("family") in LEGACY_AGENT_CLASSES:
         rest = {k: v for k, v in algo.items() if k not in ("name", "family")}
         config["algo"] = {"name": algo.get("name"), "_target_": LEGACY_AGENT_CLASSES[algo["family"]], **rest}
+    if isinstance(task, dict) and task.get("name") == "mot" and "supervision" in config["task"]:
+        # task.supervision (trackers' ByteTrack keyword arguments) became task.peers.supervision
+        config["task"].setdefault("peers", {"sort": {}, "supervision": {}, "ocsort": {}, "botsort": {}})
+        config["task"]["peers"]["supervision"] = config["task"].pop("supervision")
     for section, key, value, *only in ADDED_KEYS:  # keys added since: an older run ran with their defaults
         tasks, agents = (list(only) + [None, None])[:2]
         if tasks and (config.get("task") or {}).get("name") not in tasks:

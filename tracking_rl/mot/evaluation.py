@@ -6,8 +6,10 @@ Trackers (``tracker=``):
   the trained Q network (``task.association`` pairs, ``task.fusion`` accept rule);
 * ``bytetrack``: the same tracker core with :class:`~tracking_rl.tracking.bytetrack.ByteTrackPolicy`
   (``task.baseline`` thresholds; ``task.association.cmc``, the camera-motion compensation, as ``rl``'s);
-* ``supervision``: supervision's ByteTrack (Roboflow ``trackers``), an outside reference on the same detections
-  (without ``task.association.cmc``: it has no camera-motion compensation).
+* ``sort``, ``supervision`` (ByteTrack), ``ocsort``, ``botsort``: Roboflow ``trackers``' SORT, ByteTrack, OC-SORT
+  and BoT-SORT, outside references on the same detections (``task.peers.<name>``: their keyword arguments;
+  ``task.association.cmc=truth`` tracks in the scene's world frame, ``boxes`` is an error:
+  :mod:`tracking_rl.mot.reference`).
 """
 
 from __future__ import annotations
@@ -20,14 +22,14 @@ from envs.config import ConfigError
 from tracking_rl.core.config import section
 from tracking_rl.mot.play import PlayStats, play_sequence
 from tracking_rl.mot.policy import Fusion, QPolicy, q_network
-from tracking_rl.mot.reference import run_supervision_bytetrack
+from tracking_rl.mot.reference import PEERS, run_peer
 from tracking_rl.mot.rewards import RewardBook, RewardConfig
 from tracking_rl.mot.sources import eval_sequences
 from tracking_rl.tracking.bytetrack import ByteTrackTracker
 from tracking_rl.tracking.cmc import check_mode
 from tracking_rl.tracking.tracker import Tracker, TrackerConfig
 
-TRACKERS = ("rl", "bytetrack", "supervision")
+TRACKERS = ("rl", "bytetrack", *PEERS)
 
 
 def association_config(task) -> TrackerConfig:
@@ -74,9 +76,25 @@ def make_tracker(cfg: DictConfig, name: str, width: int, height: int, actor=None
             return ByteTrackTracker(width, height, cmc=cmc, **section(task, "baseline"))
         except TypeError as err:
             raise ConfigError(f"task.baseline: {err}") from err
-    if name == "supervision":
-        return None  # run by run_supervision below
+    if name in PEERS:
+        return None  # run by run_peer below
     raise ConfigError(f"tracker: expected one of {TRACKERS}, got {name!r}")
+
+
+def peer_cameras(cfg: DictConfig, seq):
+    """The cameras an outside tracker tracks through (``task.association.cmc``): ``None`` for ``none``, the
+    sequence's stored cameras for ``truth``; ``boxes`` (our trackers' estimate from their own predictions) is an
+    error, as is ``truth`` on a sequence without a camera."""
+    cmc = association_config(cfg.task).cmc
+    if cmc == "none":
+        return None
+    if cmc == "boxes":
+        raise ConfigError(f"task.association.cmc=boxes: the outside trackers ({' | '.join(PEERS)}) take none | "
+                          "truth; boxes estimates the motion from our tracker's own predictions")
+    if seq.camera is None:
+        raise ConfigError(f"task.association.cmc=truth: sequence {seq.name} has no camera (a data set's sequences "
+                          "have none); use task.association.cmc=none")
+    return seq.frame_cameras()
 
 
 def run_tracker_on(cfg: DictConfig, name: str, sequences, actor=None, with_rewards: bool = True):
@@ -84,10 +102,10 @@ def run_tracker_on(cfg: DictConfig, name: str, sequences, actor=None, with_rewar
     preds, total = {}, PlayStats()
     rewards = reward_config(cfg.task) if with_rewards else None
     for seq in sequences:
-        if name == "supervision":
+        if name in PEERS:
             t0 = time.perf_counter()
-            preds[seq.name] = run_supervision_bytetrack(seq.frame_detections(), width=seq.width, height=seq.height,
-                                                        **section(cfg.task, "supervision"))
+            preds[seq.name] = run_peer(name, seq.frame_detections(), width=seq.width, height=seq.height,
+                                       cameras=peer_cameras(cfg, seq), **section(cfg.task, f"peers.{name}"))
             stats = PlayStats(frames=seq.num_frames)
             stats.seconds["association"] = time.perf_counter() - t0
         else:
