@@ -2,9 +2,7 @@
 defaults:
   - config
   - base_mot_evaluate        # the schema (tracking_rl/core/schema.py, MOTEvaluateConfig): config's keys + tracker, motmetrics
-  - override task: mot
-  - override scene: table4
-  - override algo: dddqn
+  - override task: mot     # which brings scene=table4 and algo=dddqn, so that an experiment= file may pick others
   - _self_
 
 tracker: bytetrack         # rl | bytetrack | supervision, or a list: tracker=[rl,bytetrack,supervision]

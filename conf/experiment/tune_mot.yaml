@@ -17,8 +17,6 @@ eval:
   seed: ${eval.val_seed}     # validation sequences: the held-out eval.seed stays unseen by the tuning
   episodes: 20
 hydra:
-  sweep:
-    dir: outputs/sweeps/${now:%Y-%m-%d_%H-%M-%S}_${hydra.sweeper.study_name}
   callbacks:
     study:
       _target_: tracking_rl.experiment.studies.ResumeStudy
