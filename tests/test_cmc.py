@@ -178,3 +178,24 @@ def test_the_training_environment_passes_the_camera(compose):
     for play in env._plays:
         assert play.tracker.config.cmc == "truth" and play.frame > 1
         np.testing.assert_array_equal(play.tracker._camera, play.sequence.camera[play.tracker.frame_id - 1])
+
+
+def test_the_outside_trackers_take_truth_and_refuse_boxes(compose):
+    """tracker=sort | supervision | ocsort | botsort: truth tracks in the scene's world frame (a different result
+    from none on a moving camera), boxes (our tracker's estimate from its own predictions) and truth on a sequence
+    without a camera are one-line errors naming the key."""
+    pytest.importorskip("trackers")
+    seq = eval_sequences(compose("task=mot", "scene=uav_mot"), 1, 0)[0]
+    none, _ = run_tracker_on(compose("task=mot", "scene=uav_mot"), "sort", [seq], with_rewards=False)
+    truth, _ = run_tracker_on(compose("task=mot", "scene=uav_mot", "task.association.cmc=truth"), "sort", [seq],
+                              with_rewards=False)
+    assert not np.array_equal(none[seq.name].xywh, truth[seq.name].xywh) or len(none[seq.name]) != len(truth[seq.name])
+    with pytest.raises(ConfigError) as err:
+        run_tracker_on(compose("task=mot", "scene=uav_mot", "task.association.cmc=boxes"), "ocsort", [seq])
+    assert str(err.value).startswith("task.association.cmc=boxes: the outside trackers (sort | supervision | ocsort "
+                                     "| botsort) take none | truth")
+    no_camera = Sequence(seq.name, seq.width, seq.height, seq.num_frames, seq.gt, seq.detections)
+    with pytest.raises(ConfigError) as err:
+        run_tracker_on(compose("task=mot", "task.association.cmc=truth"), "botsort", [no_camera])
+    assert str(err.value).startswith(f"task.association.cmc=truth: sequence {seq.name} has no camera")
+    assert "\n" not in str(err.value)

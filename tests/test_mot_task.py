@@ -96,13 +96,13 @@ def test_every_dqn_family_algorithm_trains_on_mot(compose, tmp_path, overrides):
 def test_mot_evaluate_app_writes_results_and_reloads_the_agent(compose, tmp_path):
     run = tmp_path / "run"
     results = train(compose(*MOT), run)
-    cfg = compose(*MOT, "+tracker=[rl,bytetrack,supervision]", "+motmetrics=true",
+    cfg = compose(*MOT, "+tracker=[rl,bytetrack,sort,supervision,ocsort,botsort]", "+motmetrics=true",
                   f"+checkpoint={run / 'checkpoints' / 'final.pt'}")
     out = tmp_path / "eval"
     flat = evaluate(cfg, out, overrides=[])
     # the reloaded agent scores what the training run's own final evaluation scored, on the same sequences
     assert flat["rl/HOTA"] == pytest.approx(results["HOTA"]) and flat["rl/IDF1"] == pytest.approx(results["IDF1"])
-    for name in ("rl", "bytetrack", "supervision"):
+    for name in ("rl", "bytetrack", "sort", "supervision", "ocsort", "botsort"):
         assert 0.0 <= flat[f"{name}/HOTA"] <= 1.0
         # py-motmetrics, fed the same matches, agrees with TrackEval's CLEAR and Identity numbers
         for key in ("MOTA", "IDF1", "IDSW"):
