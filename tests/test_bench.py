@@ -76,8 +76,9 @@ def test_quick_report_has_every_key(quick_report, capsys):
         assert row["ratio"] == pytest.approx(row["project_updates_per_s"] / row["plain_updates_per_s"])
         assert "compiled_ratio" not in row  # --skip compile
 
-    assert set(report["train"]) == {"dddqn", "td3", "ppo"}
-    assert [report["train"][a]["agent"] for a in ("dddqn", "td3", "ppo")] == ["ValueAgent", "ActorCriticAgent", "PPOAgent"]
+    assert set(report["train"]) == {"dddqn", "td3", "ppo", "td3_recipe"}
+    assert [report["train"][a]["agent"] for a in ("dddqn", "td3", "ppo", "td3_recipe")] == [
+        "ValueAgent", "ActorCriticAgent", "PPOAgent", "ActorCriticAgent"]
     for algo, row in report["train"].items():
         for key in ("run_s", "frames_per_s", "updates", "update_s", "updates_per_s", "eval_s", "learn_s", "collect_s"):
             assert _positive(row[key]), (algo, key, row[key])
@@ -88,6 +89,9 @@ def test_quick_report_has_every_key(quick_report, capsys):
         assert report["train"][algo]["updates"] == 2 * 5  # two batches past learning_starts, 5 updates each
     ppo = report["train"]["ppo"]  # 4 rollouts of 64 envs x 16 steps on realistic, 5 epochs x 4 minibatches each
     assert ppo["frames"] == 4 * 64 * 16 and ppo["updates"] == 4 * 5 * 4 and ppo["preset"] == "realistic"
+    recipe = report["train"]["td3_recipe"]  # ibvs_td3_recipe at 16 envs: 5 batches (the first at random), 8 updates after each
+    assert recipe["frames"] == 5 * 16 * 8 and recipe["updates"] == 5 * 8 and recipe["preset"] == "realistic"
+    assert recipe["num_envs"] == 16 and recipe["batch_size"] == 64
     assert _positive(report["total_s"])
 
 
@@ -106,7 +110,7 @@ def test_stdout_is_one_json_object():
     proc = apps.run([sys.executable, "-m", "tracking_rl.bench", "--quick", "--sizes", "2", "--skip", "render", "perception", "compile"],
                           capture_output=True, text=True, check=True, cwd=Path(__file__).resolve().parents[1])
     printed = json.loads(proc.stdout)
-    assert printed["env"].keys() == {"2"} and "render" not in printed and "perception" not in printed and set(printed["train"]) == {"dddqn", "td3", "ppo"}
+    assert printed["env"].keys() == {"2"} and "render" not in printed and "perception" not in printed and set(printed["train"]) == {"dddqn", "td3", "ppo", "td3_recipe"}
 
 
 def test_bad_sizes_rejected():

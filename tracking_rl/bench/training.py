@@ -9,9 +9,13 @@ import tracking_rl.experiment.training as train_mod
 from tracking_rl.agents import agent_class
 from tracking_rl.bench.timing import _timed, compose
 
-TRAIN_ALGOS = ("dddqn", "td3", "ppo")
+TRAIN_ALGOS = ("dddqn", "td3", "ppo", "td3_recipe")
 #: ppo's section: the on-policy family at many envs on preset=realistic (rollouts of num_envs x T frames)
 PPO_TRAIN = {"num_envs": 1024, "steps": 16, "batches": 4, "quick_num_envs": 64}
+#: td3_recipe's section: experiment=ibvs_td3_recipe (TD3 at 256 envs x 8 steps a batch, 8 updates of 4096, n_step 3,
+#: history, privileged critic, running statistics, preset=realistic): a batch at random, then ``batches`` more; the
+#: updates start after the first
+TD3_RECIPE_TRAIN = {"batches": 4, "quick_num_envs": 16, "quick_batch_size": 64}
 
 
 def train_overrides(algo: str, quick: bool, threads: int) -> list[str]:
@@ -23,6 +27,15 @@ def train_overrides(algo: str, quick: bool, threads: int) -> list[str]:
         return common + ["preset=realistic", f"env.num_envs={n}", f"collector.frames_per_batch={fpb}",
                          f"collector.total_frames={fpb * PPO_TRAIN['batches']}", "algo.epochs=5",
                          "algo.minibatches=4", "eval.episodes=2", "log.every_batches=1"]
+    if algo == "td3_recipe":
+        common = ["experiment=ibvs_td3_recipe"] + common[1:]
+        n = TD3_RECIPE_TRAIN["quick_num_envs"] if quick else 256
+        fpb = n * 8
+        sizes = [f"env.num_envs={n}", f"optim.batch_size={TD3_RECIPE_TRAIN['quick_batch_size']}"] if quick else []
+        return common + sizes + [f"collector.frames_per_batch={fpb}", f"collector.init_random_frames={fpb}",
+                                 f"collector.learning_starts={fpb}",
+                                 f"collector.total_frames={fpb * (1 + TD3_RECIPE_TRAIN['batches'])}",
+                                 "eval.episodes=2", "eval.train_episodes=2", "log.every_batches=1"]
     if quick:
         return common + ["collector.total_frames=400", "collector.frames_per_batch=200",
                          "collector.init_random_frames=200", "collector.learning_starts=200",
