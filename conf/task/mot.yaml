@@ -10,6 +10,7 @@ defaults:
   - override /scene: table4
   - override /algo: dddqn
   - _self_
+objective: HOTA       # the eval.json key validation selects by and sweepers maximise (an experiment may pick another)
 task:
   name: mot
   _target_: tracking_rl.tasks.mot.MOTTask

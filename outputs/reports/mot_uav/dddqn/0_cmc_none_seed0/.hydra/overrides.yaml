@@ -1,0 +1,5 @@
+- experiment=mot_dddqn
+- scene=uav_mot
+- task.association.cmc=none
+- seed=0
+- progress=False

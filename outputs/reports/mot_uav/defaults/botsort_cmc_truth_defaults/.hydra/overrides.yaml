@@ -1,0 +1,5 @@
+- tracker=botsort
+- scene=uav_mot
+- task.association.cmc=truth
+- tuned=library_defaults
+- progress=false

@@ -1,0 +1,5 @@
+- tracker=bytetrack
+- scene=uav_mot
+- task.association.cmc=none
+- tuned=mot17_thresholds
+- progress=false

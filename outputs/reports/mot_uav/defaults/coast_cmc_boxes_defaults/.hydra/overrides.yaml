@@ -1,0 +1,7 @@
+- tracker=bytetrack
+- scene=uav_mot
+- task.association.cmc=boxes
+- task.baseline.report_lost=true
+- task.baseline.max_time_lost=4
+- tuned=table4_max_time_lost_4
+- progress=false

@@ -1,0 +1,5 @@
+- tracker=sort
+- scene=uav_mot
+- task.association.cmc=none
+- tuned=library_defaults
+- progress=false

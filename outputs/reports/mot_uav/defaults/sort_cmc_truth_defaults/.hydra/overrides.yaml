@@ -1,0 +1,5 @@
+- tracker=sort
+- scene=uav_mot
+- task.association.cmc=truth
+- tuned=library_defaults
+- progress=false

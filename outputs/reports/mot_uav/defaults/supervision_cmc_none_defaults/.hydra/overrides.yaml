@@ -1,0 +1,5 @@
+- tracker=supervision
+- scene=uav_mot
+- task.association.cmc=none
+- tuned=library_defaults
+- progress=false

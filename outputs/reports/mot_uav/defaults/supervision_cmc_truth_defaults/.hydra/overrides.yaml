@@ -1,0 +1,5 @@
+- tracker=supervision
+- scene=uav_mot
+- task.association.cmc=truth
+- tuned=library_defaults
+- progress=false

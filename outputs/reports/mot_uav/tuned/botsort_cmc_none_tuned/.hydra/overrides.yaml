@@ -1,0 +1,10 @@
+- tracker=botsort
+- scene=uav_mot
+- task.association.cmc=none
+- +task.peers.botsort.high_conf_det_threshold=0.45419923563696646
+- +task.peers.botsort.lost_track_buffer=40
+- +task.peers.botsort.minimum_consecutive_frames=1
+- +task.peers.botsort.minimum_iou_threshold_first_assoc=0.11408028491191952
+- +task.peers.botsort.track_activation_threshold=0.5463101572586848
+- tuned=tune_mot_botsort_uav_mot_cmc_none
+- progress=false

@@ -1,0 +1,10 @@
+- tracker=bytetrack
+- scene=uav_mot
+- task.association.cmc=truth
+- task.baseline.report_lost=true
+- task.baseline.high_thresh=0.5744067519636624
+- task.baseline.match_iou=0.32124351923223976
+- task.baseline.max_time_lost=9
+- task.baseline.new_track_thresh=0.7575946831862097
+- tuned=tune_mot_coast_uav_mot_cmc_truth
+- progress=false

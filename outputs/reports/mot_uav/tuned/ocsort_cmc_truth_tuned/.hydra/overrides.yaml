@@ -1,0 +1,10 @@
+- tracker=ocsort
+- scene=uav_mot
+- task.association.cmc=truth
+- +task.peers.ocsort.direction_consistency_weight=0.11127133960162586
+- +task.peers.ocsort.high_conf_det_threshold=0.4138195254260103
+- +task.peers.ocsort.lost_track_buffer=22
+- +task.peers.ocsort.minimum_consecutive_frames=1
+- +task.peers.ocsort.minimum_iou_threshold=0.43846141798092253
+- tuned=tune_mot_ocsort_uav_mot_cmc_truth
+- progress=false

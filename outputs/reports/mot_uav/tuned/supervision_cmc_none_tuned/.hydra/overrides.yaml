@@ -1,0 +1,10 @@
+- tracker=supervision
+- scene=uav_mot
+- task.association.cmc=none
+- +task.peers.supervision.high_conf_det_threshold=0.5185159768996708
+- +task.peers.supervision.lost_track_buffer=42
+- +task.peers.supervision.minimum_consecutive_frames=1
+- +task.peers.supervision.minimum_iou_threshold=0.36393403816726916
+- +task.peers.supervision.track_activation_threshold=0.579753950286893
+- tuned=tune_mot_supervision_uav_mot_cmc_none
+- progress=false
