@@ -191,11 +191,11 @@ task:
     supervision: {}
     ocsort: {}
     botsort:
-      high_conf_det_threshold: 0.45419923563696646
-      lost_track_buffer: 40
+      high_conf_det_threshold: 0.5185159768996708
+      lost_track_buffer: 42
       minimum_consecutive_frames: 1
-      minimum_iou_threshold_first_assoc: 0.11408028491191952
-      track_activation_threshold: 0.5463101572586848
+      minimum_iou_threshold_first_assoc: 0.36393403816726916
+      track_activation_threshold: 0.579753950286893
 scene:
   name: uav_mot
   mot:

@@ -116,17 +116,17 @@ hydra:
     - tracker=botsort
     - scene=uav_mot
     - task.association.cmc=truth
-    - +task.peers.botsort.high_conf_det_threshold=0.45419923563696646
-    - +task.peers.botsort.lost_track_buffer=40
+    - +task.peers.botsort.high_conf_det_threshold=0.5185159768996708
+    - +task.peers.botsort.lost_track_buffer=42
     - +task.peers.botsort.minimum_consecutive_frames=1
-    - +task.peers.botsort.minimum_iou_threshold_first_assoc=0.11408028491191952
-    - +task.peers.botsort.track_activation_threshold=0.5463101572586848
+    - +task.peers.botsort.minimum_iou_threshold_first_assoc=0.36393403816726916
+    - +task.peers.botsort.track_activation_threshold=0.579753950286893
     - tuned=tune_mot_botsort_uav_mot_cmc_truth
     - progress=false
   job:
     name: mot_evaluate
     chdir: null
-    override_dirname: +task.peers.botsort.high_conf_det_threshold=0.45419923563696646,+task.peers.botsort.lost_track_buffer=40,+task.peers.botsort.minimum_consecutive_frames=1,+task.peers.botsort.minimum_iou_threshold_first_assoc=0.11408028491191952,+task.peers.botsort.track_activation_threshold=0.5463101572586848,progress=false,scene=uav_mot,task.association.cmc=truth,tracker=botsort,tuned=tune_mot_botsort_uav_mot_cmc_truth
+    override_dirname: +task.peers.botsort.high_conf_det_threshold=0.5185159768996708,+task.peers.botsort.lost_track_buffer=42,+task.peers.botsort.minimum_consecutive_frames=1,+task.peers.botsort.minimum_iou_threshold_first_assoc=0.36393403816726916,+task.peers.botsort.track_activation_threshold=0.579753950286893,progress=false,scene=uav_mot,task.association.cmc=truth,tracker=botsort,tuned=tune_mot_botsort_uav_mot_cmc_truth
     id: ???
     num: ???
     config_name: mot_evaluate

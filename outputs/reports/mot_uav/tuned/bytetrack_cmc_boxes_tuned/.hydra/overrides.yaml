@@ -1,9 +1,9 @@
 - tracker=bytetrack
 - scene=uav_mot
 - task.association.cmc=boxes
-- task.baseline.high_thresh=0.5609241608750358
-- task.baseline.match_iou=0.16905002544708214
-- task.baseline.max_time_lost=48
-- task.baseline.new_track_thresh=0.6073309699952618
+- task.baseline.high_thresh=0.4488710840246556
+- task.baseline.match_iou=0.21844160674993204
+- task.baseline.max_time_lost=59
+- task.baseline.new_track_thresh=0.588300956283691
 - tuned=tune_mot_bytetrack_uav_mot_cmc_boxes
 - progress=false

@@ -176,13 +176,13 @@ task:
     - matched
     - unmatched_detection
   baseline:
-    high_thresh: 0.5609241608750358
+    high_thresh: 0.4488710840246556
     low_thresh: 0.1
-    match_iou: 0.16905002544708214
+    match_iou: 0.21844160674993204
     second_match_iou: 0.5
     tentative_match_iou: 0.3
-    new_track_thresh: 0.6073309699952618
-    max_time_lost: 48
+    new_track_thresh: 0.588300956283691
+    max_time_lost: 59
     min_hits: 2
     fuse_score: true
     report_lost: false

@@ -178,11 +178,11 @@ task:
   baseline:
     high_thresh: 0.6831694794558651
     low_thresh: 0.1
-    match_iou: 0.33991136254223
+    match_iou: 0.1837052326793059
     second_match_iou: 0.5
     tentative_match_iou: 0.3
-    new_track_thresh: 0.46944181075209446
-    max_time_lost: 5
+    new_track_thresh: 0.42743281362140206
+    max_time_lost: 4
     min_hits: 2
     fuse_score: true
     report_lost: true

@@ -118,15 +118,15 @@ hydra:
     - task.association.cmc=boxes
     - task.baseline.report_lost=true
     - task.baseline.high_thresh=0.6831694794558651
-    - task.baseline.match_iou=0.33991136254223
-    - task.baseline.max_time_lost=5
-    - task.baseline.new_track_thresh=0.46944181075209446
+    - task.baseline.match_iou=0.1837052326793059
+    - task.baseline.max_time_lost=4
+    - task.baseline.new_track_thresh=0.42743281362140206
     - tuned=tune_mot_coast_uav_mot_cmc_boxes
     - progress=false
   job:
     name: mot_evaluate
     chdir: null
-    override_dirname: progress=false,scene=uav_mot,task.association.cmc=boxes,task.baseline.high_thresh=0.6831694794558651,task.baseline.match_iou=0.33991136254223,task.baseline.max_time_lost=5,task.baseline.new_track_thresh=0.46944181075209446,task.baseline.report_lost=true,tracker=bytetrack,tuned=tune_mot_coast_uav_mot_cmc_boxes
+    override_dirname: progress=false,scene=uav_mot,task.association.cmc=boxes,task.baseline.high_thresh=0.6831694794558651,task.baseline.match_iou=0.1837052326793059,task.baseline.max_time_lost=4,task.baseline.new_track_thresh=0.42743281362140206,task.baseline.report_lost=true,tracker=bytetrack,tuned=tune_mot_coast_uav_mot_cmc_boxes
     id: ???
     num: ???
     config_name: mot_evaluate

@@ -3,8 +3,8 @@
 - task.association.cmc=boxes
 - task.baseline.report_lost=true
 - task.baseline.high_thresh=0.6831694794558651
-- task.baseline.match_iou=0.33991136254223
-- task.baseline.max_time_lost=5
-- task.baseline.new_track_thresh=0.46944181075209446
+- task.baseline.match_iou=0.1837052326793059
+- task.baseline.max_time_lost=4
+- task.baseline.new_track_thresh=0.42743281362140206
 - tuned=tune_mot_coast_uav_mot_cmc_boxes
 - progress=false

@@ -2,9 +2,9 @@
 - scene=uav_mot
 - task.association.cmc=none
 - task.baseline.report_lost=true
-- task.baseline.high_thresh=0.5744067519636624
-- task.baseline.match_iou=0.32124351923223976
-- task.baseline.max_time_lost=9
-- task.baseline.new_track_thresh=0.7575946831862097
+- task.baseline.high_thresh=0.6908278353185456
+- task.baseline.match_iou=0.1713415795989871
+- task.baseline.max_time_lost=5
+- task.baseline.new_track_thresh=0.40927359844345346
 - tuned=tune_mot_coast_uav_mot_cmc_none
 - progress=false

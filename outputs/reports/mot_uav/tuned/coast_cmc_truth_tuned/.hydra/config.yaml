@@ -176,13 +176,13 @@ task:
     - matched
     - unmatched_detection
   baseline:
-    high_thresh: 0.5744067519636624
+    high_thresh: 0.43079057266520077
     low_thresh: 0.1
-    match_iou: 0.32124351923223976
+    match_iou: 0.32961418554680183
     second_match_iou: 0.5
     tentative_match_iou: 0.3
-    new_track_thresh: 0.7575946831862097
-    max_time_lost: 9
+    new_track_thresh: 0.550457763111121
+    max_time_lost: 6
     min_hits: 2
     fuse_score: true
     report_lost: true

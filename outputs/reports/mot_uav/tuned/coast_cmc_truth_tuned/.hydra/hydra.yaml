@@ -117,16 +117,16 @@ hydra:
     - scene=uav_mot
     - task.association.cmc=truth
     - task.baseline.report_lost=true
-    - task.baseline.high_thresh=0.5744067519636624
-    - task.baseline.match_iou=0.32124351923223976
-    - task.baseline.max_time_lost=9
-    - task.baseline.new_track_thresh=0.7575946831862097
+    - task.baseline.high_thresh=0.43079057266520077
+    - task.baseline.match_iou=0.32961418554680183
+    - task.baseline.max_time_lost=6
+    - task.baseline.new_track_thresh=0.550457763111121
     - tuned=tune_mot_coast_uav_mot_cmc_truth
     - progress=false
   job:
     name: mot_evaluate
     chdir: null
-    override_dirname: progress=false,scene=uav_mot,task.association.cmc=truth,task.baseline.high_thresh=0.5744067519636624,task.baseline.match_iou=0.32124351923223976,task.baseline.max_time_lost=9,task.baseline.new_track_thresh=0.7575946831862097,task.baseline.report_lost=true,tracker=bytetrack,tuned=tune_mot_coast_uav_mot_cmc_truth
+    override_dirname: progress=false,scene=uav_mot,task.association.cmc=truth,task.baseline.high_thresh=0.43079057266520077,task.baseline.match_iou=0.32961418554680183,task.baseline.max_time_lost=6,task.baseline.new_track_thresh=0.550457763111121,task.baseline.report_lost=true,tracker=bytetrack,tuned=tune_mot_coast_uav_mot_cmc_truth
     id: ???
     num: ???
     config_name: mot_evaluate

@@ -188,10 +188,10 @@ task:
     report_lost: false
   peers:
     sort:
-      lost_track_buffer: 54
+      lost_track_buffer: 48
       minimum_consecutive_frames: 2
-      minimum_iou_threshold: 0.34065235087999524
-      track_activation_threshold: 0.3965583595372333
+      minimum_iou_threshold: 0.23659787299573565
+      track_activation_threshold: 0.46529382522505025
     supervision: {}
     ocsort: {}
     botsort: {}

@@ -1,9 +1,9 @@
 - tracker=sort
 - scene=uav_mot
 - task.association.cmc=none
-- +task.peers.sort.lost_track_buffer=54
+- +task.peers.sort.lost_track_buffer=48
 - +task.peers.sort.minimum_consecutive_frames=2
-- +task.peers.sort.minimum_iou_threshold=0.34065235087999524
-- +task.peers.sort.track_activation_threshold=0.3965583595372333
+- +task.peers.sort.minimum_iou_threshold=0.23659787299573565
+- +task.peers.sort.track_activation_threshold=0.46529382522505025
 - tuned=tune_mot_sort_uav_mot_cmc_none
 - progress=false
