@@ -1,0 +1,4 @@
+- zoo=ddpg_pendulum
+- seed=0
+- experiment=zoo
+- progress=False

@@ -1,0 +1,4 @@
+- zoo=ddpg_pendulum
+- seed=1
+- experiment=zoo
+- progress=False

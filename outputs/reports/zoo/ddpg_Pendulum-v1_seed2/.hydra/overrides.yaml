@@ -1,0 +1,4 @@
+- zoo=ddpg_pendulum
+- seed=2
+- experiment=zoo
+- progress=False

@@ -1,0 +1,5 @@
+- zoo=dqn_mountaincar
+- seed=2
+- experiment=zoo
+- progress=False
+- resume=True

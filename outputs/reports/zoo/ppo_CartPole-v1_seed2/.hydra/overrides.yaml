@@ -1,0 +1,5 @@
+- zoo=ppo_cartpole
+- seed=2
+- experiment=zoo
+- progress=False
+- resume=True

@@ -1,0 +1,5 @@
+- zoo=ppo_mountaincarcontinuous
+- seed=0
+- experiment=zoo
+- progress=False
+- resume=True

@@ -1,0 +1,5 @@
+- zoo=ppo_mountaincarcontinuous
+- seed=1
+- experiment=zoo
+- progress=False
+- resume=True

@@ -1,0 +1,4 @@
+- zoo=td3_pendulum
+- seed=0
+- experiment=zoo
+- progress=False

@@ -1,0 +1,4 @@
+- zoo=td3_pendulum
+- seed=2
+- experiment=zoo
+- progress=False
