@@ -14,8 +14,8 @@ from tracking_rl.tasks import make_task
 
 from test_train import TINY, assert_resumes_after_sigkill, run_app
 
-PPO_IDEAL = ["eval.episodes=20", "eval.every_frames=204800",  # experiment=ibvs_ppo: its 409600 frames
-             "checkpointing.every_frames=204800", "progress=false"]
+PPO_IDEAL = ["eval.episodes=20", "collector.total_frames=327680", "eval.every_frames=163840",  # 4/5 of
+             "checkpointing.every_frames=163840", "progress=false"]  # experiment=ibvs_ppo's 409600 frames
 PPO_TINY = [o for o in TINY if not o.startswith(("collector.init_random_frames", "collector.learning_starts",
                                                    "optim."))]
 
@@ -75,8 +75,8 @@ def test_ppo_learns_pendulum(compose, tmp_path):
 
 
 def test_ppo_centres_the_ideal_target_and_evaluate_reproduces_it(tmp_path):
-    """experiment=ibvs_ppo on the ideal preset at its budget (409600 frames): every held-out target is kept and most are
-    centred; final.pt evaluated with the run's settings gives the run's eval.json."""
+    """experiment=ibvs_ppo on the ideal preset at 4/5 of its budget (327680 frames): every held-out target is kept and
+    most are centred; final.pt evaluated with the run's settings gives the run's eval.json."""
     run = tmp_path / "run"
     run_app("tracking_rl.train", "experiment=ibvs_ppo", *PPO_IDEAL, f"hydra.run.dir={run}")
     own = json.loads((run / "eval.json").read_text())
