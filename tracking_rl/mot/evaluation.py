@@ -81,11 +81,10 @@ def make_tracker(cfg: DictConfig, name: str, width: int, height: int, actor=None
     raise ConfigError(f"tracker: expected one of {TRACKERS}, got {name!r}")
 
 
-def peer_cameras(cfg: DictConfig, seq):
-    """The cameras an outside tracker tracks through (``task.association.cmc``): ``None`` for ``none``, the
-    sequence's stored cameras for ``truth``; ``boxes`` (our trackers' estimate from their own predictions) is an
-    error, as is ``truth`` on a sequence without a camera."""
-    cmc = association_config(cfg.task).cmc
+def peer_cameras(cmc: str, seq):
+    """The cameras an outside tracker tracks through (``task.association.cmc``, checked): ``None`` for ``none``,
+    the sequence's stored cameras for ``truth``; ``boxes`` (our trackers' estimate from their own predictions) is
+    an error, as is ``truth`` on a sequence without a camera."""
     if cmc == "none":
         return None
     if cmc == "boxes":
@@ -101,11 +100,12 @@ def run_tracker_on(cfg: DictConfig, name: str, sequences, actor=None, with_rewar
     """Run tracker ``name`` over ``sequences``: ``({sequence name: Tracks}, PlayStats)``."""
     preds, total = {}, PlayStats()
     rewards = reward_config(cfg.task) if with_rewards else None
+    peer_cmc = association_config(cfg.task).cmc if name in PEERS else None
     for seq in sequences:
         if name in PEERS:
             t0 = time.perf_counter()
             preds[seq.name] = run_peer(name, seq.frame_detections(), width=seq.width, height=seq.height,
-                                       cameras=peer_cameras(cfg, seq), **section(cfg.task, f"peers.{name}"))
+                                       cameras=peer_cameras(peer_cmc, seq), **section(cfg.task, f"peers.{name}"))
             stats = PlayStats(frames=seq.num_frames)
             stats.seconds["association"] = time.perf_counter() - t0
         else:

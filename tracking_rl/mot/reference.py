@@ -31,6 +31,7 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 
 from tracking_rl.data.tracks import Tracks
+from tracking_rl.tracking import cmc
 
 INSTALL = "pip install --no-deps trackers==2.6.1"
 
@@ -67,17 +68,16 @@ def _frame(item, k: int) -> tuple[np.ndarray, np.ndarray]:
 
 def warp_boxes(xyxy: np.ndarray, camera: np.ndarray, inverse: bool = False) -> np.ndarray:
     """Boxes ``[N, 4]`` (x1, y1, x2, y2) through the similarity ``camera = [s R | d]`` (``[2, 3]``, ``x -> A[:, :2]
-    x + A[:, 2]``): the centre is mapped, the size scaled by ``s = sqrt(|det A[:, :2]|)``; ``inverse`` applies the
-    inverse map. float64."""
+    x + A[:, 2]``): the centre is mapped (:func:`tracking_rl.tracking.cmc.apply`), the size scaled by ``s =
+    sqrt(|det A[:, :2]|)``; ``inverse`` applies the inverse map (:func:`tracking_rl.tracking.cmc.invert`). float64."""
     xyxy = np.asarray(xyxy, np.float64).reshape(-1, 4)
-    m, b = np.asarray(camera, np.float64)[:, :2], np.asarray(camera, np.float64)[:, 2]
-    s = np.sqrt(abs(np.linalg.det(m)))
-    centre, size = (xyxy[:, :2] + xyxy[:, 2:]) / 2, xyxy[:, 2:] - xyxy[:, :2]
+    camera = np.asarray(camera, np.float64)
     if inverse:
-        centre, size = (centre - b) @ np.linalg.inv(m).T, size / s
-    else:
-        centre, size = centre @ m.T + b, size * s
-    return np.concatenate([centre - size / 2, centre + size / 2], axis=1)
+        camera = cmc.invert(camera)
+    s = np.sqrt(abs(np.linalg.det(camera[:, :2])))
+    centre = cmc.apply(camera, (xyxy[:, :2] + xyxy[:, 2:]) / 2)
+    half = (xyxy[:, 2:] - xyxy[:, :2]) * s / 2
+    return np.concatenate([centre - half, centre + half], axis=1)
 
 
 def run_peer(name: str, frames: Iterable, *, width: int | None = None, height: int | None = None,
