@@ -2,13 +2,9 @@
 
 No timing thresholds: the numbers depend on the machine."""
 import json
-from pathlib import Path
-import sys
 import warnings
 
 import pytest
-
-from tests import apps  # python -m commands from a fork server of pre-imported libraries (tests/apps.py)
 
 with warnings.catch_warnings():
     # torchrl 0.15 warns about its *own* WeightUpdaterBase subclasses (VanillaWeightUpdater, ...) when torchrl.collectors is
@@ -80,10 +76,14 @@ def test_quick_report_has_every_key(quick_report, capsys):
     assert [report["train"][a]["agent"] for a in ("dddqn", "td3", "ppo", "td3_recipe")] == [
         "ValueAgent", "ActorCriticAgent", "PPOAgent", "ActorCriticAgent"]
     for algo, row in report["train"].items():
-        for key in ("run_s", "frames_per_s", "updates", "update_s", "updates_per_s", "eval_s", "learn_s", "collect_s"):
+        for key in ("run_s", "frames_per_s", "train_frames_per_s", "updates", "update_s", "updates_per_s", "eval_s",
+                    "learn_s", "collect_s", "other_s", "outside_s"):
             assert _positive(row[key]), (algo, key, row[key])
-        assert row["update_s"] <= row["learn_s"] and row["learn_s"] + row["eval_s"] < row["run_s"]
-        assert row["collect_s"] == pytest.approx(row["run_s"] - row["learn_s"] - row["eval_s"])
+        assert row["validate_s"] >= 0 and row["update_s"] <= row["learn_s"]
+        # the loop's figure: collection and learning only; the parts and what lies outside the loop make the run
+        assert row["train_frames_per_s"] == pytest.approx(row["frames"] / (row["collect_s"] + row["learn_s"]))
+        parts = row["collect_s"] + row["learn_s"] + row["validate_s"] + row["other_s"] + row["outside_s"]
+        assert parts == pytest.approx(row["run_s"]) and row["train_frames_per_s"] > row["frames_per_s"]
     for algo in ("dddqn", "td3"):
         assert report["train"][algo]["frames"] == 400
         assert report["train"][algo]["updates"] == 2 * 5  # two batches past learning_starts, 5 updates each
@@ -101,16 +101,6 @@ def test_update_section_with_compile():
     row = bench_update("dddqn", min_time=0.01, quick=True, compile=True, rounds=1)
     assert _positive(row["compile_s"]) and _positive(row["compiled_updates_per_s"])
     assert row["compiled_ratio"] == pytest.approx(row["compiled_updates_per_s"] / row["plain_updates_per_s"])
-
-
-def test_stdout_is_one_json_object():
-    """As a command: the whole of stdout parses as one object, even with training (and TorchRL's log) in it."""
-    import subprocess
-
-    proc = apps.run([sys.executable, "-m", "tracking_rl.bench", "--quick", "--sizes", "2", "--skip", "render", "perception", "compile"],
-                          capture_output=True, text=True, check=True, cwd=Path(__file__).resolve().parents[1])
-    printed = json.loads(proc.stdout)
-    assert printed["env"].keys() == {"2"} and "render" not in printed and "perception" not in printed and set(printed["train"]) == {"dddqn", "td3", "ppo", "td3_recipe"}
 
 
 def test_bad_sizes_rejected():

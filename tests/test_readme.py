@@ -712,7 +712,8 @@ def check_case(app: str, args: list[str], proc: subprocess.CompletedProcess, mad
                                   f"{proc.stderr[-4000:]}\nstdout tail:\n{proc.stdout[-1500:]}")
     product = PRODUCTS[app]
     if product is None:
-        json.loads(proc.stdout)  # bench: its JSON on stdout
+        # bench: the whole of stdout is one JSON object, its train section's training logs notwithstanding
+        assert isinstance(json.loads(proc.stdout), dict), f"{shown}\nstdout is not one JSON object"
     else:
         produced = [p for p in made if p.name == product]
         if runs is not None:

@@ -1,6 +1,7 @@
 """The ``train`` section: one short ``train()`` run per algorithm, its frames/s and its time split."""
 from __future__ import annotations
 
+import json
 import tempfile
 import time
 from pathlib import Path
@@ -44,18 +45,20 @@ def train_overrides(algo: str, quick: bool, threads: int) -> list[str]:
 
 
 def bench_train(algo: str, quick: bool, threads: int) -> dict:
-    """Wall-clock throughput of one short ``train()`` run (collection + learning: ``frames_per_s``) and its time
-    split: ``learn_s`` inside the family's learning step (``agent.learn``: a replay buffer's extend and samples, or
-    PPO's GAE and epochs; ``update_s`` of it in the gradient steps), ``eval_s`` in the validation and held-out
-    evaluations, ``collect_s`` the rest (the env, the policy's forward passes, logging and checkpoints)."""
+    """Throughput of one short ``train()`` run and its time split. ``train_frames_per_s`` is the training loop's own
+    figure (its ``timing.json``): frames over the seconds spent collecting (``collect_s``: the env and the policy's
+    forward passes) and learning (``learn_s``: the family's learning step, a replay buffer's extend and samples or
+    PPO's GAE and epochs; ``update_s`` of it in the gradient steps). The rest of the loop is ``validate_s`` (the
+    periodic validations) and ``other_s`` (log rows, checkpoints); ``outside_s`` is the run's set-up, its final
+    checkpoint and its held-out evaluation. ``frames_per_s`` counts every second of the run (``run_s``), a short
+    run's set-up included; ``eval_s`` is the time in every evaluation, validations and the held-out one."""
     cfg = compose(train_overrides(algo, quick, threads))
-    timers = {"update_s": 0.0, "updates": 0, "eval_s": 0.0, "learn_s": 0.0}
+    timers = {"update_s": 0.0, "updates": 0, "eval_s": 0.0}
     make_agent, make_task = train_mod.make_agent, train_mod.make_task
 
     def timed_make_agent(*args, **kwargs):
         agent = make_agent(*args, **kwargs)
         agent.update = _timed(agent.update, timers, "update_s", count="updates")
-        agent.learn = _timed(agent.learn, timers, "learn_s")
         return agent
 
     def timed_make_task(*args, **kwargs):
@@ -69,6 +72,7 @@ def bench_train(algo: str, quick: bool, threads: int) -> dict:
             t0 = time.perf_counter()
             results = train_mod.train(cfg, Path(tmp))
             run_s = time.perf_counter() - t0
+            loop = json.loads((Path(tmp) / "timing.json").read_text())
     finally:
         train_mod.make_agent, train_mod.make_task = make_agent, make_task
     frames = int(results["train_frames"])
@@ -76,13 +80,16 @@ def bench_train(algo: str, quick: bool, threads: int) -> dict:
         "frames": frames,
         "run_s": run_s,
         "frames_per_s": frames / run_s,
-        "updates": timers["updates"],
+        "train_frames_per_s": loop["train_frames_per_s"],
+        "collect_s": loop["collect_seconds"],
+        "learn_s": loop["learn_seconds"],
         "update_s": timers["update_s"],
+        "updates": timers["updates"],
         "updates_per_s": timers["updates"] / timers["update_s"] if timers["update_s"] > 0 else None,
-        "learn_s": timers["learn_s"],
+        "validate_s": loop["validate_seconds"],
+        "other_s": loop["other_seconds"],
+        "outside_s": run_s - loop["train_seconds"],
         "eval_s": timers["eval_s"],
-        "collect_s": run_s - timers["learn_s"] - timers["eval_s"],
-        "train_frames_per_s": frames / (run_s - timers["eval_s"]),
         "num_envs": int(cfg.env.num_envs),
         "preset": str(cfg.preset),
         "batch_size": (int(cfg.collector.frames_per_batch) // int(cfg.algo.minibatches) if cfg.algo.name == "ppo"
