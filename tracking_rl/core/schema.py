@@ -910,8 +910,8 @@ class PerceptionTrainData:
     val_frames: int = 256
     sizes: List[List[int]] = field(default_factory=lambda: [[128, 128], [128, 96]])  # width x height; the first
     #                                     width is the model's scale (input_width)
-    targets: List[int] = _list(1, 10)
-    occluders: List[int] = _list(0, 3)
+    targets: List[int] = _list(1, 12)   # targets a frame, and occluder discs: up to the crowded held-out set's
+    occluders: List[int] = _list(0, 7)  # 12 and 7 (1-10 and 0-3 until the weights of 2026-12-25)
     altitude: List[float] = _list(5.0, 25.0)
     min_visible_px: int = 20
 
@@ -937,7 +937,7 @@ class BlurConfig:
 class PerceptionTrainOptim:
     """perception_train's optimisation and loss."""
 
-    epochs: int = 14                    # passes over the training frames
+    epochs: int = 20                    # passes over the training frames
     batch_size: int = 32
     lr: float = 0.004                   # AdamW: a linear warm-up over warmup_steps, then a cosine decay
     weight_decay: float = 0.0005
