@@ -271,7 +271,8 @@ def test_a_failed_sweep_job_writes_its_error_line_into_its_log(tmp_path):
 
 
 # ---------------------------------------------------------------------------------- item 12: errors before torch
-@pytest.mark.parametrize("bad", ["env.num_envs=0", "seed=-1", "+algo.nosuch=1", "eval.select=nosuch"])
+@pytest.mark.parametrize("bad", ["env.num_envs=0", "seed=-1", "+algo.nosuch=1", "eval.select=nosuch",
+                                 "tuned=nosuch"])  # an optional group: Hydra itself passes over a missing option
 def test_a_config_error_stops_train_before_torch_is_imported(tmp_path, bad):
     """validate's first stage (check_config) runs before the app imports torch and TorchRL: Python's import log
     (``-X importtime``) of the refused run names no torch module."""
