@@ -1,0 +1,4 @@
+- experiment=zoo
+- zoo=dqn_mountaincar
+- seed=1
+- progress=False

@@ -1,0 +1,4 @@
+- experiment=zoo
+- zoo=ppo_mountaincarcontinuous
+- seed=2
+- progress=False
