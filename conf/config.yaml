@@ -10,7 +10,7 @@ defaults:
   - algo: td3
   - task: ibvs
   - preset: ideal       # the UAV's dynamics, camera mount, wind and sensing: ideal | realistic | hard (conf/preset/)
-  - optional tuned: ${algo}_${buffer}_${preset}   # settings tuned for this algorithm, buffer and preset (conf/tuned/)
+  - optional tuned: ${task}_${algo}_${buffer}_${preset}   # settings tuned for this task, algorithm, buffer and preset (conf/tuned/)
   - ablate: null        # ablate=wind | latency | ...: one disturbance of the preset switched off (conf/ablate/)
   - randomize: none     # randomize=realistic: training-time draws around the preset's values (conf/randomize/)
   - logger: csv

@@ -117,18 +117,28 @@ def test_export_writes_the_best_trial_as_a_tuned_config(tmp_path, capsys):
 
 
 def test_shipped_tuned_configs_are_their_studies_best_trials(capsys, monkeypatch):
-    """Each conf/tuned/<algo>_<buffer>_<preset>.yaml is, byte for byte, what exporting its committed study
+    """Each conf/tuned/ibvs_<algo>_<buffer>_<preset>.yaml is, byte for byte, what exporting its committed study
     (outputs/studies/tune_<algo>_<preset>.db) prints today."""
     from tracking_rl.experiment.studies import main
 
     root = Path(__file__).resolve().parents[1]
     monkeypatch.chdir(root)  # the files name their storage relative to the repository, as the tune_* configs do
-    shipped = sorted(Path("conf/tuned").glob("*.yaml"))
+    shipped = sorted(Path("conf/tuned").glob("ibvs_*.yaml"))
     assert shipped, "no tuned config shipped"
     for path in shipped:
-        name = re.fullmatch(r"(\w+)_(uniform|prioritized)_(\w+)", path.stem)
-        assert name, f"{path.name}: expected <algo>_<buffer>_<preset>.yaml"
+        name = re.fullmatch(r"ibvs_(\w+)_(uniform|prioritized)_(\w+)", path.stem)
+        assert name, f"{path.name}: expected ibvs_<algo>_<buffer>_<preset>.yaml"
         db = Path("outputs/studies") / f"tune_{name[1]}_{name[3]}.db"
         assert db.is_file(), f"{path.name}: its study {db} is not committed"
         assert main([f"sqlite:///{db}"]) == 0
         assert capsys.readouterr().out == path.read_text(), path.name
+
+
+def test_tuned_settings_are_the_tasks_own(compose):
+    """conf/tuned/ is keyed by the task too: the IBVS task's tuned DDPG reaches algo=ddpg on task=ibvs only, and each
+    of the three aliases (conf/tuned/README.md) composes exactly the IBVS file it names."""
+    assert compose("algo=ddpg").tuned is not None
+    assert compose("task=occlusion", "algo=ddpg").tuned is None and compose("task=gym", "algo=ddpg").tuned is None
+    for task, algo in (("mot", "dddqn"), ("occlusion", "td3"), ("gym", "td3")):
+        alias = compose(f"task={task}", f"algo={algo}")
+        assert alias.tuned is not None and alias == compose(f"task={task}", f"algo={algo}", f"tuned=ibvs_{algo}_uniform_ideal")

@@ -184,7 +184,7 @@ def test_each_pair_holds_the_zoos_hyperparameters(compose, pair):
 
 @pytest.mark.parametrize("pair", ["td3_pendulum", "ddpg_pendulum", "td3_mountaincarcontinuous"])
 def test_no_tuned_ibvs_settings_reach_a_pair(pair):
-    """``override /tuned: null``: conf/tuned/<algo>_uniform_ideal.yaml (the IBVS task's) is not loaded."""
+    """``override /tuned: null``: conf/tuned/ibvs_<algo>_uniform_ideal.yaml (the IBVS task's, which gym's own alias would load) is not loaded."""
     cfg = compose_with_hydra(f"experiment=zoo_{pair}")
     assert cfg.hydra.runtime.choices.get("tuned") is None
     assert compose_with_hydra(f"algo={pair.split('_')[0]}").hydra.runtime.choices.tuned.endswith("_uniform_ideal")

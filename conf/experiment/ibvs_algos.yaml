@@ -1,6 +1,6 @@
 # @package _global_
 # The controller comparison, the learning side: DDPG, TD3, PER-DDPG and DDDQN, each with its settings tuned
-# on this preset (conf/tuned/<algo>_<buffer>_<preset>.yaml, from experiment=tune_<algo>; the report's `tuned` column says
+# on this preset (conf/tuned/ibvs_<algo>_<buffer>_<preset>.yaml, from experiment=tune_<algo>; the report's `tuned` column says
 # which), seeds 0, 1, 2, scored on 50 held-out episodes. The classical laws run on the same episodes with
 # experiment=ibvs_laws into the same folder, and one report covers both:
 # python -m tracking_rl.train -m experiment=ibvs_algos preset=realistic

@@ -3,7 +3,7 @@
 # privileged critic and running observation statistics, in the large-batch form of many-env off-policy learning
 # (FastTD3, arXiv 2505.22642: many envs, large batches, n-step returns, a noise scale per env): 256 envs x 8 steps
 # a batch, 8 updates of 4,096 per batch (16 samples per frame), 3-step returns, each env's noise std drawn from
-# [0.02, 0.3] per episode and not annealed; the learning rates and gamma are conf/tuned/td3_uniform_realistic.yaml's (12 Optuna
+# [0.02, 0.3] per episode and not annealed; the learning rates and gamma are conf/tuned/ibvs_td3_uniform_realistic.yaml's (12 Optuna
 # trials at 8 envs). The budget is experiment=ibvs_ppo_recipe's wall clock, not its frames: 2.87M frames is about
 # 1,000 s on one core here (docs/ibvs.md: the recipe at an equal wall clock). Hand-set once, not tuned.
 # python -m tracking_rl.train experiment=ibvs_td3_recipe

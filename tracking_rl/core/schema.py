@@ -853,7 +853,7 @@ class Config:
     overwrite: bool = False
     progress: bool = True               # tqdm bar
     objective: str = "mean_return"      # the eval.json key a sweeper optimises
-    tuned: Optional[str] = None         # the study that tuned the settings (conf/tuned/<algo>_<buffer>_<preset>.yaml;
+    tuned: Optional[str] = None         # the study that tuned the settings (conf/tuned/<task>_<algo>_<buffer>_<preset>.yaml;
     #                                     rl-zoo/<algo>/<env id>: the RL Zoo's, experiment=zoo_<algo>_<env>)
     ablation: Optional[str] = None      # what an ablation switched off: ablate=NAME (conf/ablate/, a preset's
     #                                     disturbance) or recipe_off=NAME (conf/recipe_off/, a part of the PPO recipe)

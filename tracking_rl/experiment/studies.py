@@ -146,7 +146,7 @@ class ResumeStudy(Callback):
 
 
 def tuned_yaml(study, storage: str) -> str:
-    """``conf/tuned/<algo>_<buffer>_<preset>.yaml`` from ``study``'s best trial: its parameters as a
+    """``conf/tuned/<task>_<algo>_<buffer>_<preset>.yaml`` from ``study``'s best trial: its parameters as a
     ``# @package _global_`` config, and ``tuned:`` naming the study and the trial (the reports' ``tuned`` column)."""
     from optuna.trial import TrialState  # lazy: optuna is the optional `sweep` extra
 

@@ -91,7 +91,7 @@ def check_config(cfg: DictConfig, typed: bool = True) -> None:
 
 def check_tuned_choice() -> None:
     """In an app, a ``tuned=<label>`` of the user's names a file of ``conf/tuned/``: the defaults list loads that
-    group as optional (``optional tuned: ${algo}_${buffer}_${preset}``), and Hydra passes over a missing option of an
+    group as optional (``optional tuned: ${task}_${algo}_${buffer}_${preset}``), and Hydra passes over a missing option of an
     optional group in silence, which would train with no tuned settings at all. The label the defaults list itself
     implies may have no file (an algorithm never tuned on that preset)."""
     from hydra.core.global_hydra import GlobalHydra
@@ -101,7 +101,7 @@ def check_tuned_choice() -> None:
         return
     choices = HydraConfig.get().runtime.choices
     label = choices.get("tuned")
-    if label is None or label == f"{choices.get('algo')}_{choices.get('buffer')}_{choices.get('preset')}":
+    if label is None or label == f"{choices.get('task')}_{choices.get('algo')}_{choices.get('buffer')}_{choices.get('preset')}":
         return
     options = GlobalHydra.instance().config_loader().get_group_options("tuned")
     C.need(label in options, "tuned", f"a file of conf/tuned/ ({', '.join(options)}), or ~tuned for none", label)

@@ -1,0 +1,6 @@
+# @package _global_
+# task=occlusion algo=td3 preset=ideal: the IBVS task's tuned settings. No study has tuned td3 on task=occlusion; the occlusion results
+# of docs/ were trained with these, and this file keeps their commands as they ran. Delete it (or pass ~tuned) for
+# the algorithm's own defaults.
+defaults:
+  - ibvs_td3_uniform_ideal
