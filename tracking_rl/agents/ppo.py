@@ -144,7 +144,7 @@ class PPOAgent(Agent):
         remaining = max(1.0 - (frames - batch.numel()) / total_frames, 0.0)
         if self.cfg.lr_anneal:
             for group in self.optimizers["ppo"].param_groups:
-                group["lr"] = self.base_lr * remaining
+                self._set_lr(group, self.base_lr * remaining)
         if self.cfg.clip_anneal:  # ClipPPOLoss's clip_epsilon is a buffer, read at every loss call
             self.loss.clip_epsilon.fill_(self.base_clip * remaining)
         with torch.no_grad():
@@ -180,14 +180,41 @@ class PPOAgent(Agent):
 
     def update(self, minibatch: TensorDictBase) -> dict[str, float]:
         """One gradient step of the clipped surrogate, the value loss and the entropy bonus on ``minibatch``."""
+        out = self._ppo_step(minibatch)
+        self.num_updates += 1
+        return {key: value.item() for key, value in out.items()}
+
+    COMPILED = ("_ppo_step",)
+
+    def _ppo_step(self, minibatch: TensorDictBase) -> dict[str, torch.Tensor]:
         out = self.loss(minibatch)
         total = out["loss_objective"] + out["loss_critic"]
+        logs = {"loss_objective": out["loss_objective"].detach(), "loss_critic": out["loss_critic"].detach()}
         if "loss_entropy" in out.keys():
             total = total + out["loss_entropy"]
+            logs["loss_entropy"] = out["loss_entropy"].detach()
         self._step(["ppo"], total)
-        self.num_updates += 1
-        logs = {"loss_objective": out["loss_objective"].item(), "loss_critic": out["loss_critic"].item()}
-        if "loss_entropy" in out.keys():
-            logs["loss_entropy"] = out["loss_entropy"].item()
-        logs["kl_approx"] = out["kl_approx"].item() if "kl_approx" in out.keys() else 0.0
+        logs["kl_approx"] = out["kl_approx"].detach() if "kl_approx" in out.keys() else torch.zeros(())
         return logs
+
+    def compile(self) -> None:
+        """``optim.compile=true``, as every family's (:meth:`Agent.compile`: the loss, backward, clipping and Adam's
+        step in one compiled call), with the learning rate held in a tensor: ``algo.lr_anneal`` changes it every
+        rollout, and a Python float is a constant of the compiled code (a recompilation at every change)."""
+        self._tensor_lr = True
+        for group in self.optimizers["ppo"].param_groups:
+            self._set_lr(group, float(group["lr"]))
+        super().compile()
+
+    _tensor_lr = False
+
+    def _set_lr(self, group: dict, lr: float) -> None:
+        """Set a parameter group's rate; compiled, in place in its tensor (a checkpoint's float becomes one)."""
+        if isinstance(group["lr"], torch.Tensor):
+            group["lr"].fill_(lr)
+        elif self._tensor_lr:
+            group["lr"] = torch.tensor(lr, device=group["params"][0].device)
+            # Adam's foreach kernels (CUDA) take a tensor rate only in capturable mode
+            group["capturable"] = group["capturable"] or group["params"][0].device.type != "cpu"
+        else:
+            group["lr"] = lr
