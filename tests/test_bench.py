@@ -65,9 +65,9 @@ def test_quick_report_has_every_key(quick_report, capsys):
             row = perc[n][part]
             assert _positive(row["frames_per_s_128x128"]) and _positive(row["latency_ms_640x480"]), (n, part)
 
-    assert set(report["update"]) == {"dddqn", "td3"}
-    for algo, row in report["update"].items():
-        assert row["batch_size"] == 256 and row["rounds"] == 5
+    assert set(report["update"]) == {"dddqn", "td3", "ppo"}
+    for algo, row in report["update"].items():  # ppo: a minibatch of experiment=ibvs_ppo, 8192 / 8 frames
+        assert row["batch_size"] == (1024 if algo == "ppo" else 256) and row["rounds"] == 5
         assert _positive(row["project_updates_per_s"]) and _positive(row["plain_updates_per_s"])
         assert row["ratio"] == pytest.approx(row["project_updates_per_s"] / row["plain_updates_per_s"])
         assert "compiled_ratio" not in row  # --skip compile
@@ -120,3 +120,23 @@ def test_the_plain_reference_clips_as_the_library_reads_algo_grad_clip():
         p.grad = torch.tensor([3.0, 4.0])  # norm 5
         _clip([p], bound)
         assert p.grad.norm().item() == pytest.approx(expected)
+
+
+def test_the_plain_ppo_reference_has_the_agents_tanh_gaussian():
+    """PlainPPO's log-prob of an action in the bounds is TorchRL's TanhNormal's (the distribution of algo=ppo's
+    actor) for the same mean and scale."""
+    import torch
+    from omegaconf import OmegaConf
+    from torchrl.modules import TanhNormal
+
+    from tracking_rl.bench.reference import PlainPPO
+
+    cfg = OmegaConf.create({"hidden": [8], "init_log_std": -0.5, "lr": 1e-3})
+    low, high = torch.tensor([-1.0, -2.0]), torch.tensor([1.0, 0.5])
+    plain = PlainPPO(cfg, 3, low, high, None)
+    obs = torch.randn(5, 3, generator=torch.Generator().manual_seed(0))
+    act = low + (high - low) * torch.rand(5, 2, generator=torch.Generator().manual_seed(1))
+    with torch.no_grad():
+        ours = plain.log_prob(obs, act)
+        theirs = TanhNormal(plain.actor(obs), plain.log_std.exp().expand(5, 2), low=low, high=high).log_prob(act)
+    assert torch.allclose(ours, theirs, atol=1e-4)

@@ -117,6 +117,8 @@ class Agent:
         """``optim.compile=true``: ``torch.compile`` each of the family's gradient steps (``COMPILED``: loss,
         backward, clipping and optimizer step in one graph each), as TorchRL's ``sota-implementations`` do. The
         first call of each step compiles it (tens of seconds on a small CPU); later calls run the compiled code."""
+        if not self.COMPILED:  # a family that names no step would train eagerly under optim.compile=true, in silence
+            raise C.ConfigError(f"optim.compile: expected false for {type(self).__name__}, which has no compiled step")
         for name in self.COMPILED:
             setattr(self, name, torch.compile(getattr(self, name)))
 

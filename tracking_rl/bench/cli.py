@@ -12,9 +12,9 @@ Prints one JSON object to stdout (``--out FILE`` also writes it):
   targets, without and with 3 occluder discs (``null`` with a ``note`` when the renderer is missing or fails);
 * ``video``: episode videos at 640x480 (``bench_video``): frames/s of the scene renderer, the annotator, the VP8
   encoder and annotate + encode together;
-* ``update``: per algorithm (``td3``, ``dddqn``), updates/s of ``agent.update(buffer.sample())`` against a
-  plain-torch update of the same networks on the same transitions (``PlainTD3``, ``PlainDDQN``: the yardstick,
-  not library code), alternated, and their ``ratio``; and the same with ``optim.compile=true``
+* ``update``: per algorithm (``td3``, ``dddqn``, ``ppo``), updates/s of ``agent.update(buffer.sample())`` (PPO: of a
+  minibatch of a rollout, ``experiment=ibvs_ppo``'s 1,024 frames) against a plain-torch update of the same networks
+  on the same data (``PlainTD3``, ``PlainDDQN``, ``PlainPPO``: the yardstick, not library code), alternated, and their ``ratio``; and the same with ``optim.compile=true``
   (``compiled_updates_per_s``, ``compiled_ratio``, ``compile_s``; ``--skip compile`` leaves it out);
 * ``train``: one short ``tracking_rl.experiment.training.train`` run per algorithm (``dddqn``, DQN family; ``td3``, DDPG
   family) in a temporary directory: frames/s of the whole run (collection, updates, final evaluation, plots,

@@ -1,9 +1,11 @@
-"""Plain-torch reference updates (the update section's yardstick, not library code): TD3 and double DQN."""
+"""Plain-torch reference updates (the update section's yardstick, not library code): TD3, double DQN and PPO."""
 from __future__ import annotations
 
 import copy
 
 import torch
+from torch import nn
+from torchrl.modules import MLP
 
 from tracking_rl.agents.networks import QCritic, actor_trunk, q_net
 
@@ -83,4 +85,45 @@ class PlainDDQN:
         self.n += 1
         if self.n % int(cfg.target.interval) == 0:
             self.q_t.load_state_dict(self.q.state_dict())
+        return loss.item()
+
+
+class PlainPPO:
+    """The reference for the PPO update (``algo=ppo`` on a bounded action): the same networks (tanh MLPs, a learned
+    state-independent log std, a ``tanh`` Gaussian onto the action bounds, a value MLP) updated in plain torch on
+    minibatches of a rollout's tensors: the clipped surrogate on per-minibatch normalised advantages, the squared
+    value error times ``critic_coef``, one Adam (``eps=1e-5``) over both, the gradient norm clipped
+    (``algo.grad_clip``). No entropy bonus (``entropy_coef`` 0, as the IBVS experiments train)."""
+
+    def __init__(self, cfg, obs_dim: int, low: torch.Tensor, high: torch.Tensor, data: dict):
+        hidden = list(cfg.hidden)
+        self.cfg, self.data = cfg, data
+        self.low, self.half = low, (high - low) / 2
+        self.actor = MLP(in_features=obs_dim, out_features=low.shape[-1], num_cells=hidden, activation_class=nn.Tanh)
+        self.log_std = nn.Parameter(torch.full(low.shape, float(cfg.init_log_std)))
+        self.critic = MLP(in_features=obs_dim, out_features=1, num_cells=hidden, activation_class=nn.Tanh)
+        self.params = [*self.actor.parameters(), self.log_std, *self.critic.parameters()]
+        self.opt = torch.optim.Adam(self.params, lr=float(cfg.lr), eps=1e-5)
+
+    def log_prob(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+        """log pi(a | s) of ``a = low + (tanh(u) + 1) (high - low) / 2``, ``u ~ N(mu(s), exp(log_std))``."""
+        y = ((act - self.low) / self.half - 1).clamp(-1 + 1e-6, 1 - 1e-6)
+        u = torch.atanh(y)
+        base = torch.distributions.Normal(self.actor(obs), self.log_std.exp()).log_prob(u)
+        return (base - torch.log(self.half * (1 - y.pow(2)))).sum(-1)
+
+    def update(self, batch_size: int) -> float:
+        cfg, d = self.cfg, self.data
+        idx = torch.randint(d["obs"].shape[0], (batch_size,))
+        obs, act, old, adv, target = d["obs"][idx], d["act"][idx], d["logp"][idx], d["adv"][idx], d["target"][idx]
+        adv = adv.reshape(-1)  # [batch]: one advantage and one log-prob per frame
+        adv = (adv - adv.mean()) / adv.std().clamp_min(1e-6)
+        ratio = (self.log_prob(obs, act) - old.reshape(-1)).exp()
+        eps = float(cfg.clip_epsilon)
+        surrogate = torch.min(ratio * adv, ratio.clamp(1 - eps, 1 + eps) * adv).mean()
+        loss = -surrogate + float(cfg.critic_coef) * (self.critic(obs) - target).pow(2).mean()
+        self.opt.zero_grad(set_to_none=True)
+        loss.backward()
+        _clip(self.params, float(cfg.grad_clip))
+        self.opt.step()
         return loss.item()

@@ -1,4 +1,5 @@
-"""The ``update`` section: updates/s of ``agent.update(buffer.sample())`` against a plain-torch update."""
+"""The ``update`` section: updates/s of ``agent.update(buffer.sample())`` (PPO: of a rollout's minibatch) against a
+plain-torch update."""
 from __future__ import annotations
 
 import statistics
@@ -10,11 +11,11 @@ from torchrl.data import Categorical
 
 from tracking_rl.agents import make_agent
 from tracking_rl.agents.buffers import make_buffer
-from tracking_rl.bench.reference import PlainDDQN, PlainTD3
+from tracking_rl.bench.reference import PlainDDQN, PlainPPO, PlainTD3
 from tracking_rl.bench.timing import _rate, compose
 from tracking_rl.tasks import make_env
 
-UPDATE_ALGOS = ("dddqn", "td3")  # the update section: each beside a plain-torch update of the same networks
+UPDATE_ALGOS = ("dddqn", "td3", "ppo")  # the update section: each beside a plain-torch update of the same networks
 
 
 def bench_update(algo: str, min_time: float, quick: bool, compile: bool, rounds: int = 5, size: int = 20_000) -> dict:
@@ -23,6 +24,8 @@ def bench_update(algo: str, min_time: float, quick: bool, compile: bool, rounds:
     ``optim.batch_size``, alternated ``rounds`` times (the medians are reported, ``ratio`` = project / plain).
     With ``compile``, also an agent built with ``optim.compile=true`` (``compiled_*``; ``compile_s``: the first
     calls, which compile its steps)."""
+    if algo == "ppo":
+        return bench_ppo_update(min_time, quick, compile, rounds, size)
     cfg = compose(["perception=oracle", f"algo={algo}", "env.num_envs=2"])
     env = make_env(cfg)
     agents = {"project": make_agent(cfg.algo, env)}
@@ -57,21 +60,72 @@ def bench_update(algo: str, min_time: float, quick: bool, compile: bool, rounds:
         return update
 
     out: dict = {"batch_size": batch_size, "rounds": rounds}
-    if compile:
-        agents["compiled"] = make_agent(cfg.algo, env, compile=True)
-        start = time.perf_counter()
-        for _ in range(max(3, int(getattr(cfg.algo, "policy_delay", 1)) + 1)):  # every compiled step, both kinds
-            updater(agents["compiled"])()
-        out["compile_s"] = time.perf_counter() - start
+    if compile:  # enough calls for every compiled step (TD3's delayed actor: both kinds)
+        out["compile_s"] = _compile(agents, cfg, env, updater, max(3, int(getattr(cfg.algo, "policy_delay", 1)) + 1))
     env.close()
-    rates: dict[str, list[float]] = {name: [] for name in [*agents, "plain"]}
-    for _ in range(rounds):
-        for name, agent in agents.items():
-            rates[name].append(_rate(updater(agent), 1, min_time)["per_s"])
-        rates["plain"].append(_rate(lambda: plain.update(batch_size), 1, min_time)["per_s"])
-    med = {name: statistics.median(r) for name, r in rates.items()}
-    out.update({"project_updates_per_s": med["project"], "plain_updates_per_s": med["plain"],
-                "ratio": med["project"] / med["plain"]})
+    return out | _alternated({name: updater(agent) for name, agent in agents.items()},
+                             lambda: plain.update(batch_size), rounds, min_time)
+
+
+def bench_ppo_update(min_time: float, quick: bool, compile: bool, rounds: int, size: int) -> dict:
+    """PPO's row: ``agent.update`` on a minibatch of ``experiment=ibvs_ppo`` (``frames_per_batch / minibatches``
+    frames) drawn from a rollout of random values in the IBVS task's shapes, against :class:`PlainPPO`."""
+    cfg = compose(["perception=oracle", "experiment=ibvs_ppo", "env.num_envs=2"])
+    env = make_env(cfg)
+    agents = {"project": make_agent(cfg.algo, env)}
+    batch_size = int(cfg.collector.frames_per_batch) // int(cfg.algo.minibatches)
+    project = agents["project"]
+    with torch.no_grad():  # the keys and shapes the loss reads, from a short real rollout
+        short = env.rollout(4, project.policy, break_when_any_done=False)
+        project.advantage(short)
+    short = short.select(*project.loss_keys()).reshape(-1)
+    gen = torch.Generator().manual_seed(0)
+    n = 2_000 if quick else size
+    rollout = short[torch.randint(short.numel(), (n,), generator=gen)].clone()
+    spec = env.full_action_spec_unbatched["action"]
+    low, high = spec.space.low, spec.space.high
+    for key in ("observation", "advantage", "value_target"):
+        rollout.set(key, torch.randn(rollout.get(key).shape, generator=gen))
+    rollout.set("action", low + (high - low) * (0.05 + 0.9 * torch.rand(rollout.get("action").shape, generator=gen)))
+    with torch.no_grad():  # the collecting policy's log-prob of those actions
+        rollout.set(project.loss.tensor_keys.sample_log_prob,
+                    project.actor.get_dist(rollout.select("observation")).log_prob(rollout.get("action")))
+    plain = PlainPPO(cfg.algo, rollout.get("observation").shape[-1], low, high, None)
+    plain.data = {"obs": rollout.get("observation"), "act": rollout.get("action"),
+                  "logp": rollout.get(project.loss.tensor_keys.sample_log_prob), "adv": rollout.get("advantage"),
+                  "target": rollout.get("value_target")}
+
+    def updater(agent):
+        return lambda: agent.update(rollout[torch.randint(n, (batch_size,))])
+
+    out: dict = {"batch_size": batch_size, "rounds": rounds}
     if compile:
+        out["compile_s"] = _compile(agents, cfg, env, updater, 3)
+    env.close()
+    return out | _alternated({name: updater(agent) for name, agent in agents.items()},
+                             lambda: plain.update(batch_size), rounds, min_time)
+
+
+def _compile(agents: dict, cfg, env, updater, calls: int) -> float:
+    """Add ``agents["compiled"]`` (``optim.compile=true``) and the seconds its first ``calls`` updates take."""
+    agents["compiled"] = make_agent(cfg.algo, env, compile=True)
+    start = time.perf_counter()
+    for _ in range(calls):
+        updater(agents["compiled"])()
+    return time.perf_counter() - start
+
+
+def _alternated(updates: dict, plain, rounds: int, min_time: float) -> dict:
+    """Updates/s of each of ``updates`` (``project``, and ``compiled`` if there) and of ``plain``, alternated
+    ``rounds`` times; the medians and their ratios to the plain update."""
+    rates: dict[str, list[float]] = {name: [] for name in [*updates, "plain"]}
+    for _ in range(rounds):
+        for name, update in updates.items():
+            rates[name].append(_rate(update, 1, min_time)["per_s"])
+        rates["plain"].append(_rate(plain, 1, min_time)["per_s"])
+    med = {name: statistics.median(r) for name, r in rates.items()}
+    out = {"project_updates_per_s": med["project"], "plain_updates_per_s": med["plain"],
+           "ratio": med["project"] / med["plain"]}
+    if "compiled" in med:
         out.update({"compiled_updates_per_s": med["compiled"], "compiled_ratio": med["compiled"] / med["plain"]})
     return out
