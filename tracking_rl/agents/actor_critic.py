@@ -191,7 +191,7 @@ def exploration_noise(noise: DictConfig, action_spec: Bounded):
     """``algo.noise``: Gaussian or Ornstein-Uhlenbeck noise on the actor's action, annealed over ``anneal_frames``
     (the factor ``sigma_init -> sigma_end``). Gaussian: std ``scale``, or with ``scale_range`` a std per
     environment drawn from ``U[low, high]`` at the start of each of its episodes (:class:`PerEnvGaussianModule`)."""
-    scale_range = noise.get("scale_range", None)
+    scale_range = noise.scale_range
     if noise.kind == "gaussian" and scale_range is not None:
         low, high = (float(v) for v in scale_range)
         return PerEnvGaussianModule(action_spec, low, high, sigma_init=float(noise.sigma_init),
