@@ -14,6 +14,8 @@ from __future__ import annotations
 import dataclasses
 import re
 
+from hydra.core.global_hydra import GlobalHydra
+from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from tracking_rl.core import config as C
@@ -94,9 +96,6 @@ def check_tuned_choice() -> None:
     group as optional (``optional tuned: ${task}_${algo}_${buffer}_${preset}``), and Hydra passes over a missing option of an
     optional group in silence, which would train with no tuned settings at all. The label the defaults list itself
     implies may have no file (an algorithm never tuned on that preset)."""
-    from hydra.core.global_hydra import GlobalHydra
-    from hydra.core.hydra_config import HydraConfig
-
     if not HydraConfig.initialized():
         return
     choices = HydraConfig.get().runtime.choices
