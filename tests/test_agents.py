@@ -235,7 +235,7 @@ def test_compiled_update_matches_eager(compose):
     eager = make_agent(cfg.algo, env)
     compiled = make_agent(cfg.algo, env, compile=True)
     compiled.loss.load_state_dict(eager.loss.state_dict())
-    batches = [_batch(env) for _ in range(3)]
+    batches = [_batch(env, 256) for _ in range(3)]  # the bench's batch: its compile reuses these graphs
     for batch in batches:
         a, b = eager.update(batch.clone()), compiled.update(batch.clone())
         assert b["loss_value"] == pytest.approx(a["loss_value"], rel=1e-4, abs=1e-6)

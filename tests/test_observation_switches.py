@@ -8,6 +8,7 @@ from omegaconf import OmegaConf
 from torchrl.envs.utils import check_env_specs
 
 from envs.config import ConfigError
+from tests.test_ppo import PPO_TINY
 from tests.test_train import TINY
 from tracking_rl.agents import classical
 from tracking_rl.experiment import checkpoint as ckpt
@@ -144,7 +145,8 @@ def test_older_checkpoints_get_the_defaults():
 
 @pytest.mark.parametrize("algo", ["dddqn", "td3", "ppo"])  # the value, actor-critic and on-policy families
 def test_a_tiny_realistic_run_with_history_trains_and_evaluates(compose, tmp_path, algo):
-    results = train(compose(f"algo={algo}", "preset=realistic", "task.history=2", *TINY), tmp_path)
+    tiny = PPO_TINY if algo == "ppo" else TINY
+    results = train(compose(f"algo={algo}", "preset=realistic", "task.history=2", *tiny), tmp_path)
     saved = json.loads((tmp_path / "eval.json").read_text())
     assert saved == results and saved["episodes"] == 3 and saved["train_frames"] == 400
     payload = ckpt.load(tmp_path / "checkpoints" / "final.pt")
