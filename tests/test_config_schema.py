@@ -140,12 +140,11 @@ def test_total_frames_must_be_a_multiple_of_frames_per_batch(compose):
 
 def test_random_warm_up_must_be_whole_batches(compose):
     """The collector acts at random for whole batches (torchrl rounds init_random_frames up, with a warning): an
-    off-policy family's warm-up is a multiple of frames_per_batch; ppo has none, and refuses the key changed."""
+    off-policy family's warm-up is a multiple of frames_per_batch; ppo, which has none, is not checked."""
     msg = rejected(compose, "collector.init_random_frames=1000", "collector.frames_per_batch=400")
     assert msg == ("collector.init_random_frames: expected a multiple of collector.frames_per_batch=400 (e.g. 1200: "
                    "the collector would round it up), got 1000")
-    msg = rejected(compose, "algo=ppo", "collector.init_random_frames=1000", "collector.frames_per_batch=400")
-    assert msg.startswith("collector.init_random_frames: expected 2000 (its default: algo=ppo does not read it")
+    validate(compose("algo=ppo", "collector.init_random_frames=1000", "collector.frames_per_batch=400"))
 
 
 def test_frames_per_batch_must_be_a_multiple_of_num_envs(compose):

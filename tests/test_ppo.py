@@ -59,8 +59,6 @@ def test_the_kl_stop_ends_a_rollouts_epochs_early(compose):
     (["algo.minibatches=3"], "algo.minibatches: expected a divisor of collector.frames_per_batch=40"),
     (["algo.target_kl=0"], "algo.target_kl: expected null (no early stop) or a KL divergence > 0"),
     (["algo.gae_lambda=1.5"], "algo.gae_lambda: expected a GAE lambda in [0, 1]"),
-    (["optim.batch_size=64"], "optim.batch_size: expected 256 (its default: algo=ppo does not read it"),
-    (["collector.learning_starts=0"], "collector.learning_starts: expected 2000 (its default: algo=ppo does not"),
 ])
 def test_meaningless_ppo_settings_are_one_line_errors_naming_the_key(compose, args, needle):
     with pytest.raises(ConfigError) as err:

@@ -31,18 +31,7 @@ from torchrl.objectives.value import GAE
 from tracking_rl.agents.base import Agent, bounded_action_spec, check_grad_clip, critic_in_keys, observation_dim
 from tracking_rl.agents.normalization import RunningNorm, SharedNormInput
 from tracking_rl.core import config as C
-from tracking_rl.core import schema as S
 from tracking_rl.transforms.scale_action import NormalizedActionTransform
-
-
-#: the off-policy families' keys, and their defaults (core/schema.py), which ``algo=ppo`` leaves unread
-OFF_POLICY_KEYS = {
-    "collector.init_random_frames": S.CollectorConfig.init_random_frames,
-    "collector.learning_starts": S.CollectorConfig.learning_starts,
-    "optim.batch_size": S.OptimConfig.batch_size,
-    "optim.updates_per_batch": S.OptimConfig.updates_per_batch,
-    "buffer.size": S.UniformBuffer.size,
-}
 
 
 class NoExploration:
@@ -132,10 +121,6 @@ class PPOAgent(Agent):
         C.need(kl is None or kl > 0, "algo.target_kl", "null (no early stop) or a KL divergence > 0", kl)
         C.need(cfg.buffer.kind == "uniform", "buffer", "uniform (the default: algo=ppo learns from its rollouts and "
                "keeps no replay buffer to prioritise)", cfg.buffer.kind)
-        for key, default in OFF_POLICY_KEYS.items():  # read by the off-policy families only: a change is a mistake
-            C.need(C.get(cfg, key) == default, key, f"{default} (its default: algo=ppo does not read it; a PPO "
-                   "minibatch is collector.frames_per_batch / algo.minibatches, learned algo.epochs times)",
-                   C.get(cfg, key))
         fpb = int(cfg.collector.frames_per_batch)
         C.need(fpb % int(cfg.algo.minibatches) == 0, "algo.minibatches",
                f"a divisor of collector.frames_per_batch={fpb} (the rollout splits into equal minibatches)",

@@ -685,8 +685,7 @@ class PPOAlgo:
     """The on-policy family (algo=ppo): PPO's clipped surrogate on GAE advantages (tracking_rl/agents/ppo.py), on a
     bounded continuous action (a tanh-squashed Gaussian) or a categorical one (a softmax over the task's actions).
     A rollout is collector.frames_per_batch frames (env.num_envs x T); collector.init_random_frames,
-    collector.learning_starts, optim.batch_size, optim.updates_per_batch and buffer.* are the off-policy families'
-    (changed from their defaults under algo=ppo, each is a one-line error naming it)."""
+    collector.learning_starts, optim.batch_size, optim.updates_per_batch and buffer.* are the off-policy families'."""
 
     name: str = MISSING
     _target_: str = "tracking_rl.agents.ppo.PPOAgent"  # the Agent class of the family
